@@ -1,0 +1,11 @@
+"""Pure, deterministic game math and the fixed-rate control loop (no I/O).
+
+Conventions used everywhere in the project (see ``docs/architecture.md``):
+
+* Realistic space: pursuer pose ``(xp, yp, theta_p)`` [m, m, rad], ``theta_p``
+  counter-clockwise from the global x-axis; evader position ``(xe, ye)`` [m].
+* Reduced space (thesis 6.2.2): evader position in the pursuer's body frame,
+  ``x`` [m] to the pursuer's right, ``y`` [m] along its heading.
+* Wheel rim speeds ``u1`` (left) and ``u2`` (right) [m/s] are the game's
+  controls; a real wheel turns at ``u / r`` [rad/s] (``controller.wheels``).
+"""

@@ -1,0 +1,1 @@
+"""Simulated plant, evader, baselines, scenarios and emulators (software in the loop)."""

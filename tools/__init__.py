@@ -1,0 +1,1 @@
+"""Command-line tools: the ``ddr-pursuit`` CLI, profiler, benchmarks, checks."""

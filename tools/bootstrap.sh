@@ -1,0 +1,22 @@
+# Sourced by tools/ddr-pursuit and tools/test: make .venv and install the
+# project (editable, with the dev extra) once, again whenever pyproject.toml
+# changes. Needs only python3 (>= 3.11) and the package registry.
+set -euo pipefail
+ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+VENV="${DDR_VENV:-$ROOT/.venv}"
+PY="${PYTHON:-python3}"
+stamp="$VENV/.ddr-installed"
+want="$(sha256sum "$ROOT/pyproject.toml" | cut -c1-16)"
+if [ ! -x "$VENV/bin/python" ]; then
+    "$PY" -c 'import sys; sys.exit(0 if sys.version_info >= (3, 11) else 1)' \
+        || { echo "ddr-pursuit needs Python >= 3.11 (found $("$PY" --version 2>&1))" >&2; exit 2; }
+    echo "[bootstrap] creating $VENV" >&2
+    "$PY" -m venv "$VENV"
+fi
+if [ "$(cat "$stamp" 2>/dev/null || true)" != "$want" ]; then
+    echo "[bootstrap] installing ddr-pursuit[dev] into $VENV (once)" >&2
+    "$VENV/bin/python" -m pip install -q --disable-pip-version-check -e "$ROOT[dev]" >&2
+    echo "$want" > "$stamp"
+fi
+export PATH="$VENV/bin:$PATH"
+export MPLBACKEND="${MPLBACKEND:-Agg}"

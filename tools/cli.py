@@ -1,0 +1,77 @@
+"""``ddr-pursuit``: dispatcher for the sub-commands in :mod:`tools.commands`.
+
+Exit status: 0 success, 1 the command ran but failed its job, 2 bad input
+(one line on stderr, never a traceback).
+"""
+from __future__ import annotations
+
+import argparse
+import importlib
+import math
+import sys
+
+#: command name -> (module, one-line help). Imported lazily.
+COMMANDS: dict[str, tuple[str, str]] = {
+    "decide": ("tools.commands.decide", "who wins from a state, and the optimal control (track | band | capture)"),
+    "partition": ("tools.commands.partition", "draw the partition of the reduced space with the value as contours"),
+    "sim": ("tools.commands.sim", "run a SIL scenario (controller + simulated robot + evader), lockstep"),
+    "run": ("tools.commands.run", "run the controller loop against drives over CAN or an autopilot over MAVLink"),
+    "profile": ("tools.commands.profile", "run the fixed-rate loop and report jitter, lateness, compute time, allocations"),
+    "check": ("tools.commands.check", "compare the analytic capture solution with an independent numerical one"),
+}
+
+
+class UsageError(ValueError):
+    """Bad command-line input; reported as one line with exit status 2."""
+
+
+def finite_float(text: str) -> float:
+    """argparse type: a finite float (NaN and inf are rejected with exit 2)."""
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+    if not math.isfinite(v):
+        raise argparse.ArgumentTypeError(f"{text!r} is not finite")
+    return v
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message: str):  # one line, exit 2, no usage dump
+        sys.stderr.write(f"{self.prog}: error: {message}\n")
+        raise SystemExit(2)
+
+
+def _top_help() -> str:
+    width = max(len(n) for n in COMMANDS)
+    lines = ["usage: ddr-pursuit COMMAND [options]   (ddr-pursuit COMMAND --help)", "", "commands:"]
+    lines += [f"  {n:<{width}}  {h}" for n, (_, h) in COMMANDS.items()]
+    return "\n".join(lines)
+
+
+def main(argv: list[str] | None = None) -> int:
+    argv = list(sys.argv[1:] if argv is None else argv)
+    if not argv or argv[0] in ("-h", "--help"):
+        print(_top_help())
+        return 0 if argv else 2
+    name, rest = argv[0], argv[1:]
+    if name not in COMMANDS:
+        sys.stderr.write(f"ddr-pursuit: error: unknown command {name!r} (one of: {', '.join(COMMANDS)})\n")
+        return 2
+    module = importlib.import_module(COMMANDS[name][0])
+    parser = _Parser(prog=f"ddr-pursuit {name}", description=module.HELP)
+    module.add_arguments(parser)
+    try:
+        args = parser.parse_args(rest)
+        return int(module.main(args) or 0)
+    except SystemExit as e:
+        return int(e.code or 0) if isinstance(e.code, int) else 2
+    except ValueError as e:  # ParameterError, StateError, UsageError ... are ValueErrors
+        sys.stderr.write(f"ddr-pursuit {name}: error: {e}\n")
+        return 2
+    except KeyboardInterrupt:
+        return 130
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
