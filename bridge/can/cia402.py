@@ -1,0 +1,328 @@
+"""CANopen CiA 402 profile (profile velocity mode) behind :class:`WheelDrive`, via ``canopen``.
+
+Configure time (:meth:`CiA402Drive.prepare`, may block): each node is put in
+PRE-OPERATIONAL, gets mode 3 (profile velocity), the heartbeat producer time
+and profile accelerations by SDO, its TPDO1 mapping is read back and compared
+with the EDS, then NMT START. canopen's Notifier thread receives; our
+callbacks only store the latest TPDO / heartbeat / EMCY values (single-slot,
+with a counter) and the loop stamps them with its own ``now_ns``.
+
+Run time: every tick one RPDO1 per node (controlword + target velocity),
+which also feeds the drive's RPDO timeout. The controlword follows the
+statusword through the CiA 402 state machine: SWITCH ON DISABLED -(0x06)->
+READY TO SWITCH ON -(0x07)-> SWITCHED ON -(0x0F)-> OPERATION ENABLED; FAULT
+-> fault reset (0x00 then 0x80: the reset is the rising edge of bit 7) while
+arming. The target velocity is non-zero only in OPERATION ENABLED.
+"""
+from __future__ import annotations
+
+import math
+
+import can
+import canopen
+
+from controller.errors import ParameterError
+from controller.params import check_positive
+
+from . import cia402_protocol as c
+from .bus import CanBus
+from .drive import DriveSetupError, WheelDrive
+
+__all__ = ["CiA402Drive"]
+
+TWO_PI = 2.0 * math.pi
+
+
+class _Axis:
+    __slots__ = ("node", "sign", "tpdo1", "tpdo2", "hb", "emcy", "n1", "n2", "nhb", "nemcy",
+                 "seen1", "seen2", "seenhb", "t1_ns", "t2_ns", "hb_ns", "state", "cw", "msg", "nmt")
+
+    def __init__(self, node: int, sign: float) -> None:
+        self.node, self.sign = node, sign
+        # written by the Notifier thread (one attribute store each: atomic under the GIL)
+        self.tpdo1 = (0, 0)
+        self.tpdo2 = (0, 0)
+        self.hb = 0
+        self.emcy = (0, 0)
+        self.n1 = self.n2 = self.nhb = self.nemcy = 0
+        # loop side
+        self.seen1 = self.seen2 = self.seenhb = 0
+        self.t1_ns = self.t2_ns = self.hb_ns = 0
+        self.state = c.NOT_READY
+        self.nmt = 0
+        self.cw = c.CW_SHUTDOWN
+        self.msg = can.Message(arbitration_id=0x200 + node, data=bytearray(6), is_extended_id=False)
+
+
+class CiA402Drive(WheelDrive):
+    """Left/right CiA 402 drives on ``bus``.
+
+    Parameters
+    ----------
+    bus : CanBus
+    nodes : (int, int)
+        Left and right node ids, 1..127.
+    wheel_rate_max : float
+        Command bound [rad/s].
+    counts_per_rev : int
+        Position increments per wheel revolution [inc] (velocity unit [inc/s]).
+    directions : (float, float)
+        +1/-1 per wheel.
+    heartbeat_timeout_s, feedback_timeout_s, arm_timeout_s : float
+        Fault thresholds [s] (heartbeat producer time is ``heartbeat_period_s``).
+    heartbeat_period_s : float
+        Written to 0x1017 at prepare [s].
+    accel : float
+        Profile acceleration/deceleration 0x6083/0x6084 [inc/s^2].
+    sdo_timeout_s : float
+        SDO response timeout at prepare [s] (generous: the vcan VM is slow).
+    eds : str
+        Path of the EDS (default: the shipped ``cia402_drive.eds``).
+    """
+
+    name = "cia402"
+    default_nodes = (1, 2)
+
+    def __init__(self, bus: CanBus, nodes=(1, 2), *, wheel_rate_max: float = 1.0, counts_per_rev: int = 4096,
+                 directions=(1.0, 1.0), heartbeat_timeout_s: float = 0.5, feedback_timeout_s: float = 0.25,
+                 arm_timeout_s: float = 3.0, heartbeat_period_s: float = 0.1, accel: float = 1e6,
+                 sdo_timeout_s: float = 2.0, eds: str | None = None) -> None:
+        super().__init__()
+        left, right = (int(n) for n in nodes)
+        if left == right or not (1 <= left <= c.MAX_NODE and 1 <= right <= c.MAX_NODE):
+            raise ParameterError(f"nodes={nodes!r}: need two distinct CANopen node ids in 1..{c.MAX_NODE}")
+        if any(d not in (1.0, -1.0) for d in directions):
+            raise ParameterError(f"directions={directions!r}: each must be +1 or -1")
+        if isinstance(counts_per_rev, bool) or int(counts_per_rev) != counts_per_rev or counts_per_rev < 1:
+            raise ParameterError(f"counts_per_rev={counts_per_rev!r}: must be an integer >= 1")
+        self.bus = bus
+        self.stats = bus.stats
+        self.nodes = (left, right)
+        self.wheel_rate_max = check_positive("wheel_rate_max", wheel_rate_max)
+        self.cpr = int(counts_per_rev)
+        self.hb_timeout_ns = int(check_positive("heartbeat_timeout_s", heartbeat_timeout_s) * 1e9)
+        self.fb_timeout_ns = int(check_positive("feedback_timeout_s", feedback_timeout_s) * 1e9)
+        self.arm_timeout_ns = int(check_positive("arm_timeout_s", arm_timeout_s) * 1e9)
+        self.hb_period_ms = int(round(check_positive("heartbeat_period_s", heartbeat_period_s) * 1000))
+        self.accel = int(check_positive("accel", accel))
+        self.sdo_timeout_s = check_positive("sdo_timeout_s", sdo_timeout_s)
+        self.eds = str(eds or c.EDS_PATH)
+        self.od = canopen.import_od(self.eds, left)
+        c.check_eds_mapping(self.od)
+        # rad/s -> inc/s, with the wheel direction
+        self._k = self.cpr / TWO_PI
+        self._axes = (_Axis(left, float(directions[0])), _Axis(right, float(directions[1])))
+        self.network = canopen.Network(bus)
+        self.remote = {}
+        for ax in self._axes:
+            node = canopen.RemoteNode(ax.node, self.eds)
+            node.sdo.RESPONSE_TIMEOUT = self.sdo_timeout_s
+            self.network.add_node(node)
+            self.remote[ax.node] = node
+            self.network.subscribe(0x180 + ax.node, self._on_frame(ax, "tpdo1"))
+            self.network.subscribe(0x280 + ax.node, self._on_frame(ax, "tpdo2"))
+            self.network.subscribe(0x700 + ax.node, self._on_frame(ax, "hb"))
+            self.network.subscribe(0x080 + ax.node, self._on_frame(ax, "emcy"))
+        self.network.connect()
+        self._arming = self._armed = False
+        self._arm_ns = 0
+        self._fault: str | None = None
+        self._closed = False
+
+    @staticmethod
+    def filters(nodes) -> list[tuple[int, int]]:
+        """Receive filters: EMCY, TPDO1, TPDO2, SDO response, heartbeat of each node."""
+        out = []
+        for n in nodes:
+            n = int(n)
+            out += [(base + n, 0x7FF) for base in (0x080, 0x180, 0x280, 0x580, 0x700)]
+        return out
+
+    # -- Notifier thread ---------------------------------------------------------------
+    def _on_frame(self, ax: _Axis, kind: str):
+        stats = self.stats
+        if kind == "tpdo1":
+            def cb(can_id, data, timestamp):
+                v = c.decode_tpdo1(data)
+                if v is None:
+                    stats.ignored_malformed += 1
+                else:
+                    ax.tpdo1 = v
+                    ax.n1 += 1
+        elif kind == "tpdo2":
+            def cb(can_id, data, timestamp):
+                v = c.decode_tpdo2(data)
+                if v is None:
+                    stats.ignored_malformed += 1
+                else:
+                    ax.tpdo2 = v
+                    ax.n2 += 1
+        elif kind == "hb":
+            def cb(can_id, data, timestamp):
+                v = c.decode_heartbeat(data)
+                if v is None:
+                    stats.ignored_malformed += 1
+                else:
+                    ax.hb = v
+                    ax.nhb += 1
+        else:
+            def cb(can_id, data, timestamp):
+                v = c.decode_emcy(data)
+                if v is None:
+                    stats.ignored_malformed += 1
+                else:
+                    ax.emcy = v
+                    ax.nemcy += 1
+        return cb
+
+    # -- configure time ----------------------------------------------------------------
+    def prepare(self) -> None:
+        """SDO setup of both nodes, then NMT START. Blocks; raises DriveSetupError."""
+        for ax in self._axes:
+            node = self.remote[ax.node]
+            try:
+                node.nmt.state = "PRE-OPERATIONAL"
+                node.sdo[0x6060].raw = c.MODE_PROFILE_VELOCITY
+                node.sdo[0x1017].raw = self.hb_period_ms
+                node.sdo[0x6083].raw = self.accel
+                node.sdo[0x6084].raw = self.accel
+                mapping = node.sdo[0x1A00][1].raw, node.sdo[0x1A00][2].raw
+                mode = node.sdo[0x6060].raw
+            except (canopen.SdoCommunicationError, canopen.SdoAbortedError, can.CanError, KeyError) as e:
+                raise DriveSetupError(f"node {ax.node}: SDO setup failed ({type(e).__name__}: {e})") from None
+            if mapping != (0x60410010, 0x606C0020):
+                raise DriveSetupError(f"node {ax.node}: TPDO1 maps {tuple(hex(m) for m in mapping)}, "
+                                      "the bridge needs (0x60410010, 0x606c0020)")
+            if mode != c.MODE_PROFILE_VELOCITY:
+                raise DriveSetupError(f"node {ax.node}: mode of operation is {mode}, not 3 (profile velocity)")
+        for ax in self._axes:
+            self.remote[ax.node].nmt.state = "OPERATIONAL"
+
+    # -- WheelDrive --------------------------------------------------------------------
+    @property
+    def armed(self) -> bool:
+        return self._armed
+
+    def arm(self, now_ns: int) -> None:
+        self._arm_ns = now_ns
+        self._arming = True
+        self._armed = False
+        self._fault = None
+
+    def disarm(self, now_ns: int) -> None:
+        """Zero velocity and SHUTDOWN (power stage off, READY TO SWITCH ON)."""
+        for ax in self._axes:
+            ax.cw = c.CW_SHUTDOWN
+        self._arming = self._armed = False
+        self.send_wheel_rates(0.0, 0.0)
+
+    def clear_faults(self, now_ns: int) -> None:
+        self.arm(now_ns)  # arming resets faults on the rising edge of bit 7
+
+    def poll(self, now_ns: int) -> int:
+        n = 0
+        fb = self.feedback
+        got = False
+        for i, ax in enumerate(self._axes):
+            if ax.n1 != ax.seen1:
+                n += ax.n1 - ax.seen1
+                ax.seen1 = ax.n1
+                sw, vel = ax.tpdo1
+                ax.state = c.state_of(sw)
+                ax.t1_ns = now_ns
+                fb.vel[i] = vel * ax.sign / self._k
+            if ax.n2 != ax.seen2:
+                n += ax.n2 - ax.seen2
+                ax.seen2 = ax.n2
+                fb.pos[i] = ax.tpdo2[0] * ax.sign / self._k
+                ax.t2_ns = now_ns
+                got = True
+            if ax.nhb != ax.seenhb:
+                n += ax.nhb - ax.seenhb
+                ax.seenhb = ax.nhb
+                ax.nmt = ax.hb
+                ax.hb_ns = now_ns
+        if got:
+            fb.stamp_ns = now_ns
+            fb.count += 1
+        self._next_controlwords()
+        return n
+
+    def _next_controlwords(self) -> None:
+        all_enabled = True
+        for ax in self._axes:
+            s = ax.state
+            if not self._arming and not self._armed:
+                ax.cw = c.CW_SHUTDOWN if s != c.FAULT else c.CW_DISABLE_VOLTAGE
+                all_enabled = False
+                continue
+            if s == c.FAULT:
+                # fault reset acts on the rising edge of bit 7: alternate 0x00 / 0x80 while arming
+                ax.cw = (c.CW_FAULT_RESET if ax.cw != c.CW_FAULT_RESET else c.CW_DISABLE_VOLTAGE) if self._arming \
+                    else c.CW_DISABLE_VOLTAGE
+            elif s == c.SWITCH_ON_DISABLED:
+                ax.cw = c.CW_SHUTDOWN
+            elif s == c.READY_TO_SWITCH_ON:
+                ax.cw = c.CW_SWITCH_ON
+            elif s in (c.SWITCHED_ON, c.OPERATION_ENABLED):
+                ax.cw = c.CW_ENABLE_OPERATION
+            elif s == c.QUICK_STOP_ACTIVE:
+                ax.cw = c.CW_DISABLE_VOLTAGE
+            all_enabled = all_enabled and s == c.OPERATION_ENABLED and ax.nmt == c.NMT_OPERATIONAL \
+                and ax.t1_ns >= self._arm_ns and ax.t1_ns != 0
+        if self._arming and all_enabled:
+            self._arming = False
+            self._armed = True
+
+    def send_wheel_rates(self, left: float, right: float) -> bool:
+        m, k = self.wheel_rate_max, self._k
+        ok = True
+        for ax, w in ((self._axes[0], left), (self._axes[1], right)):
+            if not math.isfinite(w):
+                w = 0.0
+            elif w > m:
+                w = m
+            elif w < -m:
+                w = -m
+            target = int(round(w * ax.sign * k)) if self._armed and ax.state == c.OPERATION_ENABLED else 0
+            c.RPDO1.pack_into(ax.msg.data, 0, ax.cw, target)
+            ok = self.bus.send(ax.msg) and ok
+        return ok
+
+    def health(self, now_ns: int) -> str | None:
+        if self._fault is not None:
+            return self._fault
+        if self._arming:
+            if now_ns - self._arm_ns > self.arm_timeout_ns:
+                a, b = self._axes
+                self._fault = (f"arming timed out after {self.arm_timeout_ns / 1e9:g} s: node {a.node} "
+                               f"{c.STATE_NAMES[a.state]} (NMT 0x{a.nmt:02x}), node {b.node} {c.STATE_NAMES[b.state]} "
+                               f"(NMT 0x{b.nmt:02x})")
+            return self._fault
+        if not self._armed:
+            return "not armed"
+        for ax in self._axes:
+            if now_ns - ax.hb_ns > self.hb_timeout_ns:
+                self._fault = f"node {ax.node} heartbeat missing for {(now_ns - ax.hb_ns) / 1e9:.3f} s"
+            elif ax.nmt != c.NMT_OPERATIONAL:
+                self._fault = f"node {ax.node} NMT state 0x{ax.nmt:02x}, not OPERATIONAL"
+            elif ax.state == c.FAULT:
+                self._fault = f"node {ax.node} in FAULT (EMCY 0x{ax.emcy[0]:04x})"
+            elif ax.state != c.OPERATION_ENABLED:
+                self._fault = f"node {ax.node} left OPERATION ENABLED ({c.STATE_NAMES[ax.state]})"
+            elif now_ns - ax.t2_ns > self.fb_timeout_ns or now_ns - ax.t1_ns > self.fb_timeout_ns:
+                self._fault = f"node {ax.node} TPDOs missing for {(now_ns - min(ax.t1_ns, ax.t2_ns)) / 1e9:.3f} s"
+            if self._fault is not None:
+                self._armed = False
+                return self._fault
+        return None
+
+    def close(self) -> None:
+        """Stop canopen's Notifier (the bus stays open: it belongs to the caller)."""
+        if self._closed:
+            return
+        self._closed = True
+        notifier = getattr(self.network, "notifier", None)
+        if notifier is not None:
+            notifier.stop(timeout=1.0)
+            self.network.notifier = None

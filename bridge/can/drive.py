@@ -1,0 +1,136 @@
+"""The one small interface every motor-driver profile implements, and its registry.
+
+A :class:`WheelDrive` drives a left and a right wheel. The control loop calls,
+once per tick and in this order: ``poll(now_ns)`` (take in what the drives
+sent), ``health(now_ns)``, ``send_wheel_rates(left, right)``. The drive never
+reads a clock: every timeout is measured on the injected ``now_ns`` [ns], so
+the same code runs on wall-clock and on simulated time.
+"""
+from __future__ import annotations
+
+import importlib
+import math
+from abc import ABC, abstractmethod
+
+from controller.errors import DDRPursuitError, ParameterError
+
+
+class DriveSetupError(DDRPursuitError, RuntimeError):
+    """A drive could not be set up before the loop started.
+
+    Examples: no SDO answer from the node, a PDO mapping other than the
+    bridge's, NMT start refused.
+    """
+
+__all__ = ["DriveSetupError", "WheelFeedback", "WheelDrive", "DRIVES", "drive_class", "register_drive", "parse_nodes"]
+
+
+class WheelFeedback:
+    """Latest wheel feedback, updated in place by :meth:`WheelDrive.poll`.
+
+    ``pos`` left/right wheel angle [rad] (NaN until the first reading), ``vel``
+    wheel angular speed [rad/s], ``stamp_ns`` the ``now_ns`` [ns] of the poll
+    that brought the newest complete pair (0 = never), ``count`` readings taken.
+    """
+
+    __slots__ = ("pos", "vel", "stamp_ns", "count")
+
+    def __init__(self) -> None:
+        self.pos = [math.nan, math.nan]
+        self.vel = [math.nan, math.nan]
+        self.stamp_ns = 0
+        self.count = 0
+
+    @property
+    def valid(self) -> bool:
+        return self.pos[0] == self.pos[0] and self.pos[1] == self.pos[1]  # not NaN
+
+
+class WheelDrive(ABC):
+    """Two wheel drives (left, right) on one bus.
+
+    Subclasses set ``name`` and implement the abstract methods. ``halt_reason``
+    style strings from :meth:`health` are for humans (logs, the run summary).
+    """
+
+    name: str = ""
+    #: (left, right) node ids used when none are configured
+    default_nodes: tuple[int, int] = (0, 1)
+
+    def __init__(self) -> None:
+        self.feedback = WheelFeedback()
+
+    def prepare(self) -> None:
+        """Configure-time setup that may block (e.g. SDO writes); default: nothing.
+
+        Raises :class:`DriveSetupError` when a drive does not answer or refuses.
+        """
+
+    @abstractmethod
+    def arm(self, now_ns: int) -> None:
+        """Start bringing both drives to closed-loop velocity control (non-blocking)."""
+
+    @abstractmethod
+    def disarm(self, now_ns: int) -> None:
+        """Command zero once, then take both drives out of closed-loop control."""
+
+    @abstractmethod
+    def poll(self, now_ns: int) -> int:
+        """Process every frame waiting on the bus; returns how many [-]. Never raises on bad frames."""
+
+    @abstractmethod
+    def send_wheel_rates(self, left: float, right: float) -> bool:
+        """Command wheel angular speeds [rad/s]; non-finite -> 0. False if a frame failed to send."""
+
+    @abstractmethod
+    def health(self, now_ns: int) -> str | None:
+        """None when both drives are armed and alive, else the reason they are not."""
+
+    @property
+    @abstractmethod
+    def armed(self) -> bool:
+        """True once both drives report closed-loop / OPERATION ENABLED."""
+
+    def clear_faults(self, now_ns: int) -> None:
+        """Ask the drives to clear latched faults and re-arm (default: just re-arm)."""
+        self.arm(now_ns)
+
+    def close(self) -> None:
+        """Release library resources (the bus itself belongs to the caller)."""
+
+
+#: name -> "module:Class", imported lazily (an unused profile costs nothing).
+DRIVES: dict[str, str] = {
+    "odrive": "bridge.can.odrive:ODriveDrive",
+    "cia402": "bridge.can.cia402:CiA402Drive",
+}
+
+
+def register_drive(name: str, target: str) -> None:
+    """Add a profile ``name`` implemented by ``"module:Class"``."""
+    if ":" not in target:
+        raise ParameterError(f"target={target!r}: expected 'module:Class'")
+    DRIVES[name] = target
+
+
+def drive_class(name: str) -> type[WheelDrive]:
+    """The :class:`WheelDrive` subclass registered as ``name``."""
+    try:
+        module, cls = DRIVES[name].split(":")
+    except KeyError:
+        raise ParameterError(f"drive={name!r}: unknown profile (one of: {', '.join(sorted(DRIVES))})") from None
+    try:
+        return getattr(importlib.import_module(module), cls)
+    except (ImportError, AttributeError) as e:
+        raise ParameterError(f"drive={name!r}: cannot load {DRIVES[name]} ({e})") from None
+
+
+def parse_nodes(text: str, lo: int, hi: int) -> tuple[int, int]:
+    """``"0,1"`` -> (left node, right node), each in ``[lo, hi]`` and distinct."""
+    try:
+        parts = [int(p, 0) for p in str(text).split(",")]
+    except ValueError:
+        raise ParameterError(f"nodes={text!r}: expected two integers LEFT,RIGHT") from None
+    if len(parts) != 2 or parts[0] == parts[1] or not all(lo <= p <= hi for p in parts):
+        raise ParameterError(f"nodes={text!r}: expected two distinct node ids LEFT,RIGHT in [{lo}, {hi}]")
+    return parts[0], parts[1]

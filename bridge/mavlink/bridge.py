@@ -1,0 +1,233 @@
+"""The MAVLink bridge: link inputs -> PursuitController -> Guided-mode setpoints.
+
+One cycle (the :class:`controller.rate.RateRunner` stages):
+
+1. :meth:`MavlinkBridge.receive` drains the link, decodes into
+   :class:`~.inputs.InputState` and puts new pose / evader samples (with their
+   receive stamps [ns]) into the controller's boxes;
+2. :meth:`MavlinkBridge.compute` runs the controller for ``now_ns``;
+3. :meth:`MavlinkBridge.write_outputs` sends one SET_POSITION_TARGET_LOCAL_NED
+   (every tick), the 1 Hz HEARTBEAT and the telemetry.
+
+Safety gate (on top of the controller's own input timeout): no autopilot
+heartbeat for ``heartbeat_timeout_s``, no pose for ``pose_timeout_s`` or (with
+``require_guided``) the autopilot not in GUIDED / OFFBOARD -> the setpoint is
+zero velocity and zero yaw rate, with one STATUSTEXT on each halt and resume
+edge. :meth:`stop` sends the stop setpoint once (the deactivate edge).
+"""
+from __future__ import annotations
+
+import math
+
+from controller.errors import ParameterError
+from controller.params import RobotParams
+from controller.policies import CODE_CAPTURED, CODE_NONE
+from controller.wheels import CONTROL_NAMES
+
+from .dialect import mavlink
+from .heartbeat import HeartbeatSender, is_guided, mode_name
+from .inputs import NEVER, InputState
+from .setpoint import SetpointWriter
+from .telemetry import SEV_CRITICAL, SEV_NOTICE, Telemetry
+
+__all__ = ["MavlinkBridge", "HALT_NONE", "HALT_NO_HEARTBEAT", "HALT_NO_POSE", "HALT_NOT_GUIDED", "HALT_NAMES"]
+
+HALT_NONE, HALT_NO_HEARTBEAT, HALT_NO_POSE, HALT_NOT_GUIDED = 0, 1, 2, 3
+HALT_NAMES = ("none", "autopilot heartbeat lost", "pose lost", "autopilot not in guided")
+_REGION_TEXT_MIN_NS = 1_000_000_000  # bang-bang regions can chatter: at most 1 text/s
+
+
+def _region_name(mode: str, code: int) -> str:
+    if code == CODE_NONE:
+        return "none"
+    if code == CODE_CAPTURED:
+        return "captured"
+    if mode == "capture" and 0 <= code < len(CONTROL_NAMES):
+        return CONTROL_NAMES[code]
+    return str(code)
+
+
+def _check_timeout(name: str, v: float) -> int:
+    v = float(v)
+    if not (math.isfinite(v) and v > 0.0):
+        raise ParameterError(f"{name}={v!r}: must be finite and > 0 [s]")
+    return int(v * 1e9)
+
+
+class MavlinkBridge:
+    """Glue between one :class:`~.link.MavlinkLink` and one active PursuitController.
+
+    Parameters
+    ----------
+    link : MavlinkLink
+    controller : controller.loop.PursuitController
+        Configured and activated (no sink needed: we read ``wheel_cmd``).
+    robot : RobotParams
+        ``vp_max`` [m/s], ``b`` [m], ``r`` [m]: the wheel -> body mapping.
+    target_system, target_component : int
+        The autopilot [-].
+    evader_system : int
+        System id publishing the evader's position [-] (0: none).
+    heartbeat_timeout_s, pose_timeout_s : float
+        Halt after this long without an autopilot heartbeat / a pose [s].
+    require_guided : bool
+        Halt unless the autopilot reports GUIDED (ArduPilot) or OFFBOARD (PX4).
+    require_signed_inputs : bool
+        Ignore unsigned pose/evader samples (with signing on).
+    telemetry_period_s : float
+        Period of the NAMED_VALUE_FLOAT burst [s].
+    m_value : callable ``(xp, yp, th, xe, ye) -> float``, optional
+        The game's M for telemetry (NaN when not given).
+    boot_ns : int
+        Our "boot" instant [ns] for ``time_boot_ms`` fields.
+    """
+
+    def __init__(self, link, controller, robot: RobotParams, *, target_system: int = 1,
+                 target_component: int = 1, evader_system: int = 2, heartbeat_timeout_s: float = 3.0,
+                 pose_timeout_s: float = 0.5, require_guided: bool = True,
+                 require_signed_inputs: bool = False, telemetry_period_s: float = 0.5,
+                 m_value=None, boot_ns: int = 0) -> None:
+        for name, v in (("target_system", target_system), ("evader_system", evader_system)):
+            if not (0 <= int(v) <= 255):
+                raise ParameterError(f"{name}={v!r}: must be in 0..255")
+        if int(target_system) == 0:
+            raise ParameterError("target_system=0: give the autopilot's system id (1..255)")
+        if int(evader_system) == int(target_system):
+            raise ParameterError(f"evader_system={evader_system!r}: must differ from target_system")
+        self.link = link
+        self.controller = controller
+        self.robot = robot
+        self.stats = link.stats
+        self.hb_timeout_ns = _check_timeout("heartbeat_timeout_s", heartbeat_timeout_s)
+        self.pose_timeout_ns = _check_timeout("pose_timeout_s", pose_timeout_s)
+        self.require_guided = bool(require_guided)
+        self.inputs = InputState(target_system, evader_system, self.stats, require_signed_inputs,
+                                 parser=link.mav, policy=link.policy)
+        self.setpoint = SetpointWriter(robot, int(target_system), int(target_component))
+        self.heartbeat = HeartbeatSender()
+        self.telemetry = Telemetry(link.send, _check_timeout("telemetry_period_s", telemetry_period_s))
+        self.m_value = m_value
+        self.boot_ns = int(boot_ns)
+        self.halt = HALT_NO_HEARTBEAT
+        self.halts = 0                 # halt edges [-]
+        self._halt_texted = -1
+        self._put_pose_ns = NEVER
+        self._put_ev_ns = NEVER
+        self._region = None
+        self._region_text_ns = None
+        self.last_now_ns = 0
+
+    # -- stage 1 --------------------------------------------------------------------------
+    def receive(self, now_ns: int) -> int:
+        """Drain the link and hand new samples to the controller; returns messages applied."""
+        inp = self.inputs
+        n = 0
+        dgram = self.link.datagram
+        for chunk in self.link.read_chunks():
+            n += inp.feed(chunk, now_ns, dgram)
+        c = self.controller
+        pns = inp.pose_ns
+        if pns != NEVER and pns != self._put_pose_ns:
+            self._put_pose_ns = pns
+            c.pose_box.put(inp.x, inp.y, inp.theta, pns)
+        if inp.ev_ns != NEVER and inp.ev_ns != self._put_ev_ns:
+            self._put_ev_ns = inp.ev_ns
+            c.evader_box.put(inp.ex, inp.ey, 0.0, inp.ev_ns)
+        return n
+
+    # -- stage 2 --------------------------------------------------------------------------
+    def compute(self, now_ns: int) -> None:
+        """Run the controller for ``now_ns`` [ns] (it never raises once active)."""
+        c = self.controller
+        c.read_inputs()
+        c.update(now_ns)
+        self.last_now_ns = now_ns
+
+    # -- stage 3 --------------------------------------------------------------------------
+    def halt_reason(self, now_ns: int) -> int:
+        """Which safety gate holds at ``now_ns`` [ns] (HALT_NONE if none)."""
+        inp = self.inputs
+        if inp.hb_ns == NEVER or now_ns - inp.hb_ns > self.hb_timeout_ns:
+            return HALT_NO_HEARTBEAT
+        p = inp.pose_ns
+        if p == NEVER or now_ns - p > self.pose_timeout_ns:
+            return HALT_NO_POSE
+        if self.require_guided and not is_guided(inp.autopilot, inp.custom_mode):
+            return HALT_NOT_GUIDED
+        return HALT_NONE
+
+    def write_outputs(self, now_ns: int | None = None) -> None:
+        """Send this tick's setpoint, and the heartbeat / telemetry when due."""
+        now = self.last_now_ns if now_ns is None else now_ns
+        st = self.stats
+        t_ms = (now - self.boot_ns) // 1_000_000
+        halt = self.halt_reason(now)
+        if halt != self.halt:
+            self._halt_edge(halt)
+        if halt != HALT_NONE:
+            msg = self.setpoint.fill_stop(t_ms)
+            st.stops_out += 1
+        else:
+            w = self.controller.wheel_cmd
+            msg = self.setpoint.fill(w[0], w[1], t_ms)
+        self.link.send(msg)
+        st.setpoints_out += 1
+        hb = self.heartbeat.due(now)
+        if hb is not None:
+            self.link.send(hb)
+            st.heartbeats_out += 1
+        self._telemetry(now, t_ms)
+
+    def tick(self, now_ns: int) -> None:
+        """All three stages for ``now_ns`` [ns] (tests and simple runners)."""
+        self.receive(now_ns)
+        self.compute(now_ns)
+        self.write_outputs(now_ns)
+
+    def stop(self, now_ns: int) -> None:
+        """The deactivate edge: one stop setpoint and a STATUSTEXT."""
+        t_ms = (now_ns - self.boot_ns) // 1_000_000
+        self.telemetry.text(SEV_NOTICE, "ddr: stopped")  # first: a SIL peer freezes its world on it
+        self.stats.statustext_out = self.telemetry.sent_texts
+        self.link.send(self.setpoint.fill_stop(t_ms))
+        self.stats.stops_out += 1
+        self.stats.setpoints_out += 1
+
+    # -- internals ------------------------------------------------------------------------
+    def _halt_edge(self, halt: int) -> None:
+        prev = self.halt
+        self.halt = halt
+        if halt != HALT_NONE:
+            self.halts += 1
+            self.telemetry.text(SEV_CRITICAL, f"ddr: halt: {HALT_NAMES[halt]}")
+            self.heartbeat.set_state(mavlink.MAV_STATE_CRITICAL)
+        elif prev != HALT_NONE:
+            self.telemetry.text(SEV_NOTICE, "ddr: resumed")
+            self.heartbeat.set_state(mavlink.MAV_STATE_ACTIVE)
+
+    def _telemetry(self, now: int, t_ms: int) -> None:
+        c = self.controller
+        tel = self.telemetry
+        mode = c.mode_name
+        tel.mode_changed(mode)
+        if self._region_text_ns is None or now - self._region_text_ns >= _REGION_TEXT_MIN_NS:
+            if tel.region_changed(_region_name(mode, c.code)):
+                self._region_text_ns = now
+        if tel.values(now, t_ms, c.mode, c.code, c.ttc, self._m(c)):
+            self.stats.telemetry_out = tel.sent_values
+        self.stats.statustext_out = tel.sent_texts
+
+    def _m(self, c) -> float:
+        f = self.m_value
+        if f is None or not c.have_pose or not c.have_ev:
+            return math.nan
+        try:
+            return float(f(c.xp, c.yp, c.th, c.ea, c.eb))
+        except (ArithmeticError, ValueError):
+            return math.nan
+
+    @property
+    def autopilot_mode(self) -> str:
+        """The autopilot's mode name from its last heartbeat."""
+        i = self.inputs
+        return mode_name(i.autopilot, i.vehicle_type, i.base_mode, i.custom_mode)

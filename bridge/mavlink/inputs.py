@@ -1,0 +1,256 @@
+"""Decoding received MAVLink messages into the loop's inputs, with receive stamps.
+
+Own pose: LOCAL_POSITION_NED (x, y) + ATTITUDE (yaw), or ODOMETRY in
+MAV_FRAME_LOCAL_NED, from the autopilot ``target_system``. Evader: from system
+``evader_system``: LOCAL_POSITION_NED (same origin assumed), GLOBAL_POSITION_INT
+or FOLLOW_TARGET (needs ``est_capabilities`` bit 0), the latter two projected
+about the EKF origin (GPS_GLOBAL_ORIGIN, or derived from the autopilot's own
+GLOBAL_POSITION_INT minus its LOCAL_POSITION_NED).
+
+When the evader sends both, LOCAL_POSITION_NED wins (GLOBAL_POSITION_INT is
+quantised to 1e-7 deg ~ 1.1 cm, and alternating the two sources shakes the
+velocity estimate); the global one is used after 1 s without a local one.
+
+Everything is converted to the controller frame (:mod:`.frames`). Every sample
+is stamped with the receive time ``now_ns`` [ns] of the bridge's monotonic clock,
+which the loop's staleness checks use; a sample whose sender time does not
+advance (duplicate or reordered datagram) is dropped so it cannot refresh a
+stamp. Nothing here raises on any input: :meth:`InputState.feed` turns any
+byte string into counters and state.
+"""
+from __future__ import annotations
+
+import math
+
+from .dialect import mavlink, new_parser
+from .frames import global_to_ned, ned_to_global, ned_to_plane, yaw_from_quaternion, yaw_ned_to_theta
+from .stats import LinkStats
+
+__all__ = ["InputState", "NEVER"]
+
+#: stamp of a value never received [ns]
+NEVER = -1
+
+_NAN = math.nan
+#: a sender clock going back by more than this means it rebooted [ms]
+_REBOOT_MS = 5000
+#: the evader's global position (1e-7 deg ~ 1.1 cm steps) is used only if no local one came for this long [ns]
+_PREFER_LOCAL_NS = 1_000_000_000
+
+_HB = mavlink.MAVLINK_MSG_ID_HEARTBEAT
+_LPN = mavlink.MAVLINK_MSG_ID_LOCAL_POSITION_NED
+_ATT = mavlink.MAVLINK_MSG_ID_ATTITUDE
+_ODO = mavlink.MAVLINK_MSG_ID_ODOMETRY
+_GPI = mavlink.MAVLINK_MSG_ID_GLOBAL_POSITION_INT
+_FT = mavlink.MAVLINK_MSG_ID_FOLLOW_TARGET
+_ORIGIN = mavlink.MAVLINK_MSG_ID_GPS_GLOBAL_ORIGIN
+_BAD = mavlink.MAVLINK_MSG_ID_BAD_DATA
+_MIN_PACKET = mavlink.HEADER_LEN_V1 + 2  # the parser's initial expected_length
+_UNKNOWN = mavlink.MAVLINK_MSG_ID_UNKNOWN
+#: heartbeats from these vehicle types are never "the autopilot"
+_NOT_AUTOPILOT = frozenset((mavlink.MAV_TYPE_GCS, mavlink.MAV_TYPE_ONBOARD_CONTROLLER,
+                            mavlink.MAV_TYPE_GIMBAL, mavlink.MAV_TYPE_ADSB))
+
+
+def _finite(*v: float) -> bool:
+    for a in v:
+        if not math.isfinite(a):
+            return False
+    return True
+
+
+class InputState:
+    """Latest inputs from the link (single writer: the bridge's receive step).
+
+    Controller-frame values: ``x, y`` [m], ``theta`` [rad] of the rover,
+    ``ex, ey`` [m] of the evader; NaN until first received. Stamps [ns]:
+    ``pos_ns``, ``att_ns``, ``ev_ns``, ``hb_ns`` (autopilot heartbeat), ``NEVER``
+    until received. Heartbeat content: ``custom_mode``, ``base_mode``,
+    ``autopilot``, ``vehicle_type``.
+
+    Parameters
+    ----------
+    target_system : int
+        The autopilot's system id [-] (1..255).
+    evader_system : int
+        System id publishing the evader [-]; 0 disables evader input.
+    stats : LinkStats
+        Counters to fill.
+    require_signed_inputs : bool
+        If True, pose/evader samples that were not validly signed are ignored
+        (counted in ``unsigned_inputs_ignored``). Only meaningful with signing.
+    parser : pymavlink MAVLink, optional
+        Parser used by :meth:`feed` (the link passes its own, so signing applies).
+    """
+
+    __slots__ = ("target_system", "evader_system", "stats", "require_signed", "parser", "policy",
+                 "x", "y", "theta", "pos_ns", "att_ns", "ex", "ey", "ev_ns",
+                 "hb_ns", "custom_mode", "base_mode", "autopilot", "vehicle_type",
+                 "lat0", "lon0", "_own_gpi", "_own_ned", "_last_ms", "_ev_local_ns")
+
+    def __init__(self, target_system: int = 1, evader_system: int = 0, stats: LinkStats | None = None,
+                 require_signed_inputs: bool = False, parser=None, policy=None) -> None:
+        self.target_system = int(target_system)
+        self.evader_system = int(evader_system)
+        self.stats = stats if stats is not None else LinkStats()
+        self.require_signed = bool(require_signed_inputs)
+        self.parser = parser if parser is not None else new_parser()
+        self.policy = policy  # SigningPolicy or None: its counters are mirrored into stats
+        self.x = self.y = self.theta = _NAN
+        self.ex = self.ey = _NAN
+        self.pos_ns = self.att_ns = self.ev_ns = self.hb_ns = NEVER
+        self.custom_mode = -1
+        self.base_mode = 0
+        self.autopilot = -1
+        self.vehicle_type = -1
+        self.lat0 = self.lon0 = None       # EKF origin [1e-7 deg]
+        self._own_gpi = None               # (lat, lon) of the rover [1e-7 deg]
+        self._own_ned = (_NAN, _NAN)       # rover (north, east) [m] at the same time
+        self._last_ms: dict = {}           # (sysid, msgid) -> last sender time [ms]
+        self._ev_local_ns = NEVER          # last evader LOCAL_POSITION_NED [ns]
+
+    # -- derived --------------------------------------------------------------------------
+    @property
+    def pose_ns(self) -> int:
+        """Stamp of the whole pose: the older of position and attitude [ns]."""
+        return self.pos_ns if self.pos_ns < self.att_ns else self.att_ns
+
+    # -- bytes in -------------------------------------------------------------------------
+    def feed(self, data: bytes, now_ns: int, datagram: bool = False) -> int:
+        """Parse ``data`` (any bytes) and apply every message; returns messages applied.
+
+        Never raises on the content of ``data``: garbage and CRC errors are
+        counted in ``stats.bad_data`` / ``stats.crc_errors``. With ``datagram``
+        (UDP: every datagram holds whole packets) a partial packet left at the
+        end is dropped and counted: carried over, a truncated junk header would
+        swallow the start of the next, valid datagram.
+        """
+        n = 0
+        st = self.stats
+        st.bytes_in += len(data)
+        try:
+            msgs = self.parser.parse_buffer(data)
+        except Exception:  # pymavlink raises only without robust parsing; count, never die
+            st.bad_data += 1
+            self.parser.buf = bytearray()
+            self.parser.buf_index = 0
+            msgs = None
+        while msgs:
+            for m in msgs:
+                n += self.handle(m, now_ns)
+            try:
+                msgs = self.parser.parse_buffer(b"")
+            except Exception:
+                st.bad_data += 1
+                msgs = None
+        if datagram:
+            p = self.parser
+            if len(p.buf) - p.buf_index > 0:
+                st.bad_data += 1
+                p.buf = bytearray()
+                p.buf_index = 0
+                p.expected_length = _MIN_PACKET
+        if self.policy is not None:
+            st.rejected_unsigned = self.policy.rejected
+            st.accepted_unsigned = self.policy.accepted_unsigned
+        return n
+
+    # -- messages in ----------------------------------------------------------------------
+    def _fresh(self, src: int, mid: int, t_ms: int) -> bool:
+        """False for a sample whose sender time did not advance (duplicate / reordered)."""
+        key = (src, mid)
+        last = self._last_ms.get(key)
+        if last is not None and t_ms <= last and last - t_ms < _REBOOT_MS:
+            self.stats.stale_dropped += 1
+            return False
+        self._last_ms[key] = t_ms
+        return True
+
+    def handle(self, m, now_ns: int) -> int:
+        """Apply one decoded message received at ``now_ns`` [ns]; returns 1 if counted as a message."""
+        st = self.stats
+        mid = m.get_msgId()
+        if mid == _BAD:
+            reason = getattr(m, "reason", "")
+            if reason == "Invalid signature":
+                return 0  # counted by the signing policy as rejected
+            st.bad_data += 1
+            if "CRC" in reason:
+                st.crc_errors += 1
+            return 0
+        st.msgs_in += 1
+        if mid == _UNKNOWN:
+            st.unknown_msgs += 1
+            return 1
+        try:
+            self._apply(m, mid, now_ns)
+        except (AttributeError, TypeError, ValueError, OverflowError):
+            st.bad_data += 1  # a decodable packet with nonsense content
+        return 1
+
+    def _apply(self, m, mid: int, now_ns: int) -> None:
+        src = m.get_srcSystem()
+        if mid == _HB:
+            if src == self.target_system and m.type not in _NOT_AUTOPILOT:
+                self.hb_ns = now_ns
+                self.custom_mode = m.custom_mode
+                self.base_mode = m.base_mode
+                self.autopilot = m.autopilot
+                self.vehicle_type = m.type
+                self.stats.heartbeats_in += 1
+            return
+        if self.require_signed and not m.get_signed() and mid in (_LPN, _ATT, _ODO, _GPI, _FT):
+            self.stats.unsigned_inputs_ignored += 1
+            return
+        if src == self.target_system:
+            self._apply_own(m, mid, src, now_ns)
+        elif src == self.evader_system and self.evader_system != 0:
+            self._apply_evader(m, mid, src, now_ns)
+
+    def _apply_own(self, m, mid: int, src: int, now_ns: int) -> None:
+        if mid == _LPN:
+            if _finite(m.x, m.y) and self._fresh(src, mid, m.time_boot_ms):
+                self.x, self.y = ned_to_plane(m.x, m.y)
+                self.pos_ns = now_ns
+                self._own_ned = (m.x, m.y)
+        elif mid == _ATT:
+            if _finite(m.yaw) and self._fresh(src, mid, m.time_boot_ms):
+                self.theta = yaw_ned_to_theta(m.yaw)
+                self.att_ns = now_ns
+        elif mid == _ODO:
+            q = m.q
+            if (m.frame_id == mavlink.MAV_FRAME_LOCAL_NED and _finite(m.x, m.y, *q)
+                    and self._fresh(src, mid, m.time_usec // 1000)):
+                self.x, self.y = ned_to_plane(m.x, m.y)
+                self.theta = yaw_ned_to_theta(yaw_from_quaternion(q[0], q[1], q[2], q[3]))
+                self.pos_ns = self.att_ns = now_ns
+                self._own_ned = (m.x, m.y)
+        elif mid == _GPI:
+            self._own_gpi = (m.lat, m.lon)
+            if self.lat0 is None and _finite(*self._own_ned) and m.lat != 0:
+                # origin = own global position minus own local position (both latest)
+                n, e = self._own_ned
+                self.lat0, self.lon0 = ned_to_global(-n, -e, m.lat, m.lon)
+        elif mid == _ORIGIN:
+            self.lat0, self.lon0 = m.latitude, m.longitude
+
+    def _apply_evader(self, m, mid: int, src: int, now_ns: int) -> None:
+        if mid == _LPN:
+            if _finite(m.x, m.y) and self._fresh(src, mid, m.time_boot_ms):
+                self.ex, self.ey = ned_to_plane(m.x, m.y)
+                self.ev_ns = self._ev_local_ns = now_ns
+        elif mid == _GPI or mid == _FT:
+            if self.lat0 is None:
+                return  # no origin yet: cannot place a global position
+            if self._ev_local_ns != NEVER and now_ns - self._ev_local_ns < _PREFER_LOCAL_NS:
+                return  # a local position (float metres) is coming: do not mix in 1 cm steps
+            if mid == _FT:
+                if not (m.est_capabilities & 1):
+                    return  # position not valid (ArduPilot AP_Follow does the same)
+                t_ms = m.timestamp
+            else:
+                t_ms = m.time_boot_ms
+            if self._fresh(src, mid, t_ms):
+                n, e = global_to_ned(m.lat, m.lon, self.lat0, self.lon0)
+                self.ex, self.ey = ned_to_plane(n, e)
+                self.ev_ns = now_ns

@@ -1,0 +1,27 @@
+"""Link statistics: plain counters, filled in place by the link and the decoder."""
+from __future__ import annotations
+
+__all__ = ["LinkStats"]
+
+
+class LinkStats:
+    """Counters of one MAVLink link [-] (all monotonically increasing ints).
+
+    ``bad_data`` counts every unparsable chunk (bad prefix, bad length, CRC
+    error, undecodable payload); ``crc_errors`` is the CRC subset.
+    ``rejected_unsigned`` counts command-type messages refused by the signing
+    policy (unsigned or wrongly signed); they are not in ``bad_data``.
+    """
+
+    __slots__ = ("msgs_in", "msgs_out", "bytes_in", "bytes_out", "bad_data", "crc_errors",
+                 "rejected_unsigned", "accepted_unsigned", "unknown_msgs", "stale_dropped",
+                 "unsigned_inputs_ignored", "setpoints_out", "stops_out", "heartbeats_out",
+                 "heartbeats_in", "telemetry_out", "statustext_out")
+
+    def __init__(self) -> None:
+        for k in self.__slots__:
+            setattr(self, k, 0)
+
+    def as_dict(self) -> dict:
+        """All counters by name, for the ``--json`` summary."""
+        return {k: getattr(self, k) for k in self.__slots__}

@@ -1,0 +1,241 @@
+"""Precomputed feedback policy: the partition of the first quadrant as a lookup table.
+
+Configure time (numpy): the region-I indicator of the first quadrant on a square grid
+of cell size ``h`` [m] covering ``[0, half_width]^2``, sampled at cell centres
+(vectorised region-I test, :func:`~controller.capture.rotation.region1_mask`). In the
+first quadrant the control is FORWARD in region I and CW everywhere else (regions II,
+III and the escape region), so this one bit per cell is the whole policy; the other
+quadrants follow by symmetry. Region I is bounded (``r <= R_I``, the largest radius of
+the TS, the barrier and ``y_c``), so beyond the table the rule "rotate towards the
+evader" is exact; ``build`` refuses a ``half_width`` that does not cover region I.
+
+Hot path (:meth:`CapturePolicyTable.control`): scalar float math and one ``bytes``
+index; no numpy, no allocation that survives the call. Non-finite input -> ``STOP``.
+
+Value grid (:meth:`CapturePolicyTable.time_to_capture`): ``CaptureGame.value`` [s] at
+the nodes of a coarser square grid (spacing ``value_resolution`` [m], default
+``(l + b) / 8``) over ``[0, value_half_width]^2`` (default ``6 (l + b)``), first quadrant
+only (the value is even in ``x`` and in ``y``: mirror and forward/backward symmetry,
+checked numerically), looked up bilinearly from a tuple of floats. Where the evader
+escapes (value ``inf``) a node holds NaN, and any cell touching such a node returns
+NaN ("unknown", never a large number that looks like a time); beyond the grid: NaN.
+"""
+from __future__ import annotations
+
+import json
+import math
+import random
+
+import numpy as np
+
+from ..errors import ParameterError, TableMismatchError
+from ..params import CaptureParams
+from ..wheels import BACKWARD, CCW, CW, FORWARD, STOP
+from .primary import barrier_end, barrier_splits, ts_point
+from .rotation import region1_mask
+
+__all__ = ["CapturePolicyTable", "region1_radius", "value_grid"]
+
+_FORMAT = "ddr-pursuit capture table v1"
+_NAN = math.nan
+
+
+def region1_radius(p: CaptureParams) -> float:
+    """Largest distance [m] from the origin of a region-I state (first quadrant)."""
+    r = max(p.y_c, math.hypot(*barrier_end(p)))
+    if not barrier_splits(p):
+        for k in range(201):
+            s = p.s_c + (p.S - p.s_c) * k / 200
+            r = max(r, math.hypot(*ts_point(p, s)))
+    return r
+
+
+def value_grid(game, spacing: float, n: int) -> np.ndarray:
+    """``game.value`` [s] at the nodes ``(i h, j h)``, ``h = spacing`` [m], ``i, j < n``; ``[j, i]``
+    indexing (row = y); ``inf`` where the evader escapes, NaN where the solver gives up."""
+    out = np.empty((n, n))
+    for j in range(n):
+        for i in range(n):
+            try:
+                out[j, i] = game.value(i * spacing, j * spacing)
+            except ValueError:  # StateError: no characteristic found (reported as unknown)
+                out[j, i] = math.nan
+    return out
+
+
+class CapturePolicyTable:
+    """Bang-bang feedback ``(x, y) [m] -> control code`` from a precomputed partition."""
+
+    __slots__ = ("params", "half_width", "resolution", "n", "us_band", "_cells", "_inv_h", "_l2", "_rng",
+                 "_np_cells", "_tan_band", "values", "value_resolution", "value_half_width", "_vals", "_nv",
+                 "_inv_hv", "_seed")
+
+    def __init__(self, params: CaptureParams, half_width: float, resolution: float, cells: np.ndarray,
+                 seed: int = 0, us_band: float = 0.01, values: np.ndarray | None = None,
+                 value_resolution: float = 0.0) -> None:
+        cells = np.ascontiguousarray(cells, dtype=np.uint8)
+        n = int(round(half_width / resolution))
+        if cells.shape != (n, n):
+            raise TableMismatchError(f"table cells have shape {cells.shape}, expected {(n, n)}")
+        self.params = params
+        self.half_width = float(half_width)
+        self.resolution = float(resolution)
+        self.n = n
+        self._np_cells = cells
+        self._cells = cells.tobytes()  # row j (y), column i (x); pre-converted for the hot path
+        self._inv_h = 1.0 / self.resolution
+        self._l2 = params.l * params.l
+        self._rng = random.Random(seed)
+        self.us_band = float(us_band)
+        self._tan_band = math.tan(self.us_band)  # same US wedge as CaptureGame
+        self._seed = seed
+        self._set_values(values, value_resolution)
+
+    def _set_values(self, values, value_resolution: float) -> None:
+        if values is None:
+            self.values = None
+            self.value_resolution = 0.0
+            self.value_half_width = 0.0
+            self._vals = ()
+            self._nv = 0
+            self._inv_hv = 0.0
+            return
+        v = np.array(values, dtype=float)
+        hv = float(value_resolution)
+        if v.ndim != 2 or v.shape[0] != v.shape[1] or v.shape[0] < 2 or not (math.isfinite(hv) and hv > 0.0):
+            raise TableMismatchError(f"value grid of shape {v.shape} with spacing {value_resolution!r}: "
+                                     "expected (n, n), n >= 2, spacing > 0 [m]")
+        v[~np.isfinite(v)] = np.nan  # escape (inf) -> NaN: "unknown" on the hot path
+        v.setflags(write=False)
+        self.values = v
+        self.value_resolution = hv
+        self._nv = v.shape[0]
+        self.value_half_width = hv * (self._nv - 1)
+        self._inv_hv = 1.0 / hv
+        self._vals = tuple(float(a) for a in v.ravel())  # Python floats: indexing allocates nothing
+
+    # -- configure time ----------------------------------------------------------------
+    @classmethod
+    def build(cls, game, half_width: float | None = None, resolution: float | None = None, seed: int = 0,
+              us_band: float | None = None, value_resolution: float | None = None,
+              value_half_width: float | None = None) -> "CapturePolicyTable":
+        """Tabulate ``game`` (a :class:`CaptureGame`) on ``[0, half_width]^2`` [m] with cells of ``resolution`` [m].
+
+        Defaults: ``half_width = 1.1 R_I`` (see :func:`region1_radius`), ``resolution = l/200``,
+        ``us_band`` [rad] = the game's (the US sliding wedge; set ``>= Vp dt / b`` for a loop
+        of period ``dt`` [s]). The value grid: node spacing ``value_resolution`` [m] (default
+        ``(l + b) / 8``; ``0`` builds none) up to ``value_half_width`` [m] (default ``6 (l + b)``).
+        """
+        p = game.params
+        r1 = region1_radius(p)
+        hw = 1.1 * r1 if half_width is None else float(half_width)
+        h = p.l / 200.0 if resolution is None else float(resolution)
+        if not (math.isfinite(hw) and hw >= r1):
+            raise ParameterError(f"half_width={half_width!r}: must be >= {r1:.6g} m so the table covers region I")
+        if not (math.isfinite(h) and 0.0 < h <= hw):
+            raise ParameterError(f"resolution={resolution!r}: must be finite, > 0 and <= half_width")
+        n = int(math.ceil(hw / h))
+        hw = n * h
+        if n > 4096:
+            raise ParameterError(f"resolution={h!r}: {n}x{n} cells is too many (max 4096 per side)")
+        c = (np.arange(n) + 0.5) * h
+        X, Y = np.meshgrid(c, c)  # [j, i] = (x_i, y_j)
+        inside, _ = region1_mask(p, X, Y)
+        band = game.us_band if us_band is None else float(us_band)
+        if not (math.isfinite(band) and 0.0 <= band < 0.5):
+            raise ParameterError(f"us_band={us_band!r}: must be in [0, 0.5) rad")
+        hv = (p.l + p.b) / 8.0 if value_resolution is None else float(value_resolution)
+        values = None
+        if hv != 0.0:
+            vhw = 6.0 * (p.l + p.b) if value_half_width is None else float(value_half_width)
+            if not (math.isfinite(hv) and hv > 0.0 and math.isfinite(vhw) and vhw >= hv):
+                raise ParameterError(f"value_resolution={value_resolution!r}, value_half_width={value_half_width!r}: "
+                                     "must be finite, > 0 (or resolution 0: no value grid) and half_width >= resolution [m]")
+            nv = int(math.ceil(vhw / hv)) + 1
+            if nv > 1024:
+                raise ParameterError(f"value_resolution={hv!r}: {nv}x{nv} nodes is too many (max 1024 per side)")
+            values = value_grid(game, hv, nv)
+        return cls(p, hw, h, inside.astype(np.uint8), seed, band, values, hv)
+
+    def reseed(self, seed: int) -> "CapturePolicyTable":
+        """A copy sharing this table's cells and value grid, with its own dispersal-surface coin
+        seeded by ``seed`` (one per run keeps runs independent and repeatable; no rebuild)."""
+        t = CapturePolicyTable.__new__(CapturePolicyTable)
+        for k in self.__slots__:
+            setattr(t, k, getattr(self, k))
+        t._rng = random.Random(seed)
+        t._seed = seed
+        return t
+
+    def save(self, path) -> None:
+        """Write the table to ``path`` (``.npz``) with the parameters it was built for."""
+        meta = {"format": _FORMAT, "params": self.params.key(), "half_width": self.half_width,
+                "resolution": self.resolution, "us_band": self.us_band, "value_resolution": self.value_resolution}
+        arrays = {"cells": self._np_cells, "meta": np.array(json.dumps(meta, sort_keys=True))}
+        if self.values is not None:
+            arrays["values"] = self.values
+        with open(path, "wb") as f:
+            np.savez_compressed(f, **arrays)
+
+    @classmethod
+    def load(cls, path, params: CaptureParams, seed: int = 0) -> "CapturePolicyTable":
+        """Read a table saved by :meth:`save`; ``TableMismatchError`` unless it was built for ``params``."""
+        try:
+            with np.load(path, allow_pickle=False) as z:
+                meta = json.loads(str(z["meta"]))
+                cells = np.array(z["cells"])
+                values = np.array(z["values"]) if "values" in z.files else None
+        except (OSError, KeyError, ValueError) as e:
+            raise TableMismatchError(f"{path}: not a capture policy table ({e})") from None
+        if meta.get("format") != _FORMAT:
+            raise TableMismatchError(f"{path}: format {meta.get('format')!r}, expected {_FORMAT!r}")
+        if meta.get("params") != params.key():
+            raise TableMismatchError(f"{path}: built for {meta.get('params')}, not for {params.key()}")
+        return cls(params, meta["half_width"], meta["resolution"], cells, seed, meta.get("us_band", 0.01),
+                   values, meta.get("value_resolution", 0.0))
+
+    # -- hot path ------------------------------------------------------------------------
+    def time_to_capture(self, x: float, y: float) -> float:
+        """Bilinear value of the game at ``(x, y)`` [m]: time to capture [s] under optimal play;
+        0.0 inside the capture circle; NaN where unknown (no grid, escape, beyond the grid, NaN input)."""
+        if x - x != 0.0 or y - y != 0.0:
+            return _NAN
+        ax = x if x >= 0.0 else -x
+        ay = y if y >= 0.0 else -y
+        if ax * ax + ay * ay <= self._l2:
+            return 0.0
+        inv = self._inv_hv
+        if not (ax * inv < self._nv - 1 and ay * inv < self._nv - 1):  # also: no grid (nv = 0)
+            return _NAN
+        u = ax * inv
+        w = ay * inv
+        i = int(u)
+        j = int(w)
+        u -= i
+        w -= j
+        n = self._nv
+        v = self._vals
+        k = j * n + i
+        return ((1.0 - w) * ((1.0 - u) * v[k] + u * v[k + 1])
+                + w * ((1.0 - u) * v[k + n] + u * v[k + n + 1]))
+
+    def control(self, x: float, y: float) -> int:
+        """Control code at the state ``(x, y)`` [m]; ``STOP`` if non-finite or captured."""
+        if x - x != 0.0 or y - y != 0.0:  # NaN or +-inf
+            return STOP
+        ax = x if x >= 0.0 else -x
+        ay = y if y >= 0.0 else -y
+        if ax * ax + ay * ay <= self._l2:
+            return STOP
+        if ay == 0.0:  # dispersal surface: instantaneous mixed strategy
+            return CW if self._rng.getrandbits(1) else CCW
+        if ax <= ay * self._tan_band:  # on the US (or its sliding band) / the y-axis
+            return FORWARD if y > 0.0 else BACKWARD
+        hw = self.half_width
+        if ax < hw and ay < hw:  # compare first: int() of a huge float would overflow
+            n = self.n
+            i = int(ax * self._inv_h)
+            j = int(ay * self._inv_h)
+            if i < n and j < n and self._cells[j * n + i]:
+                return FORWARD if y > 0.0 else BACKWARD
+        return CW if (x > 0.0) == (y > 0.0) else CCW

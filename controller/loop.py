@@ -1,0 +1,512 @@
+"""The pursuit controller: lifecycle, modes, inputs, safety gates, wheel command.
+
+Lifecycle (ros2_control style)::
+
+    UNCONFIGURED --configure()--> INACTIVE --activate()--> ACTIVE
+         ^                          |  ^                     |
+         +------(reconfigure)-------+  +----deactivate()-----+
+
+* ``configure()`` validates the parameters (one robot for every mode), builds
+  the games and the capture partition table (or takes prebuilt ones), and
+  allocates every buffer. The only place that may be slow.
+* ``activate(sink=None)`` binds the output sink ``sink(left, right)`` [rad/s]
+  and resets the state to "no valid input yet" (NaN).
+* ``read_inputs()`` / ``update(now_ns)`` / ``write_outputs()`` are the three
+  stages of a cycle (:class:`controller.rate.RateRunner` calls them). They
+  allocate nothing that survives the call. ``update`` never raises once
+  active: any exception becomes a zero command, ``faults += 1`` and
+  ``reason = REASON_EXCEPTION``.
+* ``deactivate()`` commands zero exactly once through the sink and resets.
+
+Calling a method in the wrong state raises :class:`~controller.errors.LifecycleError`
+(that includes ``update`` before ``activate``: a wiring bug, not a runtime fault).
+
+Inputs arrive through single-slot :class:`LatestBox` es written by I/O threads:
+``pose_box`` (xp [m], yp [m], theta [rad]), ``evader_box`` (xe [m], ye [m]) or,
+with ``source="relative"``, ``relative_box`` (range [m], bearing [rad] CCW from
+the pursuer heading), each with a timestamp [ns] on the loop's monotonic clock.
+"""
+from __future__ import annotations
+
+import math
+import threading
+from array import array
+from math import cos, sin
+
+from .errors import LifecycleError, ParameterError
+from .estimator import AlphaBetaEstimator
+from .policies import CODE_CAPTURED, CODE_NONE, BandPolicy, CapturePolicy, TrackPolicy
+
+__all__ = [
+    "LatestBox", "PursuitController",
+    "MODE_TRACK", "MODE_BAND", "MODE_CAPTURE", "MODE_NAMES",
+    "UNCONFIGURED", "INACTIVE", "ACTIVE", "STATE_NAMES",
+    "REASON_OK", "REASON_NO_INPUT", "REASON_STALE", "REASON_ESTIMATING", "REASON_MODE_CHANGE",
+    "REASON_EXCEPTION", "REASON_BAD_OUTPUT", "REASON_CLOCK", "REASON_INACTIVE", "REASON_NAMES",
+]
+
+MODE_TRACK, MODE_BAND, MODE_CAPTURE = 0, 1, 2
+MODE_NAMES = ("track", "band", "capture")
+
+UNCONFIGURED, INACTIVE, ACTIVE = 0, 1, 2
+STATE_NAMES = ("unconfigured", "inactive", "active")
+
+#: Why the last command is what it is (``PursuitController.reason``).
+REASON_OK = 0            # policy output
+REASON_NO_INPUT = 1      # a needed input never arrived (or was reset)
+REASON_STALE = 2         # a needed input is older than the timeout
+REASON_ESTIMATING = 3    # evader velocity not estimated yet (track, band)
+REASON_MODE_CHANGE = 4   # the stop-on-edge cycle of a mode change
+REASON_EXCEPTION = 5     # the policy raised; see ``fault_type``
+REASON_BAD_OUTPUT = 6    # the policy returned a non-finite command
+REASON_CLOCK = 7         # now_ns went backwards
+REASON_INACTIVE = 8      # not active (after deactivate)
+REASON_NAMES = ("ok", "no_input", "stale", "estimating", "mode_change", "exception",
+                "bad_output", "clock", "inactive")
+
+
+class LatestBox:
+    """Single-slot "latest value" hand-off: three floats and a timestamp [ns].
+
+    One or more writers (I/O threads) call :meth:`put`; one reader (the loop)
+    calls :meth:`take`, which never blocks: if a writer holds the lock, the
+    reader keeps its last good value and tries again next cycle.
+    """
+
+    __slots__ = ("_lock", "_v", "_t", "_seq", "_seen")
+
+    def __init__(self) -> None:
+        self._lock = threading.Lock()
+        self._v = array("d", (math.nan, math.nan, math.nan))
+        self._t = array("q", (0,))
+        self._seq = 0
+        self._seen = 0
+
+    def put(self, a: float, b: float, c: float, t_ns: int) -> None:
+        """Publish a sample (units per box, see the module doc) taken at ``t_ns`` [ns]."""
+        with self._lock:
+            v = self._v
+            v[0] = a
+            v[1] = b
+            v[2] = c
+            self._t[0] = t_ns
+            self._seq += 1
+
+    def take(self, dest, dest_t) -> int:
+        """Copy a new sample into ``dest`` (3 doubles) and ``dest_t`` (1 int64).
+
+        Returns 1 if a new sample was copied, 0 if nothing new, -1 if the
+        lock was busy (nothing copied; try next cycle).
+        """
+        lock = self._lock
+        if not lock.acquire(False):
+            return -1
+        try:
+            if self._seq == self._seen:
+                return 0
+            v = self._v
+            dest[0] = v[0]
+            dest[1] = v[1]
+            dest[2] = v[2]
+            dest_t[0] = self._t[0]
+            self._seen = self._seq
+            return 1
+        finally:
+            lock.release()
+
+    def clear(self) -> None:
+        """Drop any unread sample (used at activate: old samples are not "valid input")."""
+        with self._lock:
+            self._seen = self._seq
+
+
+def _finite(a: float) -> bool:
+    return a - a == 0.0
+
+
+class PursuitController:
+    """Fixed-rate pursuit controller for one differential-drive robot.
+
+    Parameters
+    ----------
+    mode : str
+        Initial mode: ``"track"`` (chapter 3), ``"band"`` (chapter 4) or ``"capture"`` (chapter 6).
+    capture, track, band : CaptureParams, TrackParams, BandParams, optional
+        Parameters of each mode to make available. They must describe one
+        robot (same ``vp_max`` [m/s], ``b`` [m], ``r`` [m]).
+    capture_table : object with ``control(x, y) -> int``, optional
+        A prebuilt (or loaded) :class:`controller.capture.CapturePolicyTable`;
+        otherwise ``configure()`` builds one with ``table_kwargs``.
+    track_game : object with ``wheel_speeds(theta, phi, vx, vy)``, optional
+        Prebuilt :class:`controller.track.TrackingGame`.
+    band_strategy : object, optional
+        Prebuilt :class:`controller.band.BandStrategy`; otherwise built with ``band_kwargs``.
+    capture_options : dict, optional
+        :class:`controller.policies.CapturePolicy` hysteresis sizing: ``position_resolution`` [m],
+        ``heading_resolution`` [rad] of the pose measurement and its ``latency`` [s].
+    input_timeout_s : float
+        An input older than this [s] commands zero; 0 disables the check.
+    source : str
+        ``"global"`` (pose + evader position) or ``"relative"`` (range/bearing;
+        the pose is still needed in track and band to estimate a world-frame velocity).
+    estimator_alpha, estimator_beta, estimator_reset_s :
+        Gains [-] and restart gap [s] of :class:`controller.estimator.AlphaBetaEstimator`.
+    """
+
+    def __init__(self, *, mode: str = "capture", capture=None, track=None, band=None,
+                 capture_table=None, track_game=None, band_strategy=None,
+                 table_kwargs: dict | None = None, band_kwargs: dict | None = None,
+                 capture_options: dict | None = None,
+                 input_timeout_s: float = 0.25, source: str = "global",
+                 estimator_alpha: float = 0.5, estimator_beta: float | None = None,
+                 estimator_reset_s: float = 0.5) -> None:
+        self._cfg = dict(mode=mode, capture=capture, track=track, band=band,
+                         capture_table=capture_table, track_game=track_game, band_strategy=band_strategy,
+                         table_kwargs=dict(table_kwargs or {}), band_kwargs=dict(band_kwargs or {}),
+                         capture_options=dict(capture_options or {}),
+                         input_timeout_s=input_timeout_s, source=source, estimator_alpha=estimator_alpha,
+                         estimator_beta=estimator_beta, estimator_reset_s=estimator_reset_s)
+        self.state = UNCONFIGURED
+        self.mode = -1
+        self._pending = -1
+        self.reason = REASON_INACTIVE
+        self.code = CODE_NONE
+        self.ttc = math.nan
+        self.fault_type = ""
+        self._reset_counters()
+
+    # -- lifecycle ----------------------------------------------------------------------
+    def configure(self) -> "PursuitController":
+        """Validate, build games/tables, allocate buffers. UNCONFIGURED|INACTIVE -> INACTIVE."""
+        if self.state == ACTIVE:
+            raise LifecycleError("configure: deactivate first (the controller is active)")
+        c = self._cfg
+        mode = _mode_index(c["mode"])
+        timeout = float(c["input_timeout_s"])
+        if not (math.isfinite(timeout) and timeout >= 0.0):
+            raise ParameterError(f"input_timeout_s={c['input_timeout_s']!r}: must be finite and >= 0 (0 disables)")
+        if c["source"] not in ("global", "relative"):
+            raise ParameterError(f"source={c['source']!r}: must be 'global' or 'relative'")
+        given = [(n, p) for n, p in (("track", c["track"]), ("band", c["band"]), ("capture", c["capture"])) if p is not None]
+        if not given:
+            raise ParameterError("configure: no mode parameters given (capture=, track= or band=)")
+        n0, p0 = given[0]
+        for n, p in given[1:]:
+            for k in ("vp_max", "b", "r"):
+                if getattr(p, k) != getattr(p0, k):
+                    raise ParameterError(f"{n}.{k}={getattr(p, k)!r} != {n0}.{k}={getattr(p0, k)!r}: all modes drive one robot")
+        estimator = AlphaBetaEstimator(c["estimator_alpha"], c["estimator_beta"], c["estimator_reset_s"])
+        policies = [None, None, None]
+        if c["track"] is not None:
+            game = c["track_game"]
+            if game is None:
+                from .track import TrackingGame
+                game = TrackingGame(c["track"])
+            policies[MODE_TRACK] = TrackPolicy(game, c["track"])
+        if c["band"] is not None:
+            strat = c["band_strategy"]
+            if strat is None:
+                from .band import BandStrategy
+                strat = BandStrategy(c["band"], **c["band_kwargs"])
+            policies[MODE_BAND] = BandPolicy(strat, c["band"], _band_phases(strat))
+        if c["capture"] is not None:
+            table = c["capture_table"]
+            if table is None:
+                from .capture import CaptureGame, CapturePolicyTable
+                table = CapturePolicyTable.build(CaptureGame(c["capture"]), **c["table_kwargs"])
+            opts = c["capture_options"]
+            unknown = set(opts) - {"position_resolution", "heading_resolution", "latency"}
+            if unknown:
+                raise ParameterError(f"capture_options: unknown {sorted(unknown)}")
+            # ttc [s] from the table's value grid when it has one (NaN otherwise)
+            policies[MODE_CAPTURE] = CapturePolicy(table, c["capture"], getattr(table, "time_to_capture", None), **opts)
+        if policies[mode] is None:
+            raise ParameterError(f"mode={c['mode']!r}: no {MODE_NAMES[mode]} parameters given")
+        # Everything the hot path touches is allocated here.
+        self.params = p0
+        self.wheel_rate_max = p0.vp_max / p0.r
+        self.timeout_ns = int(round(timeout * 1e9))
+        self.relative = c["source"] == "relative"
+        self.estimator = estimator
+        self.policies = tuple(policies)
+        self.wheel_cmd = array("d", (0.0, 0.0))
+        if self.state == UNCONFIGURED:
+            # Kept across reconfigure: I/O threads may hold these boxes' put methods.
+            self.pose_box = LatestBox()
+            self.evader_box = LatestBox()
+            self.relative_box = LatestBox()
+        self._in = array("d", (0.0, 0.0, 0.0))
+        self._in_t = array("q", (0,))
+        self._sink = None
+        self._steps = ()
+        self.mode = mode
+        self._pending = mode
+        self.state = INACTIVE
+        self._reset_inputs()
+        return self
+
+    def activate(self, sink=None) -> "PursuitController":
+        """Bind the output ``sink(left, right)`` [rad/s] (optional) and start from "no input". INACTIVE -> ACTIVE."""
+        if self.state != INACTIVE:
+            raise LifecycleError(f"activate: needs state inactive, is {STATE_NAMES[self.state]}")
+        if sink is not None and not callable(sink):
+            raise ParameterError(f"sink={sink!r}: must be callable sink(left [rad/s], right [rad/s])")
+        self._sink = sink
+        # Pre-bind the step of every configured mode: no bound-method objects per tick.
+        self._steps = tuple(p.step if p is not None else None for p in self.policies)
+        self.pose_box.clear()
+        self.evader_box.clear()
+        self.relative_box.clear()
+        self._reset_inputs()
+        self._reset_counters()
+        for p in self.policies:
+            if p is not None:
+                p.reset()
+        self.mode = self._pending
+        self.reason = REASON_NO_INPUT
+        self.state = ACTIVE
+        return self
+
+    def deactivate(self) -> None:
+        """Command zero once (through the sink), reset buffers. ACTIVE -> INACTIVE."""
+        if self.state != ACTIVE:
+            raise LifecycleError(f"deactivate: needs state active, is {STATE_NAMES[self.state]}")
+        w = self.wheel_cmd
+        w[0] = 0.0
+        w[1] = 0.0
+        self.state = INACTIVE
+        self.reason = REASON_INACTIVE
+        sink = self._sink
+        self._sink = None
+        self._steps = ()
+        self._reset_inputs()
+        if sink is not None:
+            sink(0.0, 0.0)
+
+    # -- modes --------------------------------------------------------------------------
+    def request_mode(self, mode) -> None:
+        """Switch to ``mode`` (name or MODE_* int) at the top of the next cycle.
+
+        The switching cycle commands zero (stop on the edge) and resets the new
+        mode's policy. Raises ParameterError for a mode that was not configured.
+        """
+        if self.state == UNCONFIGURED:
+            raise LifecycleError("request_mode: configure first")
+        m = _mode_index(mode)
+        if self.policies[m] is None:
+            raise ParameterError(f"mode={mode!r}: not configured (no {MODE_NAMES[m]} parameters)")
+        self._pending = m
+        if self.state == INACTIVE:
+            self.mode = m
+
+    @property
+    def mode_name(self) -> str:
+        return MODE_NAMES[self.mode] if self.mode >= 0 else "none"
+
+    @property
+    def reason_name(self) -> str:
+        return REASON_NAMES[self.reason]
+
+    @property
+    def captured(self) -> bool:
+        return self.code == CODE_CAPTURED
+
+    # -- the cycle ----------------------------------------------------------------------
+    def read_inputs(self) -> None:
+        """Take the latest samples from the boxes (non-blocking); count non-finite ones."""
+        if self.state != ACTIVE:
+            raise LifecycleError("read_inputs: not active")
+        buf = self._in
+        bt = self._in_t
+        r = self.pose_box.take(buf, bt)
+        if r > 0:
+            x = buf[0]
+            y = buf[1]
+            th = buf[2]
+            if _finite(x) and _finite(y) and _finite(th):
+                self.xp = x
+                self.yp = y
+                self.th = th
+                self.pose_t_ns = bt[0]
+                self.have_pose = True
+            else:
+                self.nan_inputs += 1
+        elif r < 0:
+            self.busy_reads += 1
+        r = (self.relative_box if self.relative else self.evader_box).take(buf, bt)
+        if r > 0:
+            a = buf[0]
+            b = buf[1]
+            if _finite(a) and _finite(b) and (not self.relative or a >= 0.0):
+                self.ea = a
+                self.eb = b
+                self.ev_t_ns = bt[0]
+                self.have_ev = True
+                self._ev_new = True
+            else:
+                self.nan_inputs += 1
+        elif r < 0:
+            self.busy_reads += 1
+
+    def update(self, now_ns: int) -> None:
+        """Compute the wheel command for time ``now_ns`` [ns] into ``wheel_cmd`` [rad/s].
+
+        Never raises while active: a fault commands zero and is counted.
+        """
+        if self.state != ACTIVE:
+            raise LifecycleError("update: not active")
+        self.ticks += 1
+        try:
+            self._tick(now_ns)
+        except Exception as e:  # the contract: a zero command, a count and a reason, never a crash
+            self.faults += 1
+            self.fault_type = type(e).__name__
+            self._zero(REASON_EXCEPTION)
+
+    compute = update  # the RateRunner's stage name
+
+    def write_outputs(self) -> None:
+        """Hand ``wheel_cmd`` to the bound sink (if any)."""
+        if self.state != ACTIVE:
+            raise LifecycleError("write_outputs: not active")
+        sink = self._sink
+        if sink is not None:
+            w = self.wheel_cmd
+            sink(w[0], w[1])
+
+    # -- internals ----------------------------------------------------------------------
+    def _tick(self, now_ns: int) -> None:
+        mode = self._pending
+        if mode != self.mode:
+            # A mode change takes effect here, at the top of the cycle: stop once, fresh policy.
+            self.mode = mode
+            self.mode_changes += 1
+            self.policies[mode].reset()
+            self._zero(REASON_MODE_CHANGE)
+            return
+        if now_ns < self.last_now_ns:
+            self.clock_faults += 1
+            self._zero(REASON_CLOCK)
+            return
+        self.last_now_ns = now_ns
+        relative = self.relative
+        capture = mode == MODE_CAPTURE
+        need_pose = not (relative and capture)
+        timeout = self.timeout_ns
+        if need_pose:
+            if not self.have_pose:
+                self._zero(REASON_NO_INPUT)
+                return
+            if timeout and now_ns - self.pose_t_ns > timeout:
+                self.stale_ticks += 1
+                self._zero(REASON_STALE)
+                return
+        if not self.have_ev:
+            self._zero(REASON_NO_INPUT)
+            return
+        if timeout and now_ns - self.ev_t_ns > timeout:
+            self.stale_ticks += 1
+            self._zero(REASON_STALE)
+            return
+        if need_pose:
+            xp = self.xp
+            yp = self.yp
+            th = self.th
+            if relative:
+                # range/bearing -> world frame with the latest pose
+                a = th + self.eb
+                xe = xp + self.ea * cos(a)
+                ye = yp + self.ea * sin(a)
+            else:
+                xe = self.ea
+                ye = self.eb
+        else:
+            # capture from range/bearing alone: the pursuer's own frame, heading +x
+            xp = 0.0
+            yp = 0.0
+            th = 0.0
+            xe = self.ea * cos(self.eb)
+            ye = self.ea * sin(self.eb)
+        est = self.estimator
+        if self._ev_new:
+            self._ev_new = False
+            if need_pose:
+                est.update(xe, ye, self.ev_t_ns)
+        if not capture and est.n < 2:
+            self._zero(REASON_ESTIMATING)
+            return
+        self._steps[mode](xp, yp, th, xe, ye, est.vx, est.vy, now_ns)
+        p = self.policies[mode]
+        left = p.left
+        right = p.right
+        if not (_finite(left) and _finite(right)):
+            self.bad_outputs += 1
+            self._zero(REASON_BAD_OUTPUT)
+            return
+        m = self.wheel_rate_max
+        if left > m or left < -m or right > m or right < -m:
+            # The adaptors saturate already; this gate is the last line, it clips and counts.
+            self.saturations += 1
+            left = m if left > m else (-m if left < -m else left)
+            right = m if right > m else (-m if right < -m else right)
+        w = self.wheel_cmd
+        w[0] = left
+        w[1] = right
+        self.code = p.code
+        self.ttc = p.ttc
+        self.reason = REASON_OK
+
+    def _zero(self, reason: int) -> None:
+        w = self.wheel_cmd
+        w[0] = 0.0
+        w[1] = 0.0
+        self.reason = reason
+        self.code = CODE_NONE
+        self.ttc = math.nan
+
+    def _reset_inputs(self) -> None:
+        nan = math.nan
+        self.xp = self.yp = self.th = nan
+        self.ea = self.eb = nan
+        self.pose_t_ns = 0
+        self.ev_t_ns = 0
+        self.last_now_ns = -(1 << 62)
+        self.have_pose = False
+        self.have_ev = False
+        self._ev_new = False
+        self.code = CODE_NONE
+        self.ttc = math.nan
+        if self.state != UNCONFIGURED:
+            self.estimator.reset()
+
+    def _reset_counters(self) -> None:
+        self.ticks = 0
+        self.faults = 0
+        self.nan_inputs = 0
+        self.stale_ticks = 0
+        self.busy_reads = 0
+        self.bad_outputs = 0
+        self.saturations = 0
+        self.clock_faults = 0
+        self.mode_changes = 0
+
+    def counters(self) -> dict:
+        """All counters as a dict (allocates: for reports, not for the hot path)."""
+        return {k: getattr(self, k) for k in ("ticks", "faults", "nan_inputs", "stale_ticks", "busy_reads",
+                                              "bad_outputs", "saturations", "clock_faults", "mode_changes")}
+
+
+def _band_phases(strategy) -> tuple:
+    phases = getattr(strategy, "PHASES", None)
+    if phases is None:
+        from .band import PHASES as phases
+    return tuple(phases)
+
+
+def _mode_index(mode) -> int:
+    if isinstance(mode, str):
+        if mode in MODE_NAMES:
+            return MODE_NAMES.index(mode)
+    elif isinstance(mode, int) and not isinstance(mode, bool) and 0 <= mode < len(MODE_NAMES):
+        return mode
+    raise ParameterError(f"mode={mode!r}: must be one of {MODE_NAMES}")

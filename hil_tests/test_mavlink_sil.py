@@ -1,0 +1,204 @@
+"""SIL over UDP loopback: the bridge against the simulated autopilot (sim.autopilot).
+
+Most tests start the autopilot as a separate process exactly as
+``ddr-pursuit run --mavlink udpin:127.0.0.1:PORT --sil`` does; the injection test
+runs it in a thread of this process to reach its socket. Ports are picked free
+(port 0 or a just-released ephemeral port) so parallel runs do not collide.
+Outcome checks run ``--lockstep`` (simulated time, so a loaded machine cannot
+turn a tracked run into a lost one); the wall-clock tests check what wall time
+is for: that the loop keeps going under a flood and that capture still happens.
+"""
+import argparse
+import json
+import os
+import random
+import socket
+import threading
+import time
+
+import pytest
+
+from bridge.mavlink.bridge import MavlinkBridge
+from bridge.mavlink.dialect import mavlink, mavutil, new_parser
+from bridge.mavlink.link import MavlinkLink
+from bridge.mavlink.run import add_arguments_mavlink, build_controller, connect_wait, run_mavlink
+from sim.scenarios import get
+
+pytestmark = pytest.mark.timeout(120)
+
+
+def _args(argv):
+    # the shared options as tools/commands/run.py defines them, plus ours
+    p = argparse.ArgumentParser()
+    p.add_argument("--mavlink")
+    p.add_argument("--sil", action="store_true")
+    p.add_argument("--scenario")
+    p.add_argument("--seconds", type=float)
+    p.add_argument("--json", action="store_true")
+    add_arguments_mavlink(p)
+    return p.parse_args(argv)
+
+
+def run_json(capsys, *argv):
+    rc = run_mavlink(_args(["--sil", "--json", *argv]))
+    out = capsys.readouterr().out.strip().splitlines()[-1]
+    return rc, json.loads(out)
+
+
+def free_udp_port():
+    s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    s.bind(("127.0.0.1", 0))
+    port = s.getsockname()[1]
+    s.close()
+    return port
+
+
+def test_capture_scenario_end_to_end(capsys):
+    rc, s = run_json(capsys, "--mavlink", "udpin:127.0.0.1:0", "--scenario", "fig6.13", "--seconds", "8",
+                     "--lockstep")
+    assert rc == 0 and s["transport"] == "mavlink" and s["clock"] == "lockstep"
+    assert s["lockstep_timeouts"] == 0
+    assert s["outcome"] == "captured"
+    assert s["capture_time"] == pytest.approx(s["predicted_time_to_capture"], abs=0.3)  # thesis: 3.71 s
+    sil = s["sil"]
+    assert sil["outcome"] == "captured"                   # ground truth in the autopilot process
+    ap = sil["autopilot"]
+    assert ap["setpoints_accepted"] > 100 and ap["command_timeouts"] == 0
+    assert list(ap["setpoint_sources"]) == ["1/191"]      # only our onboard component drove it
+    assert s["link"]["bad_data"] == 0 and s["halts"] == 0
+    assert [r["region"] for r in s["regions"]][:2] == ["II", "I"]
+
+
+def test_capture_on_wall_clock(capsys):
+    rc, s = run_json(capsys, "--mavlink", "udpin:127.0.0.1:0", "--scenario", "fig6.13", "--seconds", "8")
+    assert rc == 0 and s["clock"] == "wall"
+    assert s["outcome"] == "captured" and s["sil"]["outcome"] == "captured"
+    assert s["sil"]["autopilot"]["command_timeouts"] == 0
+
+
+def test_tracking_scenario_end_to_end(capsys):
+    rc, s = run_json(capsys, "--mavlink", "udpin:127.0.0.1:0", "--scenario", "fig3.8", "--seconds", "4",
+                     "--lockstep")
+    assert rc == 0 and s["steps"] >= 400          # the whole 4 s, not stopped as "lost"
+    assert s["outcome"] == "tracked" and s["sil"]["outcome"] == "tracked"
+    L = get("fig3.8").params.L
+    assert abs(s["sil"]["max_distance"] - L) <= 0.05 * L and abs(s["sil"]["min_distance"] - L) <= 0.05 * L
+    assert s["link"]["msgs_in"] > 0 and s["link"]["setpoints_out"] >= s["ticks"]
+
+
+def test_signed_link_end_to_end(capsys, tmp_path):
+    key = tmp_path / "mav.key"
+    key.write_bytes(os.urandom(32))
+    os.chmod(key, 0o600)
+    rc, s = run_json(capsys, "--mavlink", "udpin:127.0.0.1:0", "--scenario", "fig3.8", "--seconds", "2",
+                     "--signing-key-file", str(key), "--require-signed-inputs", "--lockstep")
+    assert rc == 0 and s["link"]["signed"] is True
+    assert s["outcome"] == "tracked"
+    assert s["sil"]["autopilot"]["rejected_unsigned"] == 0          # every one of ours was signed
+    assert s["sil"]["autopilot"]["setpoints_accepted"] > 50
+    assert s["link"]["unsigned_inputs_ignored"] == 0                 # and every one of its was too
+
+
+def test_garbage_injection_neither_crashes_nor_stalls_the_loop(capsys):
+    port = free_udp_port()
+    stop = threading.Event()
+    sent = [0]
+
+    def flood():
+        rng = random.Random(1)
+        sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        enc = new_parser(1, 1)
+        while not stop.is_set():
+            junk = bytes(rng.getrandbits(8) for _ in range(rng.randint(1, 120)))
+            bad = bytearray(mavlink.MAVLink_local_position_ned_message(1, 99.0, 99.0, 0, 0, 0, 0).pack(enc))
+            bad[-1] ^= 0x5A                                           # a CRC error
+            for d in (junk, bytes(bad), b"\xfd" + junk[:5]):
+                sock.sendto(d, ("127.0.0.1", port))
+                sent[0] += 1
+            time.sleep(0.005)
+        sock.close()
+
+    t = threading.Thread(target=flood, daemon=True)
+    t.start()
+    try:
+        rc, s = run_json(capsys, "--mavlink", f"udpin:127.0.0.1:{port}", "--scenario", "fig3.8", "--seconds", "3")
+    finally:
+        stop.set()
+        t.join(5)
+    assert rc == 0 and sent[0] > 100
+    assert s["link"]["bad_data"] > 50 and s["link"]["crc_errors"] > 10
+    assert s["steps"] > 0 and s["link"]["setpoints_out"] >= s["ticks"]  # one setpoint per tick, to the end
+    assert s["sil"]["autopilot"]["command_timeouts"] == 0             # setpoints never paused 3 s
+    assert s["controller"]["faults"] == 0
+
+
+def test_signed_autopilot_rejects_injected_unsigned_and_forged_setpoints():
+    from sim.autopilot import SimAutopilot
+
+    key = os.urandom(32)
+    sc = get("fig3.8")
+    link = MavlinkLink("udpin:127.0.0.1:0", source_system=1, key=key)
+    sim = SimAutopilot(f"udpout:127.0.0.1:{link.local_port}", sc, key=key)
+    th = threading.Thread(target=sim.run, args=(4.0,), daemon=True)
+    rogue = mavutil.mavlink_connection("udpout:127.0.0.1:9", source_system=1, source_component=190)
+    forger = new_parser(1, 190)
+    forger.signing.secret_key, forger.signing.sign_outgoing = bytes(32), True  # the wrong key
+    forger.signing.timestamp = sim.mav.signing.timestamp + 10
+    try:
+        controller, m_value = build_controller(sc)
+        bridge = MavlinkBridge(link, controller, sc.params.robot, m_value=m_value, boot_ns=time.monotonic_ns())
+        th.start()
+        assert connect_wait(bridge, 20.0)
+        sim_port = sim.conn.port.getsockname()[1]
+        rogue.destination_addr = ("127.0.0.1", sim_port)
+        controller.activate()
+        injected = 0
+        end = time.monotonic() + 2.0
+        while time.monotonic() < end:
+            bridge.tick(time.monotonic_ns())
+            rogue.mav.set_position_target_local_ned_send(0, 1, 1, 8, 0x05E7, 0, 0, 0, 0.9, 0, 0, 0, 0, 0, 0, 0.5)
+            forged = mavlink.MAVLink_set_position_target_local_ned_message(
+                0, 1, 1, 8, 0x05E7, 0, 0, 0, -0.9, 0, 0, 0, 0, 0, 0, -0.5).pack(forger)
+            rogue.write(forged)
+            injected += 2
+            time.sleep(0.01)
+        bridge.stop(time.monotonic_ns())
+        time.sleep(0.2)
+    finally:
+        sim_done = th.is_alive()
+        th.join(10)
+        rogue.close()
+        link.close()
+        sim.close()
+    assert sim_done or not th.is_alive()
+    print(f"injected {injected}, rejected {sim.policy.rejected}, accepted from the rogue "
+          f"{sim.setpoint_sources.get((1, 190), 0)}, signed setpoints accepted {sim.setpoint_sources.get((1, 191), 0)}")
+    assert injected > 50
+    assert sim.policy.rejected == injected                   # every injected one refused and counted ...
+    assert sim.setpoint_sources.get((1, 190), 0) == 0        # ... none accepted
+    assert sim.setpoint_sources.get((1, 191), 0) > 50        # while the signed controller drove it
+
+
+def test_cli_run_mavlink_sil_json(capsys):
+    from tools.cli import main
+
+    rc = main(["run", "--mavlink", "udpin:127.0.0.1:0", "--sil", "--sim-time", "--scenario", "fig6.13",
+               "--seconds", "6", "--json", "--no-plot"])
+    s = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    assert rc == 0 and s["transport"] == "mavlink" and s["outcome"] == "captured"
+    assert {"msgs_in", "msgs_out", "bad_data", "rejected_unsigned"} <= set(s["link"])
+
+
+@pytest.mark.parametrize("argv", [
+    ["--mavlink", "not-a-url", "--sil"],
+    ["--mavlink", "udpin:127.0.0.1:0", "--lockstep"],                      # lockstep needs the SIL peer
+    ["--mavlink", "udpin:10.0.0.1:14550", "--sil"],                        # SIL is loopback only
+    ["--mavlink", "udpin:127.0.0.1:0", "--sil", "--signing-key-file", "/nonexistent/key"],
+    ["--mavlink", "udpin:127.0.0.1:0", "--sil", "--mavlink-rate", "0.1"],
+    ["--mavlink", "udpin:127.0.0.1:0", "--sil", "--require-signed-inputs"],   # nothing to check them with
+])
+def test_cli_bad_input_is_exit_2(capsys, argv):
+    from tools.cli import main
+
+    assert main(["run", *argv]) == 2
+    assert capsys.readouterr().err.count("\n") == 1

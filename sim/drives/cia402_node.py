@@ -1,0 +1,291 @@
+"""CiA 402 drive emulator: canopen ``LocalNode`` s with the drive-side state machine in callbacks.
+
+Each emulated drive is a ``canopen.LocalNode`` built from the shipped EDS (SDO
+server, NMT slave, object dictionary). canopen keeps neither a LocalNode's
+PDOs in sync with its dictionary nor any CiA 402 behaviour, so this module adds:
+
+* RPDO1 (controlword + target velocity) handled by our own subscription;
+  controlword writes by SDO go through the same state machine (write callback);
+* statusword / velocity / position / mode display served to SDO reads from the
+  emulated state (read callback);
+* TPDO1 / TPDO2 every ``tpdo_period_s``, the heartbeat every 0x1017 ms and
+  EMCY on a fault, all produced on the caller's time (``publish(now_ns)``):
+  canopen's own heartbeat task would run on wall-clock time, so it is replaced;
+* the RPDO timeout (watchdog): no RPDO for ``rpdo_timeout_s`` in OPERATION
+  ENABLED -> FAULT with EMCY 0x8250, wheel stopped;
+* NMT leaving OPERATIONAL under OPERATION ENABLED -> FAULT with EMCY 0x8100
+  (abort connection option 0x6007 = 1, "fault signal").
+
+The state machine runs under one lock: frames arrive in canopen's Notifier
+thread, time advances in the bench thread.
+"""
+from __future__ import annotations
+
+import math
+import struct
+import threading
+
+import can
+import canopen
+
+from bridge.can import cia402_protocol as c
+from bridge.can.bus import CanBus
+
+from .odrive_node import _next_due
+
+__all__ = ["CiA402DriveEmulator", "CiA402Emulators", "EMCY_RPDO_TIMEOUT", "EMCY_COMM_ABORT", "next_state"]
+
+TWO_PI = 2.0 * math.pi
+EMCY_RPDO_TIMEOUT = 0x8250
+EMCY_COMM_ABORT = 0x8100
+#: NMT state name (canopen's) -> heartbeat byte
+_NMT_CODE = {name: code for code, name in canopen.nmt.NMT_STATES.items()}
+_SW = {c.NOT_READY: 0x00, c.SWITCH_ON_DISABLED: 0x40, c.READY_TO_SWITCH_ON: 0x21, c.SWITCHED_ON: 0x23,
+       c.OPERATION_ENABLED: 0x27, c.QUICK_STOP_ACTIVE: 0x07, c.FAULT_REACTION_ACTIVE: 0x0F, c.FAULT: 0x08}
+
+
+def next_state(state: int, cw: int, prev_cw: int) -> int:
+    """Drive-side CiA 402 transition for controlword ``cw`` (``prev_cw`` for the fault-reset edge)."""
+    if state == c.FAULT:
+        return c.SWITCH_ON_DISABLED if (cw & 0x80 and not prev_cw & 0x80) else c.FAULT
+    if state in (c.NOT_READY, c.FAULT_REACTION_ACTIVE):
+        return state
+    if cw & 0x02 == 0:                      # disable voltage (x0xx)
+        return c.SWITCH_ON_DISABLED
+    if cw & 0x06 == 0x02:                   # quick stop (x01x)
+        return c.QUICK_STOP_ACTIVE if state == c.OPERATION_ENABLED else c.SWITCH_ON_DISABLED
+    if state == c.QUICK_STOP_ACTIVE:
+        return state                        # only disable voltage leaves quick stop here
+    if cw & 0x87 == 0x06:                   # shutdown (0xxx x110)
+        return c.READY_TO_SWITCH_ON
+    if cw & 0x8F == 0x07:                   # switch on / disable operation (0xxx 0111)
+        return c.SWITCHED_ON if state in (c.READY_TO_SWITCH_ON, c.OPERATION_ENABLED, c.SWITCHED_ON) else state
+    if cw & 0x8F == 0x0F:                   # enable operation (0xxx 1111)
+        if state == c.SWITCHED_ON or state == c.OPERATION_ENABLED:
+            return c.OPERATION_ENABLED
+        if state == c.READY_TO_SWITCH_ON:
+            return c.SWITCHED_ON            # 0x0F from READY: switch on first (transition 3)
+        return state
+    return state
+
+
+class CiA402DriveEmulator:
+    """One drive: state, targets and the watchdog. Thread-safe through ``lock``."""
+
+    def __init__(self, node: int, network: canopen.Network, lock: threading.Lock, *, counts_per_rev: int = 4096,
+                 rpdo_timeout_s: float = 0.2, tpdo_period_s: float = 0.01, eds: str | None = None, drop=None,
+                 stats=None) -> None:
+        self.node_id = int(node)
+        self.lock = lock
+        self.cpr = int(counts_per_rev)
+        self.rpdo_timeout_ns = int(rpdo_timeout_s * 1e9)
+        self.tpdo_ns = int(tpdo_period_s * 1e9)
+        self.drop = drop
+        self.stats = stats
+        self.state = c.SWITCH_ON_DISABLED
+        self.cw = 0
+        self.mode = 0
+        self.target = 0                 # [inc/s]
+        self.hb_period_ms = 0
+        self.rpdo_count = 0
+        self._rpdo_seen = 0
+        self.last_rpdo_ns = 0
+        self.error_code = 0
+        self.emcy_pending: list[int] = []
+        self.pos = 0
+        self.vel = 0
+        self.next_hb_ns = 0
+        self.next_tpdo_ns = 0
+        self.ignored = 0
+        node_ = canopen.LocalNode(self.node_id, eds or str(c.EDS_PATH))
+        # canopen would start a wall-clock heartbeat task on writes to 0x1017 / boot: keep it on our time
+        node_.nmt.start_heartbeat = self._set_heartbeat
+        node_.nmt.stop_heartbeat = lambda: self._set_heartbeat(0)
+        node_.add_read_callback(self._on_read)
+        node_.add_write_callback(self._on_write)
+        network.add_node(node_)
+        network.subscribe(0x200 + self.node_id, self._on_rpdo)
+        self.node = node_
+        self._tp1 = can.Message(arbitration_id=0x180 + self.node_id, data=bytearray(6), is_extended_id=False)
+        self._tp2 = can.Message(arbitration_id=0x280 + self.node_id, data=bytearray(5), is_extended_id=False)
+        self._hb = can.Message(arbitration_id=0x700 + self.node_id, data=bytearray(1), is_extended_id=False)
+        with lock:
+            self.hb_period_ms = int(node_.object_dictionary[0x1017].default)
+        node_.nmt.state = "PRE-OPERATIONAL"   # boot: INITIALISING -> PRE-OPERATIONAL
+
+    # -- callbacks (Notifier thread) ----------------------------------------------------
+    def _set_heartbeat(self, ms: int) -> None:
+        self.hb_period_ms = int(ms)
+
+    def _apply_cw(self, cw: int) -> None:
+        new = next_state(self.state, cw, self.cw)
+        if new == c.SWITCH_ON_DISABLED and self.state == c.FAULT:
+            self.error_code = 0
+            self.emcy_pending.append(0)  # EMCY "error reset / no error"
+        self.state = new
+        self.cw = cw
+
+    def _on_rpdo(self, can_id, data, timestamp) -> None:
+        if self.drop is not None and self.drop():
+            if self.stats is not None:
+                self.stats.dropped += 1
+            return
+        if len(data) != 6:
+            self.ignored += 1
+            return
+        cw, target = c.RPDO1.unpack_from(data, 0)
+        with self.lock:
+            self.rpdo_count += 1
+            if self.node.nmt.state != "OPERATIONAL":
+                return  # PDOs only count in OPERATIONAL
+            self.target = target
+            self._apply_cw(cw)
+
+    def _on_write(self, index, subindex, od, data) -> None:
+        with self.lock:
+            if index == 0x6040:
+                self._apply_cw(struct.unpack_from("<H", data)[0])
+            elif index == 0x60FF:
+                self.target = struct.unpack_from("<i", data)[0]
+            elif index == 0x6060:
+                self.mode = struct.unpack_from("<b", data)[0]
+            elif index == 0x1017:
+                self.hb_period_ms = struct.unpack_from("<H", data)[0]
+
+    def _on_read(self, index, subindex, od):
+        with self.lock:
+            if index == 0x6041:
+                return _SW[self.state]
+            if index == 0x6061:
+                return self.mode
+            if index == 0x606C:
+                return self.vel
+            if index == 0x6064:
+                return self.pos
+            if index == 0x603F:
+                return self.error_code
+            if index == 0x6040:
+                return self.cw
+            if index == 0x1017:
+                return self.hb_period_ms
+        return None
+
+    # -- bench thread --------------------------------------------------------------------
+    def inject_fault(self, code: int = 0x7300) -> None:
+        """Enter FAULT with EMCY ``code`` (default 0x7300: sensor), as a real drive fault would."""
+        with self.lock:
+            self._fault(code)
+
+    def _fault(self, code: int) -> None:
+        if self.state != c.FAULT:
+            self.state = c.FAULT
+            self.error_code = code
+            self.target = 0
+            self.emcy_pending.append(code)
+
+    def update(self, now_ns: int) -> None:
+        with self.lock:
+            if self.state == c.OPERATION_ENABLED and self.node.nmt.state != "OPERATIONAL":
+                # abort connection (0x6007 = 1, "fault signal"): PDOs stopped under a running motor
+                self._fault(EMCY_COMM_ABORT)
+            if self.rpdo_count != self._rpdo_seen:
+                self._rpdo_seen = self.rpdo_count
+                self.last_rpdo_ns = now_ns
+            elif self.state == c.OPERATION_ENABLED and self.rpdo_timeout_ns and \
+                    now_ns - self.last_rpdo_ns > self.rpdo_timeout_ns:
+                self._fault(EMCY_RPDO_TIMEOUT)
+
+    @property
+    def velocity_command(self) -> float:
+        """Wheel speed the motor is driven at [inc/s] (0 unless OPERATION ENABLED in mode 3)."""
+        if self.state == c.OPERATION_ENABLED and self.mode == c.MODE_PROFILE_VELOCITY:
+            return float(self.target)
+        return 0.0
+
+    def due_frames(self, now_ns: int, pos_inc: int, vel_inc_s: int) -> list[can.Message]:
+        out = []
+        with self.lock:
+            self.pos, self.vel = pos_inc, vel_inc_s
+            nmt = self.node.nmt
+            while self.emcy_pending:
+                code = self.emcy_pending.pop(0)
+                out.append(can.Message(arbitration_id=0x80 + self.node_id, is_extended_id=False,
+                                       data=struct.pack("<HB5x", code, 0x01 if code else 0x00)))
+            if self.hb_period_ms and now_ns >= self.next_hb_ns:
+                self._hb.data[0] = _NMT_CODE.get(nmt.state, 0)
+                out.append(self._hb)
+                self.next_hb_ns = _next_due(self.next_hb_ns, self.hb_period_ms * 1_000_000, now_ns)
+            if nmt.state == "OPERATIONAL" and now_ns >= self.next_tpdo_ns:
+                c.TPDO1.pack_into(self._tp1.data, 0, _SW[self.state], vel_inc_s)
+                c.TPDO2.pack_into(self._tp2.data, 0, pos_inc, self.mode)
+                out += (self._tp1, self._tp2)
+                self.next_tpdo_ns = _next_due(self.next_tpdo_ns, self.tpdo_ns, now_ns)
+        return out
+
+
+def _i32(v: float) -> int:
+    v = int(round(v))
+    return ((v + 2**31) % 2**32) - 2**31  # position counters wrap like the drive's INT32
+
+
+class CiA402Emulators:
+    """Left and right CiA 402 drives on one canopen Network over ``bus``."""
+
+    name = "cia402"
+
+    def __init__(self, bus: CanBus, nodes=(1, 2), *, directions=(1.0, 1.0), drop=None, counts_per_rev: int = 4096,
+                 watchdog_timeout_s: float | None = None, **kw) -> None:
+        if watchdog_timeout_s is not None:  # the common name of the SIL's drive watchdog
+            kw["rpdo_timeout_s"] = watchdog_timeout_s
+        self.bus = bus
+        self.lock = threading.Lock()
+        self.network = canopen.Network(bus)
+        self.cpr = int(counts_per_rev)
+        self.directions = tuple(float(d) for d in directions)
+        self.drop = drop
+        self.axes = tuple(CiA402DriveEmulator(n, self.network, self.lock, counts_per_rev=counts_per_rev, drop=drop,
+                                              stats=bus.stats, **kw) for n in nodes)
+        self.network.connect()
+        for ax in self.axes:  # boot-up message (NMT state 0), as after power-on
+            bus.send(can.Message(arbitration_id=0x700 + ax.node_id, data=b"\x00", is_extended_id=False))
+        self._closed = False
+
+    @staticmethod
+    def filters(nodes) -> list[tuple[int, int]]:
+        """Drive-side receive filters: NMT, SYNC and each node's RPDO1 and SDO requests."""
+        out = [(0x000, 0x7FF), (0x080, 0x7FF)]
+        for n in nodes:
+            out += [(0x200 + int(n), 0x7FF), (0x600 + int(n), 0x7FF)]
+        return out
+
+    def poll(self, now_ns: int) -> int:
+        return 0  # frames arrive in canopen's Notifier thread
+
+    def update(self, now_ns: int) -> None:
+        for ax in self.axes:
+            ax.update(now_ns)
+
+    def wheel_commands(self) -> tuple[float, float]:
+        k = TWO_PI / self.cpr
+        a, b = self.axes
+        return a.velocity_command * k * self.directions[0], b.velocity_command * k * self.directions[1]
+
+    def publish(self, now_ns: int, angles, speeds) -> None:
+        k = self.cpr / TWO_PI
+        drop, stats = self.drop, self.bus.stats
+        for i, ax in enumerate(self.axes):
+            d = self.directions[i]
+            for msg in ax.due_frames(now_ns, _i32(angles[i] * k * d), _i32(speeds[i] * k * d)):
+                if drop is not None and drop():
+                    stats.dropped += 1
+                    continue
+                self.bus.send(msg)
+
+    def close(self) -> None:
+        if self._closed:
+            return
+        self._closed = True
+        notifier = getattr(self.network, "notifier", None)
+        if notifier is not None:
+            notifier.stop(timeout=1.0)
+            self.network.notifier = None

@@ -1,0 +1,200 @@
+"""Named scenarios: the thesis's simulations (sections 3.3, 4.2, 6.8) and ``capture-default``.
+
+A :class:`Scenario` is plain data (parameters, initial poses, strategies, duration);
+``sim.runner.run(get(name))`` plays it. The CAN / MAVLink SIL bridges reuse the same
+objects (``get(name)``) and the same summary (``sim.runner.summarize``).
+
+Where the thesis does not give a number (e.g. Vp, Ve, b, L of Figs. 3.5-3.7, or the
+start on the x-axis of Figs. 6.13-6.17) the value chosen here is stated in ``note``.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+from controller.errors import ParameterError
+from controller.params import BandParams, CaptureParams, TrackParams
+
+__all__ = ["Scenario", "SCENARIOS", "get", "names", "custom", "track_start"]
+
+DEG = math.pi / 180.0
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """One playable setup.
+
+    Attributes
+    ----------
+    name, title : str
+    game : str
+        ``"capture"`` (ch. 6), ``"track"`` (ch. 3) or ``"band"`` (ch. 4).
+    params : CaptureParams | TrackParams | BandParams
+    pursuer_pose : (x [m], y [m], theta [rad])
+    evader_xy : (x [m], y [m])
+    evader : str
+        Strategy name in ``sim.evaders.EVADERS``; ``evader_options`` its keyword options.
+    pursuer : str
+        ``"optimal"`` (the game's policy) or a name in ``sim.pursuers.PURSUERS``.
+    duration : float
+        Simulated time limit [s].
+    dt : float
+        Default lockstep period [s].
+    expected : str
+        The thesis's outcome (``captured``/``escaped``/``tracked``/``lost``).
+    goal_L, eps : float
+        Band game only: goal distance L_G [m] and tolerance epsilon [m].
+    track_tol : float
+        Track game: the evader is ``lost`` when ``|d - L| > track_tol * L`` [-].
+    ref, note : str
+        Thesis figure(s) and the choices made where the thesis gives no number.
+    """
+
+    name: str
+    title: str
+    game: str
+    params: Any
+    pursuer_pose: tuple[float, float, float]
+    evader_xy: tuple[float, float]
+    evader: str
+    duration: float
+    expected: str
+    evader_options: dict = field(default_factory=dict)
+    pursuer: str = "optimal"
+    pursuer_options: dict = field(default_factory=dict)
+    dt: float = 0.01
+    goal_L: float = math.nan
+    eps: float = math.nan
+    track_tol: float = 0.05
+    ref: str = ""
+    note: str = ""
+
+    def with_(self, **changes) -> "Scenario":
+        """A copy with some fields replaced (e.g. another evader or pursuer)."""
+        from dataclasses import replace
+        return replace(self, **changes)
+
+
+def track_start(L: float, theta: float, phi: float, evader_xy=(0.0, 0.0)) -> tuple[tuple, tuple]:
+    """Chapter 3 start from (theta, phi) [rad]: pursuer = evader + L (cos phi, sin phi) (eq. 3.9)."""
+    xe, ye = evader_xy
+    return (xe + L * math.cos(phi), ye + L * math.sin(phi), theta), (xe, ye)
+
+
+def _track(name, title, ref, vp, ve, b, L, theta, phi, evader, expected, duration=20.0, note="", **kw) -> Scenario:
+    pose, exy = track_start(L, theta, phi)
+    return Scenario(name=name, title=title, game="track", params=TrackParams(vp, ve, b, L), pursuer_pose=pose,
+                    evader_xy=exy, evader=evader, duration=duration, expected=expected, ref=ref, note=note, **kw)
+
+
+def _capture(name, title, ref, vp, ve, b, l, reduced_xy, evader, expected, duration=30.0, note="", **kw) -> Scenario:
+    # pursuer at the origin heading +x: the evader at reduced (x, y) is at world (y, -x) (eq. 6.2),
+    # exactly (no cos(pi/2) round-off), so a start on an axis (the DS, the US) is exactly on it
+    x, y = (float(v) for v in reduced_xy)
+    return Scenario(name=name, title=title, game="capture", params=CaptureParams(vp, ve, b, l),
+                    pursuer_pose=(0.0, 0.0, 0.0), evader_xy=(y + 0.0, -x + 0.0), evader=evader,
+                    duration=duration, expected=expected, ref=ref, note=note, **kw)
+
+
+_CH3 = "Vp=1, Ve=0.5, b=1, L=1 chosen (the thesis gives only theta, phi and the evader's motion)"
+
+#: start of Figs. 6.13, 6.14 and 6.17 on the x-axis (DS): chosen so that the game's
+#: time-to-capture is the thesis's 3.71 s (see docs/notes/sim.md)
+X_FIG613 = 1.08
+#: start of Figs. 6.15-6.16 further out on the x-axis, in region III (reaches the US)
+X_FIG615 = 3.0
+
+_LIST = [
+    _track("fig3.5", "evader at constant heading, pursuer keeps its heading (u4 = 0): evader wins", "Fig. 3.5",
+           1.0, 0.5, 1.0, 1.0, 0.0, math.pi, "straight", "lost", evader_options={"heading": math.pi / 4},
+           pursuer="track-straight", note=_CH3),
+    _track("fig3.6", "evader at constant heading, pursuer turns parallel to the rod: pursuer wins", "Fig. 3.6",
+           1.0, 0.5, 1.0, 1.0, 0.0, math.pi, "straight", "tracked", evader_options={"heading": math.pi / 4}, note=_CH3),
+    _track("fig3.7", "sinusoidal evader, pursuer wins by making theta = phi", "Fig. 3.7",
+           1.0, 0.5, 1.0, 1.0, 0.0, math.pi, "sinusoidal", "tracked",
+           evader_options={"heading": math.pi / 4, "amplitude": math.pi / 3, "period": 4.0}, note=_CH3),
+    _track("fig3.8", "both optimal, Ve = 0.41 < 0.4226: pursuer wins", "Fig. 3.8",
+           1.0, 0.41, 1.0, 1.0, 40 * DEG, 180 * DEG, "track-optimal", "tracked", note="gamma = b/L = 1 with b = L = 1"),
+    _track("fig3.9", "both optimal, Ve = 0.43 > 0.4226: evader wins", "Fig. 3.9",
+           1.0, 0.43, 1.0, 1.0, 40 * DEG, 180 * DEG, "track-optimal", "lost", note="gamma = b/L = 1 with b = L = 1"),
+    _track("fig3.10", "both optimal, rho = 0.49 <= 0.5054: pursuer wins", "Fig. 3.10",
+           1.0, 0.49, 0.25, 0.5, 80 * DEG, 125 * DEG, "track-optimal", "tracked", note="Ve = 0.49 chosen below the critical 0.5054"),
+    _track("fig3.11", "both optimal, rho = 0.52 > 0.5054: evader wins", "Fig. 3.11",
+           1.0, 0.52, 0.25, 0.5, 80 * DEG, 125 * DEG, "track-optimal", "lost", note="Ve = 0.52 chosen above the critical 0.5054"),
+    _track("fig3.12", "random evader, pursuer wins aligning its wheels with the rod", "Figs. 3.12-3.13",
+           1.0, 0.41, 1.0, 1.0, 40 * DEG, 180 * DEG, "random", "tracked",
+           note="parameters of Fig. 3.8 (not given for 3.12); seeded random headings held 0.5 s"),
+    Scenario(name="fig4.2", title="band game: reduce the distance from L = 2, delta = 40 deg to L_G = 1.25",
+             game="band", params=BandParams(1.0, 0.5, 1.0, 1.0, 2.0), pursuer_pose=(1.0 + 2.0, 0.0, 40 * DEG),
+             evader_xy=(1.0, 0.0), evader="flee", duration=20.0, expected="tracked", goal_L=1.25, eps=0.20,
+             ref="Figs. 4.2-4.4",
+             note="xe=1, ye=0, L=2, theta=40 deg, phi=0; L_min = L_o = 1, L_max = 2; evader flees directly away"),
+    _capture("fig6.10", "Ve = 0.787: the barriers split the space, the evader escapes in a cycle (T1-T3)",
+             "Figs. 6.10-6.12", 1.0, 0.787, 1.0, 1.0, (0.0, 3.0), "escape", "escaped", duration=30.0,
+             note="evader 3 m straight ahead (the thesis: 'in front of the pursuer')"),
+    _capture("fig6.12", "Ve = 0.787, the thesis's pursuer of Fig. 6.12 (straight, then rotate in place): T1-T2-T3 cycles",
+             "Figs. 6.11-6.12", 1.0, 0.787, 1.0, 1.0, (0.0, 3.0), "escape", "escaped", duration=30.0,
+             pursuer="rotate-then-go", pursuer_options={"align_tol_deg": 1.0, "go_tol_deg": 45.0},
+             note="rotate-then-go re-rotating only past 45 deg > S = 38.1 deg: drives straight through T1 and T2"),
+    _capture("fig6.13", "start on the dispersal surface (x-axis): rotate in place, then forward", "Figs. 6.13-6.14",
+             1.0, 0.5, 1.0, 1.0, (X_FIG613, 0.0), "capture-optimal", "captured", duration=20.0,
+             note="start on the +x axis at the distance whose time-to-capture is the thesis's 3.71 s"),
+    _capture("fig6.15", "start in region III on the x-axis: tributary path, universal surface, region I",
+             "Figs. 6.15-6.16", 1.0, 0.5, 1.0, 1.0, (X_FIG615, 0.0), "capture-optimal", "captured", duration=40.0,
+             note="start farther out on the +x axis (the thesis gives no number)"),
+    _capture("fig6.17", "evader deviates perpendicular to the pursuer when it drives straight: caught sooner",
+             "Fig. 6.17", 1.0, 0.5, 1.0, 1.0, (X_FIG613, 0.0), "deviate", "captured", duration=20.0,
+             note="same start as fig6.13; thesis: 2.91 s vs 3.71 s under optimal play"),
+    _capture("capture-default", "time-optimal capture of an optimal evader behind-left of the robot",
+             "chapter 6", 1.0, 0.5, 0.25, 0.5, (-2.0, -3.0), "capture-optimal", "captured", duration=40.0,
+             note="Vp=1 m/s, Ve=0.5 m/s, b=0.25 m, l=0.5 m: a small indoor robot"),
+]
+
+SCENARIOS: dict[str, Scenario] = {s.name: s for s in _LIST}
+
+
+def names() -> list[str]:
+    return list(SCENARIOS)
+
+
+def get(name: str) -> Scenario:
+    """The scenario called ``name``; unknown names raise ParameterError listing the known ones."""
+    try:
+        return SCENARIOS[name]
+    except KeyError:
+        raise ParameterError(f"scenario={name!r}: unknown (one of: {', '.join(SCENARIOS)})") from None
+
+
+def custom(game: str, *, vp: float, ve: float, b: float, evader: str = "", pursuer: str = "optimal",
+           l: float | None = None, x: float = 0.0, y: float = 0.0, theta: float = 0.0, phi: float = math.pi,
+           L: float | None = None, L_min: float | None = None, L_max: float | None = None,
+           goal_L: float | None = None, eps: float = 0.2, duration: float = 30.0, evader_options=None) -> Scenario:
+    """A free-form start (the CLI's ``--game ...`` form).
+
+    capture: evader at reduced ``(x, y)`` [m], capture distance ``l`` [m].
+    track: rod length ``L`` [m], ``theta``, ``phi`` [rad].
+    band: ``L`` [m] initial distance, band ``[L_min, L_max]`` [m], goal ``goal_L`` [m] within ``eps`` [m].
+    """
+    eo = dict(evader_options or {})
+    if game == "capture":
+        if l is None:
+            raise ParameterError("capture needs l (capture distance [m])")
+        return _capture("custom", "free-form capture start", "", vp, ve, b, l, (x, y), evader or "capture-optimal",
+                        "", duration=duration, pursuer=pursuer, evader_options=eo)
+    if game == "track":
+        if L is None:
+            raise ParameterError("track needs L (tracking distance [m])")
+        return _track("custom", "free-form tracking start", "", vp, ve, b, L, theta, phi, evader or "track-optimal",
+                      "", duration=duration, pursuer=pursuer, evader_options=eo)
+    if game == "band":
+        if L is None:
+            raise ParameterError("band needs L (initial distance [m])")
+        lo = L_min if L_min is not None else b
+        hi = L_max if L_max is not None else max(L, lo)
+        pose, exy = track_start(L, theta, phi)
+        g = goal_L if goal_L is not None else lo + 2 * eps
+        return Scenario(name="custom", title="free-form band start", game="band", params=BandParams(vp, ve, b, lo, hi),
+                        pursuer_pose=pose, evader_xy=exy, evader=evader or "flee", duration=duration, expected="",
+                        goal_L=g, eps=eps, pursuer=pursuer, evader_options=eo)
+    raise ParameterError(f"game={game!r}: one of capture, track, band")

@@ -1,0 +1,119 @@
+"""Allocation-free steady state: 100 000 ticks against the SIL plant allocate nothing, in every mode.
+
+The measurement is taken inside the loop (after tick 1 and after the last
+tick), so the harness's own bookkeeping is not counted. Free lists are warmed
+up first (transient floats and tuples are reused from them; what must not
+happen is growth). The gc stays *enabled* here: a collection would show in
+``gc.get_stats()``, and the gen-0 count would grow with every container that
+survives a tick.
+"""
+from __future__ import annotations
+
+import gc
+import sys
+from array import array
+
+import pytest
+
+from controller.capture import CaptureGame, CapturePolicyTable
+from controller.policies import CODE_CAPTURED
+from controller.rate import RateRunner
+from controller.perf import StagePerf
+from tools.profiler import SilHarness, StepClock, default_params
+
+N = 100_000
+PERIOD = 1_000_000  # [ns]
+
+
+@pytest.fixture(scope="module")
+def params():
+    return default_params()
+
+
+@pytest.fixture(scope="module")
+def table(params):
+    return CapturePolicyTable.build(CaptureGame(params["capture"]), resolution=0.01)
+
+
+def _run(h: SilHarness, n: int, out, codes) -> None:
+    read = h.read_inputs
+    compute = h.compute
+    write = h.write_outputs
+    clock = h.clock
+    c = h.controller
+    blocks = sys.getallocatedblocks
+    count = gc.get_count
+    for k in range(n):
+        read()
+        compute(clock())
+        write()
+        code = c.code
+        codes[code if code >= 0 else 101] += 1
+        if k == 0:
+            g0, g1, g2 = count()
+            out[1] = g0
+            out[2] = g1
+            out[0] = blocks()
+    g0, g1, g2 = count()
+    out[4] = g0
+    out[5] = g1
+    out[3] = blocks()
+
+
+@pytest.mark.parametrize("mode", ["track", "band", "capture"])
+def test_steady_state_allocates_nothing_over_100k_ticks(mode, params, table):
+    clock = StepClock(step=PERIOD // 2)  # two clock reads per tick: 1 ms of controller time per tick
+    h = SilHarness(mode, PERIOD, params=params, clock=clock, capture_table=table)
+    out = array("q", [0] * 6)
+    codes = array("q", [0] * 102)
+    # Warm-up: fills the free lists to the run's peak, specialises the bytecode and
+    # takes every counter past 256 (the small-int cache). No gc.collect() after it:
+    # a collection empties the free lists and a branch first met later would refill one.
+    _run(h, 5000, out, codes)
+    stats0 = [s["collections"] for s in gc.get_stats()]
+    for i in range(len(codes)):
+        codes[i] = 0
+    _run(h, N + 1, out, codes)
+    stats1 = [s["collections"] for s in gc.get_stats()]
+    c = h.controller
+    assert out[3] == out[0], f"{mode}: {out[3] - out[0]} blocks allocated over {N} ticks"
+    assert (out[4], out[5]) == (out[1], out[2]), f"{mode}: gc counts {list(out)}"
+    assert stats1 == stats0
+    # The run was real work, not a stopped robot.
+    assert c.faults == 0 and c.stale_ticks == 0
+    moving = sum(codes[i] for i in range(101) if i != CODE_CAPTURED)
+    assert moving > N // 2
+    if mode == "capture":
+        assert h.captures >= 1 and sum(1 for i in range(5) if codes[i]) >= 2
+    h.close()
+
+
+def test_rate_runner_cycle_allocates_nothing(params, table):
+    """The runner's own loop (fake clock, so it never sleeps for real) adds no growth either."""
+    clock = StepClock(step=50_000)  # each read costs 50 us: sleep, spin and overrun paths all taken
+    h = SilHarness("capture", PERIOD, params=params, clock=clock, capture_table=table)
+    _run(h, 5000, array("q", [0] * 6), array("q", [0] * 102))  # warm-up, as above
+    out = array("q", [0, 0, 0])
+    blocks = sys.getallocatedblocks
+    inner = h.write_outputs
+
+    def write():
+        inner()
+        k = out[2] + 1
+        out[2] = k
+        if k == 500:
+            out[0] = blocks()
+        out[1] = blocks()
+
+    def sleep(s):
+        clock.t += int(s * 1e9)
+
+    r = RateRunner(PERIOD, read_inputs=h.read_inputs, compute=h.compute, write_outputs=write,
+                   clock=clock, sleep=sleep, spin_ns=300_000, perf=StagePerf(1 << 15))
+    # (rings larger than the measured run: a ring index wrapping to 0 re-crosses the small-int
+    # cache, a bounded +-6 block step that would land in the measurement)
+    r.run(max_ticks=5000)  # warm-up of the runner's own paths (sleep, spin, stages)
+    out[2] = 0
+    assert r.run(max_ticks=20_000) == 20_000
+    assert out[1] == out[0], f"{out[1] - out[0]} blocks over {20_000 - 500} runner cycles"
+    h.close()

@@ -1,0 +1,149 @@
+"""ODrive profile against the ODrive emulator over python-can virtual, on simulated time.
+
+Arm, run, watchdog expiry, axis fault, heartbeat loss, estop, recovery.
+"""
+import math
+import uuid
+
+import pytest
+
+from bridge.can import odrive_protocol as p
+from bridge.can.bus import open_bus
+from bridge.can.odrive import ODriveDrive
+from bridge.can.supervisor import DriveSupervisor
+from bridge.run_can import lockstep_wait
+from sim.drives.bench import DriveBench
+from sim.drives.odrive_node import ODriveEmulators
+from sim.plant import DDRPlant, PlantConfig
+
+DT = 10_000_000  # [ns] 100 Hz
+
+
+class Rig:
+    def __init__(self, nodes=(0, 1), with_drives=True, **drive_kw):
+        ch = f"virtual:odrive-{uuid.uuid4().hex[:8]}"
+        self.bus = open_bus(ch, ODriveDrive.filters(nodes))
+        self.dbus = open_bus(ch, ODriveDrive.filters(nodes))
+        self.drive = ODriveDrive(self.bus, nodes, wheel_rate_max=2.0, **drive_kw)
+        self.sup = DriveSupervisor(self.drive, self.bus.stats)
+        self.em = ODriveEmulators(self.dbus, nodes)
+        self.plant = DDRPlant(PlantConfig(b=0.25, r=0.1, wheel_rate_max=2.0))
+        self.bench = DriveBench(self.em, self.plant) if with_drives else None
+        self.now = 0
+        self.publish = True
+
+    def tick(self, left=0.0, right=0.0, send=True):
+        self.now += DT
+        now = self.now
+        if not self.sup.started:
+            self.sup.start(now)
+        self.sup.poll(now)
+        if send:
+            self.sup.command(now, left, right)
+        if self.bench is None:
+            return
+        ds, cs = self.dbus.stats, self.bus.stats
+        assert lockstep_wait(lambda: ds.rx >= cs.tx, lambda: self.em.poll(now), 5.0)
+        if self.publish:
+            self.bench.step(now)
+        else:  # drive side alive but silent: take frames in, publish nothing
+            self.em.poll(now)
+            self.em.update(now)
+        assert lockstep_wait(lambda: cs.rx >= ds.tx, lambda: self.drive.poll(now), 5.0)
+
+    def run(self, seconds, **kw):
+        for _ in range(int(round(seconds * 1e9 / DT))):
+            self.tick(**kw)
+
+    def close(self):
+        self.bus.shutdown()
+        self.dbus.shutdown()
+
+
+@pytest.fixture
+def rig():
+    r = Rig()
+    yield r
+    r.close()
+
+
+def test_arms_to_closed_loop_and_wheels_follow(rig):
+    rig.run(0.3, left=1.0, right=-0.5)
+    assert rig.drive.armed and rig.sup.reason is None
+    assert all(ax.state == p.AXIS_CLOSED_LOOP and ax.control_mode == p.CONTROL_VELOCITY for ax in rig.em.axes)
+    assert rig.plant.wheel_speeds == pytest.approx((1.0, -0.5), rel=1e-6)
+    # feedback turned into wheel angles [rad] matching the plant's encoders
+    assert rig.drive.feedback.pos[0] == pytest.approx(rig.plant.encoder_angles[0], abs=0.02)
+    assert rig.drive.feedback.vel[1] == pytest.approx(-0.5, rel=1e-5)
+
+
+def test_zero_is_sent_while_arming(rig):
+    rig.tick(left=1.0, right=1.0)  # armed only after this tick's heartbeats came back
+    assert rig.sup.zero_commands == 1 and rig.sup.commands_sent == 0
+    assert all(ax.input_vel == 0.0 for ax in rig.em.axes)
+    rig.tick(left=1.0, right=1.0)
+    assert rig.drive.armed and rig.sup.commands_sent == 1
+
+
+def test_watchdog_expiry_stops_the_wheel_and_halts(rig):
+    rig.run(0.3, left=1.0, right=1.0)
+    rig.run(0.35, send=False)  # the loop stops feeding the watchdog (0.2 s)
+    assert all(ax.error & p.WATCHDOG_TIMER_EXPIRED and ax.state == p.AXIS_IDLE for ax in rig.em.axes)
+    assert rig.plant.wheel_speeds == (0.0, 0.0)
+    assert rig.sup.halted and "axis error 0x01000000" in rig.sup.reason
+
+
+def test_axis_fault_halts_then_recovery_rearms(rig):
+    rig.run(0.3, left=1.0, right=1.0)
+    rig.em.axes[1].inject_error(0x40)
+    rig.run(0.2, left=1.0, right=1.0)
+    assert rig.sup.halted and "node 1" in rig.sup.reason
+    assert rig.plant.wheel_speeds == (0.0, 0.0)
+    sent_before = rig.sup.commands_sent
+    rig.run(0.2, left=1.0, right=1.0)
+    assert rig.sup.commands_sent == sent_before  # halted: zeros only
+    rig.sup.recover(rig.now)
+    rig.run(0.4, left=0.7, right=0.7)
+    assert rig.drive.armed and not rig.sup.halted
+    assert rig.plant.wheel_speeds == pytest.approx((0.7, 0.7))
+
+
+def test_heartbeat_loss_halts(rig):
+    rig.run(0.3, left=1.0, right=1.0)
+    rig.publish = False
+    rig.run(0.6, left=1.0, right=1.0)
+    assert rig.sup.halted
+    assert "heartbeat missing" in rig.sup.reason or "encoder estimates missing" in rig.sup.reason
+
+
+def test_estop_latches_until_clear_errors(rig):
+    rig.run(0.3, left=1.0, right=1.0)
+    rig.drive.estop()
+    rig.run(0.2, left=1.0, right=1.0)
+    assert all(ax.error & p.ESTOP_REQUESTED for ax in rig.em.axes)
+    assert rig.sup.halted and rig.sup.reason == "estop sent by the host"
+    assert rig.plant.wheel_speeds == (0.0, 0.0)
+    rig.sup.recover(rig.now)
+    rig.run(0.3, left=1.0, right=1.0)
+    assert rig.drive.armed and rig.plant.wheel_speeds == pytest.approx((1.0, 1.0))
+
+
+def test_arming_times_out_without_drives():
+    rig = Rig(with_drives=False, arm_timeout_s=0.5)
+    try:
+        rig.run(0.6, left=1.0, right=1.0)
+        assert rig.sup.halted and "arming timed out" in rig.sup.reason
+    finally:
+        rig.close()
+
+
+def test_mirrored_right_motor():
+    rig = Rig(directions=(1.0, -1.0))
+    rig.em.directions = (1.0, -1.0)
+    try:
+        rig.run(0.3, left=0.5, right=0.5)
+        assert rig.em.axes[1].input_vel == pytest.approx(-0.5 / (2 * math.pi), rel=1e-6)
+        assert rig.plant.wheel_speeds == pytest.approx((0.5, 0.5), rel=1e-6)
+        assert rig.drive.feedback.vel[1] == pytest.approx(0.5, rel=1e-5)
+    finally:
+        rig.close()

@@ -1,0 +1,136 @@
+"""``ddr-pursuit check capture|track``: the analytic solutions against independent numerics / simulation.
+
+Example (the study in docs/theory-check.md)::
+
+    ddr-pursuit check capture --vp 1 --ve 0.5 --b 1 --l 1 --h 0.1 --refine 3 \\
+        --plot docs/img/theory-capture-ve05.png
+
+Exit status 0 when the analytic value agrees with the converged numerical
+value within the numerical error on at least ``--agree`` of the points (where
+both are finite) and the capture/escape decision agrees on as many, else 1.
+``check track`` exits 1 if any simulated winner differs from the predicted one.
+"""
+from __future__ import annotations
+
+import json
+import math
+
+from tools.cli import finite_float
+
+HELP = "compare the analytic capture solution with an independent numerical one"
+
+
+def add_arguments(parser) -> None:
+    sub = parser.add_subparsers(dest="game", required=True, metavar="{capture,track}")
+    t = sub.add_parser("track", help="chapter 3: predicted vs simulated winner over a (gamma, delta, rho) sweep")
+    t.error = parser.error
+    t.add_argument("--gamma", type=finite_float, nargs="+", default=[0.5, 1.0], help="b/L values [-]")
+    t.add_argument("--delta", type=finite_float, nargs="+", default=[5, 20, 35, 50, 65, 80, 88],
+                   help="theta - phi values [deg]")
+    t.add_argument("--factors", type=finite_float, nargs="+", default=[0.6, 0.85, 0.97, 0.99, 1.01, 1.03, 1.15, 1.4],
+                   help="evader speed as a multiple of the critical ratio rho_c(delta) [-]")
+    t.add_argument("--duration", type=finite_float, default=10.0, help="simulated time per run [s]")
+    t.add_argument("--json", action="store_true", help="print one JSON object (with every run)")
+    p = sub.add_parser("capture", help="chapter 6: numerical HJI value vs the analytic synthesis")
+    p.error = parser.error  # one line + exit 2, as the top-level parser
+    p.add_argument("--vp", type=finite_float, required=True, help="pursuer max speed [m/s]")
+    p.add_argument("--ve", type=finite_float, required=True, help="evader max speed [m/s]")
+    p.add_argument("--b", type=finite_float, required=True, help="half track [m]")
+    p.add_argument("--l", type=finite_float, required=True, help="capture distance [m]")
+    p.add_argument("--h", type=finite_float, default=None, help="coarsest grid spacing [m] (default l/10)")
+    p.add_argument("--refine", type=int, default=3, help="number of grids h, h/2, ... (default 3)")
+    p.add_argument("--R", type=finite_float, default=None, help="outer radius [m] (default 4 l)")
+    p.add_argument("--far", choices=("upper", "lower"), default="upper",
+                   help="outflow data beyond R: guaranteed pursuer time or distance bound")
+    p.add_argument("--agree", type=finite_float, default=0.9,
+                   help="share of points that must agree within the error for exit 0 (default 0.9)")
+    p.add_argument("--plot", default=None, help="write the difference map to this PNG (and the axis profiles to *-profiles.png)")
+    p.add_argument("--json", action="store_true", help="print one JSON object instead of the table")
+
+
+def _finite(obj):
+    """NaN/inf -> None recursively, so that ``--json`` output is strict JSON."""
+    if isinstance(obj, dict):
+        return {k: _finite(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_finite(v) for v in obj]
+    if isinstance(obj, float) or hasattr(obj, "item"):
+        v = float(obj)
+        return v if math.isfinite(v) else None
+    return obj
+
+
+def main(args) -> int:
+    if args.game == "track":
+        return _main_track(args)
+    return _main_capture(args)
+
+
+def _main_track(args) -> int:
+    from tools.cli import UsageError
+    from tools.theory_check import track_confusion
+
+    if not args.duration > 0.0:
+        raise UsageError(f"--duration={args.duration}: must be > 0 [s]")
+    for g in args.gamma:
+        if not 0.0 < g <= 1.0:
+            raise UsageError(f"--gamma={g}: must be in (0, 1] (L >= b)")
+    for f in args.factors:
+        if not f > 0.0:
+            raise UsageError(f"--factors: {f} must be > 0")
+    out = track_confusion(tuple(args.gamma), tuple(args.delta), tuple(args.factors), duration=args.duration)
+    c = out["confusion"]
+    wrong = c["pursuer->evader"] + c["evader->pursuer"]
+    if args.json:
+        print(json.dumps(_finite(out), allow_nan=False))
+    else:
+        print("chapter 3 winner, predicted (Theorem 3.8) -> simulated (SIL, both optimal):")
+        for k, v in c.items():
+            print(f"  {k:<18}{v:>5}")
+        for r in out["runs"]:
+            if r["predicted"] != r["simulated"]:
+                print(f"  mismatch: gamma={r['gamma']:g} delta={r['delta_deg']:g} deg rho={r['rho']:.4f} "
+                      f"(rho_c={r['rho_c']:.4f}) predicted {r['predicted']}, simulated {r['simulated']}")
+    return 0 if wrong == 0 else 1
+
+
+def _main_capture(args) -> int:
+    from controller.params import CaptureParams
+    from tools.cli import UsageError
+    from tools.hji.refine import refine_capture
+    from tools.theory_check import (compare_capture, format_capture_report, plot_capture_difference,
+                                    plot_capture_profiles)
+
+    params = CaptureParams(args.vp, args.ve, args.b, args.l)
+    if not 1 <= args.refine <= 5:
+        raise UsageError(f"--refine={args.refine}: must be 1..5")
+    if not 0.0 <= args.agree <= 1.0:
+        raise UsageError(f"--agree={args.agree}: must be in [0, 1]")
+    h = params.l / 10.0 if args.h is None else args.h
+    if not h > 0.0:
+        raise UsageError(f"--h={h}: must be > 0")
+    ref = refine_capture(params, h, args.refine, R=args.R, far=args.far)
+    cmp = compare_capture(params, ref)
+    if args.plot:
+        plot_capture_difference(cmp, args.plot)
+        stem = args.plot[:-4] if args.plot.lower().endswith(".png") else args.plot
+        plot_capture_profiles(cmp, stem + "-profiles.png")
+    stats = cmp.region_stats()
+    share = stats["all"]["share_beyond_error"]
+    decided = cmp.decision_agreement()
+    ok = math.isfinite(share) and (1.0 - share) >= args.agree and decided >= args.agree
+    if args.json:
+        out = {
+            "params": params.key(),
+            "h": [s.grid.h for s in ref.levels],
+            "diffs_max": ref.diffs_max, "diffs_median": ref.diffs_median, "order": ref.order,
+            "error_estimate": ref.error_estimate, "error_estimate_median": ref.error_estimate_median,
+            "regions": stats, "surfaces": cmp.surface_stats(),
+            "decision": cmp.decision_confusion(), "decision_agreement": decided, "agree": ok,
+        }
+        print(json.dumps(_finite(out), allow_nan=False))
+    else:
+        print(format_capture_report(cmp))
+        print("agreement:", "yes" if ok else "no", f"({100 * (1 - share):.1f}% of the finite values within the error, "
+              f"{100 * decided:.1f}% same decision)")
+    return 0 if ok else 1

@@ -1,0 +1,46 @@
+"""``ddr-pursuit partition``: draw the partition of the reduced space (Fig. 6.5/6.7, or Fig. 4.1)."""
+from __future__ import annotations
+
+import os
+
+from tools.cli import finite_float
+
+HELP = "draw the partition of the reduced space with the value as contours (capture: Fig. 6.5/6.7, band: Fig. 4.1)"
+
+
+def add_arguments(parser) -> None:
+    parser.add_argument("--game", choices=("capture", "band"), default="capture",
+                        help="capture (chapter 6, default) or band (chapter 4)")
+    parser.add_argument("--vp", type=finite_float, default=1.0, help="pursuer max speed [m/s] (default 1)")
+    parser.add_argument("--ve", type=finite_float, default=0.5, help="evader max speed [m/s] (default 0.5)")
+    parser.add_argument("--b", type=finite_float, default=1.0, help="half track of the robot [m] (default 1)")
+    parser.add_argument("--l", type=finite_float, default=1.0, help="capture distance [m] (capture; default 1)")
+    parser.add_argument("--L-min", dest="L_min", type=finite_float, default=None,
+                        help="band: smallest allowed distance [m] (default b)")
+    parser.add_argument("--L-max", dest="L_max", type=finite_float, default=None,
+                        help="band: largest allowed distance [m] (default 4 b)")
+    parser.add_argument("--extent", type=finite_float, default=None,
+                        help="half width of the drawn square [m] (default: chosen from the parameters)")
+    parser.add_argument("--out", default="out/partition.png", help="output PNG path (default out/partition.png)")
+
+
+def main(args) -> int:
+    os.makedirs(os.path.dirname(os.path.abspath(args.out)), exist_ok=True)
+    if args.game == "capture":
+        from controller.params import CaptureParams
+        from tools.plots.partition_capture import plot_capture_partition
+
+        params = CaptureParams(args.vp, args.ve, args.b, args.l)
+        kwargs = {} if args.extent is None else {"extent": args.extent}
+        plot_capture_partition(params, args.out, **kwargs)
+    else:
+        from controller.params import BandParams
+        from tools.plots.partition_band import plot_band_partition
+
+        lo = args.b if args.L_min is None else args.L_min
+        hi = 4.0 * args.b if args.L_max is None else args.L_max
+        params = BandParams(args.vp, args.ve, args.b, lo, hi)
+        kwargs = {} if args.extent is None else {"extent": args.extent}
+        plot_band_partition(params, args.out, **kwargs)
+    print(f"wrote {args.out}")
+    return 0

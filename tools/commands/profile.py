@@ -1,0 +1,110 @@
+"""``ddr-pursuit profile``: run the fixed-rate loop against the SIL plant and report its timing.
+
+Reports period jitter and wake-up lateness (median, p99, p99.9, max), compute time
+per stage, deadline misses, allocations per tick and gc collections. ``--json``
+prints one JSON object; ``--plot FILE.png`` writes histograms.
+
+Extra statistics (e.g. the CAN bridge's ``bus_load``) join the JSON through
+:func:`tools.profiler.register_extra_stats`.
+"""
+from __future__ import annotations
+
+import json
+import math
+
+from tools.cli import UsageError, finite_float
+
+HELP = "run the fixed-rate loop and report jitter, lateness, compute time, allocations"
+
+
+def add_arguments(parser) -> None:
+    parser.add_argument("--hz", type=finite_float, default=1000.0, help="loop rate [Hz] (default 1000)")
+    parser.add_argument("--seconds", type=finite_float, default=5.0, help="run time [s] (default 5)")
+    parser.add_argument("--mode", choices=("capture", "track", "band"), default="capture",
+                        help="controller mode (default capture)")
+    parser.add_argument("--spin-us", type=finite_float, default=200.0,
+                        help="busy-wait margin before each deadline [us] (default 200)")
+    parser.add_argument("--rt-priority", type=int, default=None, metavar="PRIO",
+                        help="try SCHED_FIFO at this priority (1..99); reported if not permitted")
+    parser.add_argument("--cpus", type=str, default=None, metavar="LIST",
+                        help="try to pin to these CPUs, e.g. 1 or 0,1; reported if not permitted")
+    parser.add_argument("--mlock", action="store_true", help="try mlockall(); reported if not permitted")
+    parser.add_argument("--json", action="store_true", help="print one JSON object")
+    parser.add_argument("--plot", metavar="FILE.png", default=None, help="write lateness/jitter/compute histograms")
+
+
+def _cpus(text):
+    if text is None:
+        return None
+    try:
+        return {int(t) for t in text.split(",") if t.strip()}
+    except ValueError:
+        raise UsageError(f"--cpus {text!r}: must be a comma-separated list of CPU indices") from None
+
+
+def main(args) -> int:
+    from controller.rt import RtSettings
+    from tools.profiler import collect_extra_stats, plot, profile
+
+    if not 0.0 < args.hz <= 100_000.0:
+        raise UsageError(f"--hz {args.hz!r}: must be in (0, 100000]")
+    if not 0.0 < args.seconds <= 3600.0:
+        raise UsageError(f"--seconds {args.seconds!r}: must be in (0, 3600]")
+    if args.spin_us < 0.0:
+        raise UsageError(f"--spin-us {args.spin_us!r}: must be >= 0")
+    if args.plot is not None and not args.plot.lower().endswith(".png"):
+        raise UsageError(f"--plot {args.plot!r}: must name a .png file")
+    cpus = _cpus(args.cpus)
+    rt = None
+    if args.rt_priority is not None or cpus is not None or args.mlock:
+        rt = RtSettings(fifo_priority=args.rt_priority, cpus=cpus, lock_memory=args.mlock)
+    report, perf = profile(args.hz, args.seconds, args.mode, args.spin_us, rt=rt)
+    report.update(collect_extra_stats())
+    if args.plot:
+        period_ns = int(round(1e9 / args.hz))
+        plot(perf, period_ns, args.plot, title=f"{args.mode} @ {args.hz:g} Hz, {report['ticks']} cycles")
+        report["plot"] = args.plot
+    if args.json:
+        print(json.dumps(_finite(report), sort_keys=True))
+    else:
+        print(_text(report))
+    return 0
+
+
+def _finite(obj):
+    """JSON has no NaN: non-finite floats become null."""
+    if isinstance(obj, float):
+        return obj if math.isfinite(obj) else None
+    if isinstance(obj, dict):
+        return {k: _finite(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_finite(v) for v in obj]
+    return obj
+
+
+def _text(r: dict) -> str:
+    lines = [
+        f"mode {r['mode']}  rate {r['hz']:g} Hz  run {r['seconds']:g} s  cycles {r['ticks']}",
+        f"deadline misses {r['deadline_misses']} ({100.0 * r['miss_ratio']:.3f} %), skipped periods {r['skipped_periods']}",
+        "wake-up lateness [us]  p50 {:.1f}  p99 {:.1f}  p99.9 {:.1f}  max {:.1f}".format(
+            r["lateness_p50_us"], r["lateness_p99_us"], r["lateness_p99_9_us"], r["lateness_max_us"]),
+        "period jitter    [us]  p50 {:.1f}  p99 {:.1f}  p99.9 {:.1f}  max {:.1f}".format(
+            r["jitter_p50_us"], r["jitter_p99_us"], r["jitter_p99_9_us"], r["jitter_max_us"]),
+        "stage p50 [ns]   read {:.0f}  compute {:.0f}  write {:.0f}   compute p99 {:.0f}".format(
+            r["read_p50_ns"], r["step_p50_ns"], r["write_p50_ns"], r["step_p99_ns"]),
+        f"allocated blocks per tick {r['alloc_blocks_per_tick']:.4f}  gc collections {r['gc_collections']}",
+        f"controller {r['controller']}",
+    ]
+    if r.get("rt"):
+        lines.append(f"real-time: applied {r['rt']['applied']}  refused {r['rt']['refused']}")
+    extra = {k: v for k, v in r.items() if k not in _CORE}
+    if extra:
+        lines.append(f"extra {extra}")
+    return "\n".join(lines)
+
+
+_CORE = {"hz", "seconds", "mode", "ticks", "deadline_misses", "skipped_periods", "miss_ratio",
+         "lateness_p50_us", "lateness_p99_us", "lateness_p99_9_us", "lateness_max_us", "jitter_p50_us",
+         "jitter_p99_us", "jitter_p99_9_us", "jitter_max_us", "step_p50_ns", "step_p99_ns", "read_p50_ns",
+         "write_p50_ns", "cycle_p99_ns", "cycle_max_ns", "alloc_blocks_per_tick", "alloc_blocks_growth",
+         "gc_collections", "captures", "controller", "rt"}

@@ -1,0 +1,131 @@
+"""``ddr-pursuit sim``: play a named scenario or a free-form start in lockstep (SIL plant).
+
+Examples::
+
+    ddr-pursuit sim --list
+    ddr-pursuit sim fig6.13 --json --plot out/fig6.13.png
+    ddr-pursuit sim --game capture --vp 1 --ve 0.5 --b 1 --l 1 --x 2 --y 0 --evader capture-optimal --json
+    ddr-pursuit sim --game track --vp 1 --ve 0.41 --b 1 --L 1 --theta 40 --phi 180 --json
+
+Angles on the command line are in degrees; everything in the JSON is SI ([m], [s], [rad]).
+"""
+from __future__ import annotations
+
+import json
+import math
+import sys
+
+from tools.cli import UsageError, finite_float
+
+HELP = "run a SIL scenario (controller + simulated robot + evader), lockstep"
+
+
+def add_arguments(parser) -> None:
+    parser.add_argument("scenario", nargs="?", help="scenario name (see --list)")
+    parser.add_argument("--list", action="store_true", help="list the scenarios and exit")
+    parser.add_argument("--json", action="store_true", help="print one JSON object on stdout")
+    parser.add_argument("--plot", metavar="PNG", help="write a figure (realistic + reduced/game space)")
+    parser.add_argument("--dt", type=finite_float, help="lockstep period [s] (default: the scenario's, 0.01)")
+    parser.add_argument("--seed", type=int, default=0, help="seed of the random evader and encoder noise")
+    parser.add_argument("--duration", type=finite_float, help="simulated time limit [s]")
+    parser.add_argument("--evader", help="evader strategy (overrides the scenario's)")
+    parser.add_argument("--pursuer", choices=("optimal", "pure-pursuit", "rotate-then-go", "track-straight"),
+                        help="pursuer (default optimal)")
+    parser.add_argument("--direct", action="store_true",
+                        help="call the game policy directly (default: through controller.loop for capture and band)")
+    parser.add_argument("--no-baselines", action="store_true", help="capture: skip the baseline pursuers")
+    parser.add_argument("--tau", type=finite_float, default=0.0, help="plant: motor lag time constant [s] (0: ideal)")
+    parser.add_argument("--accel-max", dest="accel_max", type=finite_float, default=0.0,
+                        help="plant: wheel acceleration bound [rad/s^2] (0: unlimited)")
+    g = parser.add_argument_group("free-form start (instead of SCENARIO)")
+    g.add_argument("--game", choices=("capture", "track", "band"))
+    g.add_argument("--vp", type=finite_float, help="pursuer max speed [m/s]")
+    g.add_argument("--ve", type=finite_float, help="evader max speed [m/s]")
+    g.add_argument("--b", type=finite_float, help="half track [m]")
+    g.add_argument("--l", type=finite_float, help="capture: capture distance [m]")
+    g.add_argument("--x", type=finite_float, default=0.0, help="capture: evader x in the pursuer frame (right) [m]")
+    g.add_argument("--y", type=finite_float, default=0.0, help="capture: evader y in the pursuer frame (ahead) [m]")
+    g.add_argument("--L", type=finite_float, help="track: rod length; band: initial distance [m]")
+    g.add_argument("--theta", type=finite_float, default=0.0, help="track/band: pursuer heading [deg]")
+    g.add_argument("--phi", type=finite_float, default=180.0, help="track/band: rod angle from the evader [deg]")
+    g.add_argument("--L-min", dest="L_min", type=finite_float, help="band: L_min [m]")
+    g.add_argument("--L-max", dest="L_max", type=finite_float, help="band: L_max [m]")
+    g.add_argument("--goal", type=finite_float, help="band: goal distance L_G [m]")
+    g.add_argument("--eps", type=finite_float, default=0.2, help="band: tolerance epsilon [m]")
+
+
+def _scenario(args):
+    from sim import scenarios
+    if args.scenario and args.game:
+        raise UsageError("give either SCENARIO or --game ..., not both")
+    if args.scenario:
+        return scenarios.get(args.scenario)
+    if not args.game:
+        raise UsageError("give a SCENARIO (see --list) or --game capture|track|band with its parameters")
+    missing = [n for n in ("vp", "ve", "b") if getattr(args, n) is None]
+    if missing:
+        raise UsageError(f"--game {args.game} needs --{', --'.join(missing)}")
+    return scenarios.custom(args.game, vp=args.vp, ve=args.ve, b=args.b, evader=args.evader or "",
+                            l=args.l, x=args.x, y=args.y, theta=math.radians(args.theta), phi=math.radians(args.phi),
+                            L=args.L, L_min=args.L_min, L_max=args.L_max, goal_L=args.goal, eps=args.eps,
+                            duration=args.duration or 30.0)
+
+
+def _text(s: dict) -> str:
+    def f(v, unit=""):
+        return "-" if v is None else (f"{v:.3f}{unit}" if isinstance(v, float) else f"{v}{unit}")
+    lines = [f"{s['scenario']}: {s['outcome']}" + (f" (thesis: {s['expected']})" if s.get("expected") else ""),
+             f"  pursuer {s['pursuer']} vs evader {s['evader']}: time {f(s['time'], ' s')}, "
+             f"capture {f(s['capture_time'], ' s')}, predicted {f(s['predicted_time_to_capture'], ' s')}, "
+             f"distance min {f(s['min_distance'], ' m')} final {f(s['final_distance'], ' m')}, switches {s['switches']}"]
+    for name, b in (s.get("baselines") or {}).items():
+        lines.append(f"  baseline {name}: {b['outcome']}, time {f(b['time'], ' s')}, min distance "
+                     f"{f(b['min_distance'], ' m')}, switches {b['switches']}")
+    return "\n".join(lines)
+
+
+def main(args) -> int:
+    from sim import runner, scenarios
+    if args.list:
+        if args.json:
+            print(json.dumps({n: {"title": s.title, "game": s.game, "ref": s.ref, "expected": s.expected}
+                              for n, s in scenarios.SCENARIOS.items()}))
+        else:
+            w = max(map(len, scenarios.names()))
+            for n, s in scenarios.SCENARIOS.items():
+                print(f"{n:<{w}}  {s.game:<7}  {s.ref:<16}  {s.title}")
+        return 0
+    sc = _scenario(args)
+    if args.dt is not None and not args.dt > 0:
+        raise UsageError(f"--dt={args.dt}: must be > 0 [s]")
+    if args.duration is not None:
+        if not args.duration > 0:
+            raise UsageError(f"--duration={args.duration}: must be > 0 [s]")
+        sc = sc.with_(duration=args.duration)
+    kw = dict(dt=args.dt, seed=args.seed, sil=False if args.direct else None)
+    if args.tau or args.accel_max:
+        from sim.plant import PlantConfig
+        p = sc.params
+        kw["plant_config"] = PlantConfig.ideal(p.vp_max, p.b, p.r, tau=args.tau, accel_max=args.accel_max,
+                                               seed=args.seed)
+    if args.evader:
+        kw["evader"] = args.evader
+    if args.pursuer:
+        kw["pursuer"] = args.pursuer
+    games = runner.games_for(sc)
+    if sc.game == "capture" and not args.no_baselines:
+        main_r, base = runner.run_with_baselines(sc, games=games, **kw)
+    else:
+        main_r, base = runner.run(sc, games=games, **kw), None
+    summary = runner.summarize(main_r, base, games=games)
+    if args.plot:
+        from sim import plots
+        summary["plot"] = plots.plot_result(main_r, args.plot, baselines=base, games=games)
+    if args.json:
+        json.dump(summary, sys.stdout)
+        sys.stdout.write("\n")
+    else:
+        print(_text(summary))
+        if args.plot:
+            print(f"  plot: {summary['plot']}")
+    return 0

@@ -1,0 +1,1 @@
+"""Figures of the thesis drawn from the controller's closed forms (matplotlib, Agg)."""
