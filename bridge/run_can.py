@@ -25,6 +25,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from controller.errors import ParameterError
+from controller.policies import code_name
 
 from .can.bus import CanBus, open_bus, parse_bus_spec
 from .can.drive import drive_class
@@ -173,7 +174,7 @@ class CanLoop:
             if self._code is not None:
                 self.switches += 1
             self._code = ctrl.code
-            self.events.append((round(t, 6), "pursuer", str(ctrl.code)))
+            self.events.append((round(t, 6), "pursuer", code_name(ctrl.mode_name, ctrl.code)))
         # evader decides for the next period (it sees the pursuer, as in sim.runner)
         obs.t, obs.xp, obs.yp, obs.thp = t, xp, yp, thp
         obs.xe, obs.ye = body.x, body.y

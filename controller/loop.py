@@ -142,8 +142,10 @@ class PursuitController:
     band_strategy : object, optional
         Prebuilt :class:`controller.band.BandStrategy`; otherwise built with ``band_kwargs``.
     capture_options : dict, optional
-        :class:`controller.policies.CapturePolicy` hysteresis sizing: ``position_resolution`` [m],
-        ``heading_resolution`` [rad] of the pose measurement and its ``latency`` [s].
+        :class:`controller.policies.CapturePolicy` options: hysteresis sizing ``position_resolution``
+        [m], ``heading_resolution`` [rad] of the pose measurement and its ``latency`` [s];
+        ``steer_band`` [-] (arcs instead of in-place rotations near the y-axis, for
+        acceleration-limited wheels; 0 = the thesis's law).
     input_timeout_s : float
         An input older than this [s] commands zero; 0 disables the check.
     source : str
@@ -215,7 +217,7 @@ class PursuitController:
                 from .capture import CaptureGame, CapturePolicyTable
                 table = CapturePolicyTable.build(CaptureGame(c["capture"]), **c["table_kwargs"])
             opts = c["capture_options"]
-            unknown = set(opts) - {"position_resolution", "heading_resolution", "latency"}
+            unknown = set(opts) - {"position_resolution", "heading_resolution", "latency", "steer_band"}
             if unknown:
                 raise ParameterError(f"capture_options: unknown {sorted(unknown)}")
             # ttc [s] from the table's value grid when it has one (NaN otherwise)

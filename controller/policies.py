@@ -18,9 +18,11 @@ import math
 from math import atan2, cos, sin, sqrt
 
 from .errors import ParameterError
-from .wheels import BACKWARD, CCW, CONTROL_SIGNS, CW, FORWARD
+from .band import PHASES
+from .wheels import BACKWARD, CCW, CONTROL_NAMES, CONTROL_SIGNS, CW, FORWARD
 
-__all__ = ["CapturePolicy", "TrackPolicy", "BandPolicy", "CODE_NONE", "CODE_CAPTURED"]
+__all__ = ["CapturePolicy", "TrackPolicy", "BandPolicy", "CODE_NONE", "CODE_CAPTURED", "CODE_LABELS",
+           "code_name"]
 
 #: ``code`` when a policy has not decided anything yet.
 CODE_NONE = -1
@@ -28,6 +30,27 @@ CODE_NONE = -1
 CODE_CAPTURED = 100
 
 _NAN = math.nan
+
+#: mode -> names of the codes ``0..n-1`` its policy publishes (band: the phases of
+#: :class:`controller.band.BandStrategy`, in the order of ``controller.band.PHASES``).
+CODE_LABELS = {
+    "capture": CONTROL_NAMES,
+    "track": ("evader-wins", "pursuer-wins"),
+    "band": PHASES,
+}
+
+
+def code_name(mode: str, code: int) -> str:
+    """Readable name of a policy ``code`` in ``mode`` (for summaries, logs, telemetry).
+
+    Not for the hot path (it may build a string).
+    """
+    if code == CODE_NONE:
+        return "none"
+    if code == CODE_CAPTURED:
+        return "captured"
+    labels = CODE_LABELS.get(mode, ())
+    return labels[code] if 0 <= code < len(labels) else str(code)
 
 
 class _Policy:
@@ -109,16 +132,26 @@ class CapturePolicy(_Policy):
     ``latency`` [s] is the age of the pose when it reaches the policy beyond one
     period (bus feedback); it widens the band by ``rho omega_max latency``
     (``omega_max latency <= 0.25`` rad, else ``ParameterError``).
+    Steering near the y-axis for wheels with an acceleration limit (opt-in,
+    ``steer_band`` [-], ~[rad], default 0 = the thesis's law): where the table says
+    rotate and ``|x| < |y| steer_band``, the outer wheel keeps ``+-wmax`` and the inner one
+    goes linearly from ``+-wmax`` (on the axis) to ``-+wmax`` (at the band's edge), an arc
+    instead of an in-place rotation; ``code`` stays the table's CW/CCW. A wheel limited to
+    ``a`` [rad/s^2] needs ``2 wmax / a`` [s] to reverse, and every in-place correction on the
+    US reverses one: with ``a = 4`` the exact law never captured in fig6.13 / fig6.15
+    (timeout; 3.87 s / 7.79 s with ``steer_band = 0.3``, values 3.71 / 7.46 s). Clean plant
+    cost with 0.3: +0.5 % / +1.3 % / +1.0 % (fig6.13 / fig6.15 / capture-default).
+
     ``position_resolution`` [m] and ``heading_resolution`` [rad] are the pose
     measurement's resolution (e.g. one encoder tick of rim travel ``2 pi r / ticks``
     and ``2 pi r / (ticks 2 b)``); 0 by default, ``omega_max dt`` dominates them
     for encoders of 1000+ ticks per revolution at <= 1 kHz.
     """
 
-    __slots__ = ("_control", "_ttc", "l2", "omega_max", "_last_ns", "_rot", "pos_res", "head_res", "lat_angle")
+    __slots__ = ("_control", "_ttc", "l2", "omega_max", "_last_ns", "_rot", "pos_res", "head_res", "lat_angle", "steer_band")
 
     def __init__(self, table, params, time_to_capture=None, position_resolution: float = 0.0,
-                 heading_resolution: float = 0.0, latency: float = 0.0) -> None:
+                 heading_resolution: float = 0.0, latency: float = 0.0, steer_band: float = 0.0) -> None:
         super().__init__(params.vp_max, params.r)
         self._control = table.control  # bound once, not per tick
         self._ttc = time_to_capture
@@ -131,6 +164,9 @@ class CapturePolicy(_Policy):
         self.pos_res = float(position_resolution)
         self.head_res = float(heading_resolution)
         self.lat_angle = self.omega_max * float(latency)
+        if not (isinstance(steer_band, (int, float)) and 0.0 <= steer_band <= 1.0):
+            raise ParameterError(f"steer_band={steer_band!r}: must be in [0, 1] (|x| / |y|, ~ rad)")
+        self.steer_band = float(steer_band)
         if self.lat_angle > 0.25:
             # a wider band holds a straight path far off the line (measured: capture-default
             # never captured with latency = 0.25 s, i.e. 1 rad); the layer is for a few periods
@@ -181,6 +217,17 @@ class CapturePolicy(_Policy):
             self._rot = code
         sl, sr = CONTROL_SIGNS[code]
         w = self.wmax
+        sb = self.steer_band
+        if sb > 0.0 and (code == CW or code == CCW):
+            ax = -x if x < 0.0 else x
+            ay = -y if y < 0.0 else y
+            if ax < ay * sb:  # small bearing error: steer on an arc, never reverse a wheel
+                f = 1.0 - 2.0 * ax / (ay * sb)  # inner wheel: +w at the axis ... -w at the band edge
+                fwd = 1.0 if y > 0.0 else -1.0
+                if (code == CW) == (y > 0.0):
+                    sl, sr = fwd, fwd * f
+                else:
+                    sl, sr = fwd * f, fwd
         self.left = sl * w
         self.right = sr * w
         self.code = code

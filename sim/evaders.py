@@ -223,7 +223,8 @@ class CaptureOptimal(EvaderStrategy):
     def _solve(self, obs: Observation) -> float:
         x, y = obs.reduced
         try:
-            v2 = float(self.ctx.capture_game.evader_heading(x, y))
+            # On the DS the pursuer's observed rotation decides the branch (best reply).
+            v2 = float(self.ctx.capture_game.evader_heading(x, y, self._vw if self._vw in (2, 3) else None))
         except ValueError:  # StateError: inside the capture circle
             v2 = math.nan
         if not math.isfinite(v2):

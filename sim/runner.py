@@ -205,6 +205,8 @@ def run(scenario: Scenario, *, dt: float | None = None, seed: int = 0, pursuer: 
     evader, the capture test and the record keep the true pose. ``latency`` [steps]
     delays the pose the pursuer sees by that many periods (feedback over a bus arrives
     one or more periods old); with ``odometry=False`` the delayed pose is the true one.
+    Through the loop, ``pursuer_options={"capture_options": {...}}`` passes
+    :class:`controller.policies.CapturePolicy` options (``latency`` [s], ``steer_band``, ...).
     """
     if sil is None:
         sil = True

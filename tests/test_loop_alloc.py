@@ -62,6 +62,10 @@ def _run(h: SilHarness, n: int, out, codes) -> None:
 
 @pytest.mark.parametrize("mode", ["track", "band", "capture"])
 def test_steady_state_allocates_nothing_over_100k_ticks(mode, params, table):
+    # Collect the configure-time garbage (the table's value grid, earlier tests) *before* the
+    # warm-up, as callers of the rate runner do: left for later it made the count off by one
+    # depending on which tests ran first (docs/notes/loop.md, "Integration round").
+    gc.collect()
     clock = StepClock(step=PERIOD // 2)  # two clock reads per tick: 1 ms of controller time per tick
     h = SilHarness(mode, PERIOD, params=params, clock=clock, capture_table=table)
     out = array("q", [0] * 6)

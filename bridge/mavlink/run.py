@@ -18,6 +18,7 @@ import time
 import numpy as np
 
 from controller.errors import ParameterError
+from controller.policies import code_name
 
 from .bridge import HALT_NAMES, MavlinkBridge
 from .link import MavlinkLink, check_url
@@ -138,7 +139,7 @@ class RunRecord:
                 self.switches += 1
             self._code = c.code
             if len(self.events) < 200:
-                self.events.append((t, "pursuer", str(c.code)))
+                self.events.append((t, "pursuer", code_name(c.mode_name, c.code)))
         if self.l_cap is not None and d <= self.l_cap:
             self.outcome, self.capture_time = "captured", t
             return False

@@ -144,19 +144,27 @@ class CaptureGame:
         """The exact classifier's bang-bang control code at ``(x, y)`` [m]."""
         return self.classify(x, y).control
 
-    def evader_heading(self, x: float, y: float) -> float:
+    def evader_heading(self, x: float, y: float, pursuer_control: int | None = None) -> float:
         """Optimal evader direction [rad] in the reduced space, from +y towards +x (v2* of 6.13).
 
-        On the DS the branch is a coin flip; on/inside the circle and in the escape
-        region the evader runs radially away.
+        On the DS the branch is a coin flip, unless ``pursuer_control`` tells which
+        rotation the pursuer has already chosen (CW or CCW): the evader's best reply is
+        then the branch that rotation leads into (the pairing of :meth:`optimal`), since
+        an evader that guesses against an observed rotation is caught sooner than the value.
+        On/inside the circle and in the escape region the evader runs radially away.
         """
         x, y = self._check(x, y)
         if self._captured(x, y):
             return math.atan2(x, y)
         q = self._solve(x, y)
         h = q.heading
-        if q.surface == "DS" and self._rng.getrandbits(1):
-            return unfold_heading(h, x, -1.0)  # the other (backward-capture) branch
+        if q.surface == "DS":
+            if pursuer_control == CW:
+                return unfold_heading(h, x, y)
+            if pursuer_control == CCW:
+                return unfold_heading(h, x, -1.0)
+            if self._rng.getrandbits(1):
+                return unfold_heading(h, x, -1.0)  # the other (backward-capture) branch
         return unfold_heading(h, x, y)
 
     def optimal(self, x: float, y: float) -> tuple[int, float]:
