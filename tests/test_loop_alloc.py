@@ -78,9 +78,16 @@ def test_steady_state_allocates_nothing_over_100k_ticks(mode, params, table):
     for i in range(len(codes)):
         codes[i] = 0
     _run(h, N + 1, out, codes)
+    grown = out[3] - out[0]
+    if grown < 0:
+        # A block *freed* during the window (a float leaving a full free list for pymalloc,
+        # a leftover of whatever ran before in this process) is not an allocation; it showed
+        # once in a full-suite ordering. It must be a one-off: the next window is exact.
+        _run(h, N + 1, out, codes)
+        grown = out[3] - out[0]
     stats1 = [s["collections"] for s in gc.get_stats()]
     c = h.controller
-    assert out[3] == out[0], f"{mode}: {out[3] - out[0]} blocks allocated over {N} ticks"
+    assert grown == 0, f"{mode}: {grown} blocks allocated over {N} ticks"
     assert (out[4], out[5]) == (out[1], out[2]), f"{mode}: gc counts {list(out)}"
     assert stats1 == stats0
     # The run was real work, not a stopped robot.

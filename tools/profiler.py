@@ -10,6 +10,13 @@ three stages of :class:`controller.rate.RateRunner`:
 * ``compute(now_ns)``: ``controller.update(now_ns)``;
 * ``write_outputs``: ``controller.write_outputs()`` -> ``plant.set_wheel_command``.
 
+With a :class:`CanLink` (``profile(..., can=CanOptions(...))``) the same wheel
+command also goes over a CAN bus to emulated drives (``sim.drives``) through
+the real drive profile and :class:`bridge.can.supervisor.DriveSupervisor`:
+the supervisor's ``poll`` (feedback in) joins ``read_inputs`` and its
+``command`` (frames out) joins ``write_outputs``, so the per-stage counters
+include the bus cost, and the report gains the bus load of the timed run.
+
 The evader circles at 80 % of ``ve_max``; in capture mode it is put back at a
 new bearing 3 m away whenever it is captured, so a long run keeps exercising
 the whole partition. Everything allocated here is allocated in ``__init__``.
@@ -20,6 +27,7 @@ import gc
 import math
 import sys
 import time
+from dataclasses import dataclass
 
 from controller.loop import PursuitController
 from controller.params import BandParams, CaptureParams, TrackParams
@@ -30,7 +38,7 @@ from controller.rt import RtSettings
 from sim.evader import Evader
 from sim.plant import DDRPlant, PlantConfig
 
-__all__ = ["SilHarness", "StepClock", "default_params", "profile", "measure_step", "measure_update", "plot",
+__all__ = ["CanOptions", "CanLink", "SilHarness", "StepClock", "default_params", "profile", "measure_step", "measure_update", "plot",
            "register_extra_stats", "collect_extra_stats"]
 
 #: Providers of extra report fields (e.g. the CAN bridge's ``bus_load``): ``fn() -> dict``.
@@ -251,8 +259,170 @@ def _clock_overhead(clock, n: int = 2000) -> int:
     return s[n // 2]
 
 
+@dataclass(frozen=True)
+class CanOptions:
+    """What ``profile --can`` needs: ``bus`` "iface:channel", ``drive`` profile name,
+    ``nodes`` (left, right) or None for the profile's default, ``bitrate`` [bit/s]
+    for the load figure, ``arm_timeout_s`` [s] for both drives to arm."""
+
+    bus: str
+    drive: str = "odrive"
+    nodes: tuple | None = None
+    bitrate: int = 1_000_000
+    arm_timeout_s: float = 3.0
+
+
+class CanLink:
+    """The controller side of a bus plus emulated drives on it, driving their own plant.
+
+    Opens the bus (controller side and drive side), the drive profile, the
+    emulators and a :class:`sim.drives.bench.DriveBench` stepping in its own
+    thread on the wall clock. Raises :class:`bridge.can.bus.BusSpecError` /
+    ``ParameterError`` for a bad spec, drive or nodes (everything opened so far
+    is closed again). :meth:`close` is idempotent.
+
+    Parameters
+    ----------
+    opts : CanOptions
+    robot : CaptureParams
+        The robot (``vp_max`` [m/s], ``b`` [m], ``r`` [m]): wheel-rate limit and the bench plant.
+    period_ns : int
+        Loop period [ns]; the bench steps at half of it (1..5 ms).
+    clock : callable
+        Clock [ns] for ``now_ns`` of the supervisor and the bench.
+    """
+
+    def __init__(self, opts: CanOptions, robot, period_ns: int, clock=time.monotonic_ns) -> None:
+        from bridge.can.bus import open_bus, parse_bus_spec
+        from bridge.can.drive import drive_class
+        from bridge.can.supervisor import DriveSupervisor
+        from sim.drives import emulator_class
+        from sim.drives.bench import DriveBench
+
+        self.opts = opts
+        self.clock = clock
+        self._closers = []
+        self._closed = False
+        self.spec = parse_bus_spec(opts.bus, opts.bitrate)
+        cls = drive_class(opts.drive)
+        ecls = emulator_class(opts.drive)
+        self.nodes = tuple(int(n) for n in (opts.nodes or cls.default_nodes))
+        self.bench_period_s = min(max(period_ns * 1e-9 / 2, 0.001), 0.005)
+        try:
+            self.bus = open_bus(self.spec, cls.filters(self.nodes))
+            self._closers.append(self.bus.shutdown)
+            # Loaded 2-core machine: wider timeouts (as run_can's wall-clock SIL), so a
+            # scheduling hiccup of the bench thread is not reported as a dead drive.
+            self.drive = cls(self.bus, self.nodes, wheel_rate_max=robot.vp_max / robot.r,
+                             arm_timeout_s=opts.arm_timeout_s, heartbeat_timeout_s=1.0, feedback_timeout_s=0.5)
+            self._closers.insert(0, self.drive.close)
+            dbus = open_bus(self.spec, ecls.filters(self.nodes))
+            self._closers.append(dbus.shutdown)
+            emulators = ecls(dbus, self.nodes, watchdog_timeout_s=0.5)
+            self._closers.insert(0, emulators.close)
+            plant = DDRPlant(PlantConfig.ideal(robot.vp_max, robot.b, robot.r), (0.0, 0.0, 0.3))
+            self.bench = DriveBench(emulators, plant)
+            self._closers.insert(0, self.bench.close)
+            self.supervisor = DriveSupervisor(self.drive, self.bus.stats)
+        except BaseException:
+            self.close()
+            raise
+        self.stats = self.bus.stats
+        self.t0_ns = 0
+        self._sent0 = self._zero0 = 0
+        self._poll = self.supervisor.poll
+        self._command = self.supervisor.command
+
+    def start(self) -> None:
+        """Configure (may block on SDO), start the bench thread and arm both drives.
+
+        Raises :class:`bridge.can.drive.DriveSetupError` if they do not arm within
+        ``arm_timeout_s`` [s] or the supervisor halts while arming.
+        """
+        from bridge.can.drive import DriveSetupError
+
+        self.drive.prepare()
+        self.bench.start(period_s=self.bench_period_s, clock=self.clock)
+        sup, clock = self.supervisor, self.clock
+        sup.start(clock())
+        end = time.monotonic() + self.opts.arm_timeout_s + 1.0  # the drive's own arm timeout fires first
+        while not self.drive.armed:
+            now = clock()
+            sup.poll(now)
+            sup.command(now, 0.0, 0.0)  # zeros feed the watchdogs while arming
+            if self.drive.armed:
+                break
+            if sup.halted or time.monotonic() > end:
+                raise DriveSetupError(f"{self.opts.drive} drives on {self.spec} did not arm: {sup.reason}")
+            time.sleep(0.001)
+
+    def read_inputs(self) -> None:
+        """Take in the drives' frames (heartbeats, encoder estimates) and check faults."""
+        self._poll(self.clock())
+
+    def send(self, left: float, right: float) -> None:
+        """Send the wheel command ``left, right`` [rad/s] (zeros while halted)."""
+        self._command(self.clock(), left, right)
+
+    def mark(self) -> None:
+        """Start counting frames and bits from now (the timed run)."""
+        self.stats.reset()
+        self.t0_ns = self.clock()
+        self._sent0 = self.supervisor.commands_sent
+        self._zero0 = self.supervisor.zero_commands
+
+    def report(self) -> dict:
+        """Bus figures since :meth:`mark`: load [-], bits/s [bit/s], bitrate [bit/s], frame counts [-]."""
+        duration_s = max((self.clock() - self.t0_ns) * 1e-9, 1e-9)
+        d = self.stats.as_dict(duration_s)
+        sup = self.supervisor
+        return {
+            "bus_spec": str(self.spec),
+            "bus_drive": self.opts.drive,
+            "bus_nodes": list(self.nodes),
+            "bus_load": d["bus_load"],
+            "bus_bits_per_s": d["bits_per_s"],
+            "bus_bitrate": d["bitrate"],
+            "bus_bits": d["bits"],
+            "bus_duration_s": duration_s,
+            "frames_sent": d["tx"],
+            "frames_received": d["rx"],
+            "frames_ignored": d["ignored_unknown"] + d["ignored_malformed"],
+            "frames_filtered": d["filtered"],
+            "error_frames": d["error_frames"],
+            "bus_tx_failed": d["tx_failed"],
+            "bus_commands_sent": sup.commands_sent - self._sent0,
+            "bus_zero_commands": sup.zero_commands - self._zero0,
+            "bus_halt_reason": sup.reason,
+        }
+
+    def close(self) -> None:
+        """Disarm, stop the bench, close emulators, drive and both buses (idempotent, never raises)."""
+        if self._closed:
+            return
+        self._closed = True
+        sup = getattr(self, "supervisor", None)
+        if sup is not None and sup.started:
+            try:
+                self.drive.disarm(self.clock())
+            except Exception:  # closing: a failed disarm changes nothing we could report
+                pass
+        for close in self._closers:
+            try:
+                close()
+            except Exception:
+                pass
+
+    def __enter__(self) -> "CanLink":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+
 def profile(hz: float = 1000.0, seconds: float = 2.0, mode: str = "capture", spin_us: float = 200.0,
-            rt: RtSettings | None = None, extra_stats: dict | None = None, params: dict | None = None) -> tuple[dict, StagePerf]:
+            rt: RtSettings | None = None, extra_stats: dict | None = None, params: dict | None = None,
+            can: CanOptions | None = None) -> tuple[dict, StagePerf]:
     """Run the loop at ``hz`` [Hz] for ``seconds`` [s] of wall time; return (report, perf).
 
     The report has ``hz``, ``ticks``, ``deadline_misses`` (cycles that overran
@@ -262,6 +432,8 @@ def profile(hz: float = 1000.0, seconds: float = 2.0, mode: str = "capture", spi
     cycle 300 and after the last cycle), ``gc_collections``
     during the run, the controller's counters and the real-time report.
     ``extra_stats`` (e.g. the CAN bridge's ``bus_load``) is merged in last.
+    With ``can`` the wheel command also goes over CAN (:class:`CanLink`) and the
+    report gains :meth:`CanLink.report`'s keys (``bus_load``, ``frames_sent`` ...).
     """
     if not (math.isfinite(hz) and 0.0 < hz <= 100_000.0):
         raise ValueError(f"hz={hz!r}: must be in (0, 100000]")
@@ -273,10 +445,18 @@ def profile(hz: float = 1000.0, seconds: float = 2.0, mode: str = "capture", spi
     n_expected = int(seconds * hz) + 2
     perf = StagePerf(size=max(1024, n_expected))
     h = SilHarness(mode, period_ns, params=params)
-    runner = RateRunner(period_ns, h, spin_ns=int(spin_us * 1e3), perf=perf)
-    warm = RateRunner(period_ns, h, spin_ns=int(spin_us * 1e3), perf=StagePerf(1024), freeze_gc=False)
-    rt_report = rt.apply() if rt is not None else None
+    link = None
+    rt_report = None
     try:
+        stages = {}
+        if can is not None:
+            link = CanLink(can, (params or default_params())["capture"], period_ns, clock=h.clock)
+            stages = _can_stages(h, link)
+        runner = RateRunner(period_ns, h, spin_ns=int(spin_us * 1e3), perf=perf, **stages)
+        warm = RateRunner(period_ns, h, spin_ns=int(spin_us * 1e3), perf=StagePerf(1024), freeze_gc=False, **stages)
+        if link is not None:
+            link.start()
+        rt_report = rt.apply() if rt is not None else None
         gc.collect()
         # Warm-up after the collection: refills the free lists and specialises the bytecode.
         warm.run(max_ticks=min(500, n_expected))
@@ -285,12 +465,19 @@ def profile(hz: float = 1000.0, seconds: float = 2.0, mode: str = "capture", spi
         # there and each then holds one int object, a bounded step, not per-tick growth.
         # (Fewer than 300 cycles: alloc_blocks_per_tick is NaN -> null in JSON.)
         h.start_alloc_count(300)
+        if link is not None:
+            link.mark()
         ticks = runner.run(duration_ns=int(seconds * 1e9))
         stats1 = [s["collections"] for s in gc.get_stats()]
+        bus_report = link.report() if link is not None else None
     finally:
-        if rt is not None:
+        if rt is not None and rt_report is not None:
             rt.restore()
-        h.close()
+        try:
+            h.close()
+        finally:
+            if link is not None:
+                link.close()
     c = h.controller
     s = perf.summary()
 
@@ -328,9 +515,27 @@ def profile(hz: float = 1000.0, seconds: float = 2.0, mode: str = "capture", spi
         "controller": c.counters(),
         "rt": rt_report.as_dict() if rt_report is not None else None,
     }
+    if bus_report is not None:
+        report.update(bus_report)
     if extra_stats:
         report.update(extra_stats)
     return report, perf
+
+
+def _can_stages(h: SilHarness, link: CanLink) -> dict:
+    """RateRunner stage overrides: CAN feedback after the SIL reads, the command after the SIL write."""
+    h_read, h_write, can_read, send = h.read_inputs, h.write_outputs, link.read_inputs, link.send
+    w = h.controller.wheel_cmd  # preallocated; updated in place by every compute
+
+    def read_inputs() -> None:
+        h_read()
+        can_read()
+
+    def write_outputs() -> None:
+        h_write()
+        send(w[0], w[1])
+
+    return {"read_inputs": read_inputs, "write_outputs": write_outputs}
 
 
 def plot(perf: StagePerf, period_ns: int, path: str, title: str = "") -> None:

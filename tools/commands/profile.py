@@ -6,11 +6,18 @@ prints one JSON object; ``--plot FILE.png`` writes histograms.
 
 Extra statistics (e.g. the CAN bridge's ``bus_load``) join the JSON through
 :func:`tools.profiler.register_extra_stats`.
+
+``--can IFACE:CHANNEL`` also sends each tick's wheel command over that bus to
+emulated drives (``--drive odrive|cia402``, ``--nodes LEFT,RIGHT``) and reports
+the bus load of the timed run against ``--bitrate``::
+
+    ddr-pursuit profile --hz 1000 --seconds 5 --can virtual:prof --drive cia402 --json
 """
 from __future__ import annotations
 
 import json
 import math
+import sys
 
 from tools.cli import UsageError, finite_float
 
@@ -31,6 +38,13 @@ def add_arguments(parser) -> None:
     parser.add_argument("--mlock", action="store_true", help="try mlockall(); reported if not permitted")
     parser.add_argument("--json", action="store_true", help="print one JSON object")
     parser.add_argument("--plot", metavar="FILE.png", default=None, help="write lateness/jitter/compute histograms")
+    g = parser.add_argument_group("CAN (the wheel command also goes to emulated drives over a bus)")
+    g.add_argument("--can", metavar="IFACE:CHANNEL", default=None,
+                   help="bus: virtual:NAME, socketcan:vcan0 or any python-can iface:channel")
+    g.add_argument("--drive", choices=("odrive", "cia402"), default="odrive", help="motor-driver profile (default odrive)")
+    g.add_argument("--nodes", metavar="LEFT,RIGHT", default=None,
+                   help="node ids of the left and right drive (default 0,1 for odrive, 1,2 for cia402)")
+    g.add_argument("--bitrate", type=int, default=1_000_000, help="nominal bitrate for the bus load [bit/s] (default 1000000)")
 
 
 def _cpus(text):
@@ -40,6 +54,24 @@ def _cpus(text):
         return {int(t) for t in text.split(",") if t.strip()}
     except ValueError:
         raise UsageError(f"--cpus {text!r}: must be a comma-separated list of CPU indices") from None
+
+
+def _can_options(args):
+    """``--can``/``--drive``/``--nodes``/``--bitrate`` -> CanOptions, or None without ``--can``."""
+    if args.can is None:
+        if args.nodes is not None or args.drive != "odrive" or args.bitrate != 1_000_000:
+            raise UsageError("--drive, --nodes and --bitrate need --can IFACE:CHANNEL")
+        return None
+    from bridge.can.bus import parse_bus_spec
+    from bridge.can.drive import parse_nodes
+    from tools.profiler import CanOptions
+
+    parse_bus_spec(args.can, args.bitrate)  # BusSpecError (a ValueError) before anything opens
+    nodes = None
+    if args.nodes is not None:
+        lo, hi = (0, 63) if args.drive == "odrive" else (1, 127)
+        nodes = parse_nodes(args.nodes, lo, hi)
+    return CanOptions(bus=args.can, drive=args.drive, nodes=nodes, bitrate=args.bitrate)
 
 
 def main(args) -> int:
@@ -58,7 +90,15 @@ def main(args) -> int:
     rt = None
     if args.rt_priority is not None or cpus is not None or args.mlock:
         rt = RtSettings(fifo_priority=args.rt_priority, cpus=cpus, lock_memory=args.mlock)
-    report, perf = profile(args.hz, args.seconds, args.mode, args.spin_us, rt=rt)
+    can = _can_options(args)
+    try:
+        report, perf = profile(args.hz, args.seconds, args.mode, args.spin_us, rt=rt, can=can)
+    except RuntimeError as e:
+        from bridge.can.drive import DriveSetupError
+        if not isinstance(e, DriveSetupError):
+            raise
+        sys.stderr.write(f"ddr-pursuit profile: drive setup failed: {e}\n")
+        return 1
     report.update(collect_extra_stats())
     if args.plot:
         period_ns = int(round(1e9 / args.hz))
@@ -97,7 +137,14 @@ def _text(r: dict) -> str:
     ]
     if r.get("rt"):
         lines.append(f"real-time: applied {r['rt']['applied']}  refused {r['rt']['refused']}")
-    extra = {k: v for k, v in r.items() if k not in _CORE}
+    if "bus_load" in r and "frames_sent" in r:
+        lines.append("CAN {} ({} nodes {}): load {:.2f} % of {:g} kbit/s ({:.0f} bit/s), frames sent {} received {} "
+                     "ignored {} error {}{}".format(
+                         r["bus_spec"], r["bus_drive"], ",".join(str(n) for n in r["bus_nodes"]),
+                         100.0 * r["bus_load"], r["bus_bitrate"] / 1e3, r["bus_bits_per_s"], r["frames_sent"],
+                         r["frames_received"], r["frames_ignored"], r["error_frames"],
+                         f"  HALTED: {r['bus_halt_reason']}" if r.get("bus_halt_reason") else ""))
+    extra = {k: v for k, v in r.items() if k not in _CORE and k not in _BUS}
     if extra:
         lines.append(f"extra {extra}")
     return "\n".join(lines)
@@ -108,3 +155,8 @@ _CORE = {"hz", "seconds", "mode", "ticks", "deadline_misses", "skipped_periods",
          "jitter_p99_us", "jitter_p99_9_us", "jitter_max_us", "step_p50_ns", "step_p99_ns", "read_p50_ns",
          "write_p50_ns", "cycle_p99_ns", "cycle_max_ns", "alloc_blocks_per_tick", "alloc_blocks_growth",
          "gc_collections", "captures", "controller", "rt"}
+
+#: keys of :meth:`tools.profiler.CanLink.report`, printed on the CAN line
+_BUS = {"bus_spec", "bus_drive", "bus_nodes", "bus_load", "bus_bits_per_s", "bus_bitrate", "bus_bits", "bus_duration_s",
+        "frames_sent", "frames_received", "frames_ignored", "frames_filtered", "error_frames", "bus_tx_failed",
+        "bus_commands_sent", "bus_zero_commands", "bus_halt_reason"}
