@@ -249,6 +249,8 @@ def run_can(opts: CanRunOptions, *, on_ready=None) -> tuple[dict, object]:
     bus: CanBus = open_bus(spec, cls.filters(nodes))
     closers = [bus.shutdown]
     bench = None
+    loop = None
+    disarm = None  # set once the drives may be commanded: every exit (Ctrl-C, a crash) then sends zero + idle
     try:
         # SIL on the wall clock shares 2 loaded cores with the emulators: wider timeouts, so that a
         # scheduling hiccup of the bench thread is not reported as a dead drive
@@ -287,6 +289,7 @@ def run_can(opts: CanRunOptions, *, on_ready=None) -> tuple[dict, object]:
         drive.prepare()  # configure time: may block on SDO (the emulators answer in their own thread)
         if on_ready is not None:
             on_ready(loop, bench)
+        disarm = drive.disarm
         controller.activate()
         arm_ticks = int(opts.arm_timeout_s * opts.rate_hz) + 2
         max_ticks = n_rows + arm_ticks
@@ -297,12 +300,18 @@ def run_can(opts: CanRunOptions, *, on_ready=None) -> tuple[dict, object]:
             ticks, overruns = _run_wall(loop, bench, period_ns, max_ticks)
         run_ns = (loop.last_ns or 0) - (loop.t0_ns or 0)
         wall_s = time.monotonic() - t_wall
+        disarm, stop = None, disarm
         try:
-            drive.disarm(loop.last_ns or 0)
+            stop(loop.last_ns or 0)
         except Exception:  # the run is over; a failing disarm is reported by the counters
             pass
         controller.deactivate()
     finally:
+        if disarm is not None:  # left early (KeyboardInterrupt, an exception): the stop edge still goes out
+            try:
+                disarm(loop.last_ns or 0 if loop is not None else 0)
+            except Exception:
+                pass
         for close in closers:
             try:
                 close()

@@ -35,6 +35,14 @@ from .errors import ParameterError
 __all__ = ["AlphaBetaEstimator", "critically_damped_beta"]
 
 
+def _as_float(v) -> float:
+    """``float(v)``, or NaN for a non-number (then refused with the field and the value)."""
+    try:
+        return float(v)
+    except (TypeError, ValueError):
+        return math.nan
+
+
 def critically_damped_beta(alpha: float) -> float:
     """Beta [-] giving a critically damped filter for ``alpha`` [-].
 
@@ -65,15 +73,18 @@ class AlphaBetaEstimator:
                  "n", "held", "rejected", "restarts")
 
     def __init__(self, alpha: float = 0.5, beta: float | None = None, reset_after_s: float = 0.5) -> None:
-        alpha = float(alpha)
+        given = alpha
+        alpha = _as_float(alpha)
         if not (0.0 < alpha <= 1.0):
-            raise ParameterError(f"alpha={alpha!r}: must be in (0, 1]")
-        beta = critically_damped_beta(alpha) if beta is None else float(beta)
+            raise ParameterError(f"alpha={given!r}: must be in (0, 1]")
+        given = beta
+        beta = critically_damped_beta(alpha) if beta is None else _as_float(beta)
         if not (0.0 < beta < 4.0 - 2.0 * alpha):
-            raise ParameterError(f"beta={beta!r}: must be in (0, 4 - 2 alpha) = (0, {4.0 - 2.0 * alpha!r}) for stability")
-        reset_after_s = float(reset_after_s)
+            raise ParameterError(f"beta={beta if given is None else given!r}: must be in (0, 4 - 2 alpha) = (0, {4.0 - 2.0 * alpha!r}) for stability")
+        given = reset_after_s
+        reset_after_s = _as_float(reset_after_s)
         if not (math.isfinite(reset_after_s) and reset_after_s >= 0.0):
-            raise ParameterError(f"reset_after_s={reset_after_s!r}: must be finite and >= 0 (0 disables)")
+            raise ParameterError(f"reset_after_s={given!r}: must be finite and >= 0 (0 disables)")
         self.alpha = alpha
         self.beta = beta
         self.reset_after_ns = int(reset_after_s * 1e9)

@@ -33,7 +33,7 @@ import threading
 from array import array
 from math import cos, sin
 
-from .errors import LifecycleError, ParameterError
+from .errors import LifecycleError, ParameterError, TableMismatchError
 from .estimator import AlphaBetaEstimator
 from .policies import CODE_CAPTURED, CODE_NONE, BandPolicy, CapturePolicy, TrackPolicy
 
@@ -135,7 +135,8 @@ class PursuitController:
         Parameters of each mode to make available. They must describe one
         robot (same ``vp_max`` [m/s], ``b`` [m], ``r`` [m]).
     capture_table : object with ``control(x, y) -> int``, optional
-        A prebuilt (or loaded) :class:`controller.capture.CapturePolicyTable`;
+        A prebuilt (or loaded) :class:`controller.capture.CapturePolicyTable` for ``capture``
+        (a table built for other parameters is a ``TableMismatchError``);
         otherwise ``configure()`` builds one with ``table_kwargs``.
     track_game : object with ``wheel_speeds(theta, phi, vx, vy)``, optional
         Prebuilt :class:`controller.track.TrackingGame`.
@@ -147,7 +148,8 @@ class PursuitController:
         ``steer_band`` [-] (arcs instead of in-place rotations near the y-axis, for
         acceleration-limited wheels; 0 = the thesis's law).
     input_timeout_s : float
-        An input older than this [s] commands zero; 0 disables the check.
+        An input older than this [s] (or stamped more than this in the future of
+        ``now_ns``: a clock mismatch) commands zero; 0 disables the check.
     source : str
         ``"global"`` (pose + evader position) or ``"relative"`` (range/bearing;
         the pose is still needed in track and band to estimate a world-frame velocity).
@@ -184,7 +186,10 @@ class PursuitController:
             raise LifecycleError("configure: deactivate first (the controller is active)")
         c = self._cfg
         mode = _mode_index(c["mode"])
-        timeout = float(c["input_timeout_s"])
+        try:
+            timeout = float(c["input_timeout_s"])
+        except (TypeError, ValueError):
+            timeout = math.nan  # refused just below, with the field and the value
         if not (math.isfinite(timeout) and timeout >= 0.0):
             raise ParameterError(f"input_timeout_s={c['input_timeout_s']!r}: must be finite and >= 0 (0 disables)")
         if c["source"] not in ("global", "relative"):
@@ -216,6 +221,11 @@ class PursuitController:
             if table is None:
                 from .capture import CaptureGame, CapturePolicyTable
                 table = CapturePolicyTable.build(CaptureGame(c["capture"]), **c["table_kwargs"])
+            else:
+                built = getattr(getattr(table, "params", None), "key", None)
+                if built is not None and built() != c["capture"].key():
+                    # another partition (and capture circle) than the one the policy assumes
+                    raise TableMismatchError(f"capture_table: built for {built()}, not for capture={c['capture'].key()}")
             opts = c["capture_options"]
             unknown = set(opts) - {"position_resolution", "heading_resolution", "latency", "steer_band"}
             if unknown:
@@ -227,7 +237,8 @@ class PursuitController:
         # Everything the hot path touches is allocated here.
         self.params = p0
         self.wheel_rate_max = p0.vp_max / p0.r
-        self.timeout_ns = int(round(timeout * 1e9))
+        # a positive timeout never rounds to 0 ns, which would disable the check
+        self.timeout_ns = max(1, int(round(timeout * 1e9))) if timeout > 0.0 else 0
         self.relative = c["source"] == "relative"
         self.estimator = estimator
         self.policies = tuple(policies)
@@ -386,7 +397,7 @@ class PursuitController:
             self.policies[mode].reset()
             self._zero(REASON_MODE_CHANGE)
             return
-        if now_ns < self.last_now_ns:
+        if not now_ns >= self.last_now_ns:  # backwards, or NaN (which must not become last_now_ns)
             self.clock_faults += 1
             self._zero(REASON_CLOCK)
             return
@@ -399,14 +410,16 @@ class PursuitController:
             if not self.have_pose:
                 self._zero(REASON_NO_INPUT)
                 return
-            if timeout and now_ns - self.pose_t_ns > timeout:
+            if timeout and not -timeout <= now_ns - self.pose_t_ns <= timeout:
+                # too old, or stamped further in the future than the timeout (another clock):
+                # its age is unknown, so it cannot count as fresh
                 self.stale_ticks += 1
                 self._zero(REASON_STALE)
                 return
         if not self.have_ev:
             self._zero(REASON_NO_INPUT)
             return
-        if timeout and now_ns - self.ev_t_ns > timeout:
+        if timeout and not -timeout <= now_ns - self.ev_t_ns <= timeout:
             self.stale_ticks += 1
             self._zero(REASON_STALE)
             return

@@ -231,8 +231,8 @@ class CapturePolicy(_Policy):
         self.left = sl * w
         self.right = sr * w
         self.code = code
-        if self._ttc is not None:
-            self.ttc = self._ttc(x, y)
+        # NaN without a value function: never keep the 0.0 of an earlier capture
+        self.ttc = self._ttc(x, y) if self._ttc is not None else _NAN
 
 
 def _straight(control, x: float, y: float, k: float) -> int:

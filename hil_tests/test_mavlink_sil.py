@@ -165,12 +165,11 @@ def test_signed_autopilot_rejects_injected_unsigned_and_forged_setpoints():
         bridge.stop(time.monotonic_ns())
         time.sleep(0.2)
     finally:
-        sim_done = th.is_alive()
         th.join(10)
         rogue.close()
         link.close()
         sim.close()
-    assert sim_done or not th.is_alive()
+    assert not th.is_alive()                                 # the simulated autopilot's thread ended: no leak
     print(f"injected {injected}, rejected {sim.policy.rejected}, accepted from the rogue "
           f"{sim.setpoint_sources.get((1, 190), 0)}, signed setpoints accepted {sim.setpoint_sources.get((1, 191), 0)}")
     assert injected > 50

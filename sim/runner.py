@@ -35,6 +35,8 @@ __all__ = ["SimResult", "run", "summarize", "run_with_baselines", "games_for", "
 #: columns of :attr:`SimResult.data`
 COLUMNS = ("t", "xp", "yp", "thp", "xe", "ye", "wl", "wr", "d")
 _OUTCOMES = ("captured", "escaped", "tracked", "lost", "timeout")
+#: most lockstep steps one run may record (``data`` is preallocated: 9 floats a step)
+MAX_STEPS = 2_000_000
 
 
 @lru_cache(maxsize=16)
@@ -233,7 +235,12 @@ def run(scenario: Scenario, *, dt: float | None = None, seed: int = 0, pursuer: 
     body = Evader(prm.ve_max, scenario.evader_xy)
     predicted_time, predicted_outcome = _predict(scenario, games)
 
+    if not (math.isfinite(T) and T >= 0.0):
+        raise ParameterError(f"duration={T!r}: must be finite and >= 0 [s]")
     n_max = int(math.floor(T / dt + 1e-9)) + 1
+    if n_max > MAX_STEPS:
+        raise ParameterError(f"duration={T:g} s at dt={dt:g} s is {n_max} steps: at most {MAX_STEPS} "
+                             f"(the record is preallocated)")
     data = np.empty((n_max, len(COLUMNS)))
     ttc = np.full(n_max, math.nan) if hasattr(pur, "ttc") else None
     obs = Observation()

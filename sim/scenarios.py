@@ -13,7 +13,7 @@ import math
 from dataclasses import dataclass, field
 from typing import Any
 
-from controller.errors import ParameterError
+from controller.errors import ParameterError, StateError
 from controller.params import BandParams, CaptureParams, TrackParams
 
 __all__ = ["Scenario", "SCENARIOS", "get", "names", "custom", "track_start"]
@@ -172,7 +172,8 @@ def custom(game: str, *, vp: float, ve: float, b: float, evader: str = "", pursu
            goal_L: float | None = None, eps: float = 0.2, duration: float = 30.0, evader_options=None) -> Scenario:
     """A free-form start (the CLI's ``--game ...`` form).
 
-    capture: evader at reduced ``(x, y)`` [m], capture distance ``l`` [m].
+    capture: evader at reduced ``(x, y)`` [m], capture distance ``l`` [m]; a start on or
+    inside the capture circle raises StateError (bad input, as in ``decide capture``).
     track: rod length ``L`` [m], ``theta``, ``phi`` [rad].
     band: ``L`` [m] initial distance, band ``[L_min, L_max]`` [m], goal ``goal_L`` [m] within ``eps`` [m].
     """
@@ -180,6 +181,8 @@ def custom(game: str, *, vp: float, ve: float, b: float, evader: str = "", pursu
     if game == "capture":
         if l is None:
             raise ParameterError("capture needs l (capture distance [m])")
+        if math.hypot(x, y) <= l:
+            raise StateError(f"state ({x:g}, {y:g}) is on/inside the capture circle l={l:g} m: already captured")
         return _capture("custom", "free-form capture start", "", vp, ve, b, l, (x, y), evader or "capture-optimal",
                         "", duration=duration, pursuer=pursuer, evader_options=eo)
     if game == "track":

@@ -133,11 +133,14 @@ def test_garbage_and_crc_errors_are_counted_and_the_stream_recovers():
 @settings(max_examples=200, deadline=None)
 def test_arbitrary_bytes_never_raise(chunks):
     s = InputState(AP, EV)
+    u = InputState(AP, EV)                            # the same bytes as UDP datagrams
     for i, c in enumerate(chunks):
         s.feed(c, i)
-    s.feed(hb() + lpn(1, 1.0, 2.0), 100)              # and a valid stream still gets through afterwards
-    assert s.stats.bad_data >= 0
+        u.feed(c, i, datagram=True)
+    s.feed(hb() + lpn(1, 1.0, 2.0), 100)
     assert all(math.isnan(v) or math.isfinite(v) for v in (s.x, s.y, s.theta, s.ex, s.ey))
+    u.feed(hb() + lpn(1, 1.0, 2.0), 100, datagram=True)  # and a valid datagram still gets through afterwards
+    assert (u.x, u.y, u.pos_ns, u.hb_ns) == (2.0, 1.0, 100, 100)
 
 
 @given(st.binary(min_size=1, max_size=64), st.integers(0, 40))

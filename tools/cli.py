@@ -70,6 +70,10 @@ def main(argv: list[str] | None = None) -> int:
     except ValueError as e:  # ParameterError, StateError, UsageError ... are ValueErrors
         sys.stderr.write(f"ddr-pursuit {name}: error: {e}\n")
         return 2
+    except (FileNotFoundError, NotADirectoryError, IsADirectoryError, PermissionError) as e:
+        # an output path (--out, --plot) that cannot be written is bad input too: one line, no traceback
+        sys.stderr.write(f"ddr-pursuit {name}: error: {e}\n")
+        return 2
     except KeyboardInterrupt:
         return 130
     except BrokenPipeError:  # `ddr-pursuit ... | head`: the reader left, not an error of ours

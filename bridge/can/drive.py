@@ -29,8 +29,8 @@ class WheelFeedback:
     """Latest wheel feedback, updated in place by :meth:`WheelDrive.poll`.
 
     ``pos`` left/right wheel angle [rad] (NaN until the first reading), ``vel``
-    wheel angular speed [rad/s], ``stamp_ns`` the ``now_ns`` [ns] of the poll
-    that brought the newest complete pair (0 = never), ``count`` readings taken.
+    wheel angular speed [rad/s], ``stamp_ns`` the ``now_ns`` [ns] of the last poll
+    that brought a position reading of either wheel (0 = never), ``count`` such polls [-].
     """
 
     __slots__ = ("pos", "vel", "stamp_ns", "count")

@@ -3,8 +3,8 @@
 pymavlink picks the wire protocol when ``mavutil`` is first imported (from the
 ``MAVLINK20`` environment variable). Without it, mavutil starts on MAVLink 1 and,
 on the first 0xFD byte, silently replaces its parser object, losing any signing
-setup. Everything in :mod:`bridge.mavlink` and :mod:`sim.autopilot` imports
-``mavutil`` / ``mavlink`` from here.
+setup. Everything in :mod:`bridge.mavlink` imports ``mavutil`` / ``mavlink`` from
+here; :mod:`sim.autopilot` (its own process) sets the variable itself before its import.
 """
 from __future__ import annotations
 

@@ -50,6 +50,8 @@ _UNKNOWN = mavlink.MAVLINK_MSG_ID_UNKNOWN
 #: heartbeats from these vehicle types are never "the autopilot"
 _NOT_AUTOPILOT = frozenset((mavlink.MAV_TYPE_GCS, mavlink.MAV_TYPE_ONBOARD_CONTROLLER,
                             mavlink.MAV_TYPE_GIMBAL, mavlink.MAV_TYPE_ADSB))
+#: what every component that is not a flight controller puts in HEARTBEAT.autopilot
+_NO_AUTOPILOT = mavlink.MAV_AUTOPILOT_INVALID
 
 
 def _finite(*v: float) -> bool:
@@ -86,7 +88,7 @@ class InputState:
     __slots__ = ("target_system", "evader_system", "stats", "require_signed", "parser", "policy",
                  "x", "y", "theta", "pos_ns", "att_ns", "ex", "ey", "ev_ns",
                  "hb_ns", "custom_mode", "base_mode", "autopilot", "vehicle_type",
-                 "lat0", "lon0", "_own_gpi", "_own_ned", "_last_ms", "_ev_local_ns")
+                 "lat0", "lon0", "_own_ned", "_last_ms", "_ev_local_ns")
 
     def __init__(self, target_system: int = 1, evader_system: int = 0, stats: LinkStats | None = None,
                  require_signed_inputs: bool = False, parser=None, policy=None) -> None:
@@ -104,7 +106,6 @@ class InputState:
         self.autopilot = -1
         self.vehicle_type = -1
         self.lat0 = self.lon0 = None       # EKF origin [1e-7 deg]
-        self._own_gpi = None               # (lat, lon) of the rover [1e-7 deg]
         self._own_ned = (_NAN, _NAN)       # rover (north, east) [m] at the same time
         self._last_ms: dict = {}           # (sysid, msgid) -> last sender time [ms]
         self._ev_local_ns = NEVER          # last evader LOCAL_POSITION_NED [ns]
@@ -191,7 +192,8 @@ class InputState:
     def _apply(self, m, mid: int, now_ns: int) -> None:
         src = m.get_srcSystem()
         if mid == _HB:
-            if src == self.target_system and m.type not in _NOT_AUTOPILOT:
+            # a camera, OSD, ... on the vehicle's system id says MAV_AUTOPILOT_INVALID: not the autopilot
+            if src == self.target_system and m.type not in _NOT_AUTOPILOT and m.autopilot != _NO_AUTOPILOT:
                 self.hb_ns = now_ns
                 self.custom_mode = m.custom_mode
                 self.base_mode = m.base_mode
@@ -226,7 +228,6 @@ class InputState:
                 self.pos_ns = self.att_ns = now_ns
                 self._own_ned = (m.x, m.y)
         elif mid == _GPI:
-            self._own_gpi = (m.lat, m.lon)
             if self.lat0 is None and _finite(*self._own_ned) and m.lat != 0:
                 # origin = own global position minus own local position (both latest)
                 n, e = self._own_ned
@@ -242,6 +243,8 @@ class InputState:
         elif mid == _GPI or mid == _FT:
             if self.lat0 is None:
                 return  # no origin yet: cannot place a global position
+            if m.lat == 0 and m.lon == 0:
+                return  # no GPS fix (as for the rover's own position): not thousands of km away
             if self._ev_local_ns != NEVER and now_ns - self._ev_local_ns < _PREFER_LOCAL_NS:
                 return  # a local position (float metres) is coming: do not mix in 1 cm steps
             if mid == _FT:

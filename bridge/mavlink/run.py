@@ -312,6 +312,7 @@ def run_mavlink(args) -> int:
     boot = clock()
     link = MavlinkLink(url, source_system=args.target_sysid, key=key)
     proc = None
+    stopped = True  # False while the controller is active: every exit (Ctrl-C, a crash) then sends the stop edge
     try:
         bridge = MavlinkBridge(link, controller, scenario.params.robot, target_system=args.target_sysid,
                                target_component=args.target_compid, evader_system=args.evader_sysid,
@@ -329,6 +330,7 @@ def run_mavlink(args) -> int:
         else:
             record = RunRecord(scenario, rate, seconds)
             controller.activate()
+            stopped = False
 
             def compute(now_ns: int) -> None:
                 bridge.compute(now_ns)
@@ -346,6 +348,7 @@ def run_mavlink(args) -> int:
                 runner.run(duration_ns=int(seconds * 1e9))
                 ticks = runner.ticks
             wall = (clock() - t_run) * 1e-9
+            stopped = True
             bridge.stop(clock())
             controller.deactivate()
             _linger(bridge, 0.3, clock)
@@ -370,6 +373,11 @@ def run_mavlink(args) -> int:
                 "wall_time_s": round(wall, 3),
             })
     finally:
+        if not stopped:
+            try:
+                bridge.stop(clock())
+            except Exception:
+                pass
         sil_out = _stop_sil(proc)
         link.close()
     if sil_out is not None:

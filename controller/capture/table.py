@@ -191,7 +191,15 @@ class CapturePolicyTable:
             raise TableMismatchError(f"{path}: format {meta.get('format')!r}, expected {_FORMAT!r}")
         if meta.get("params") != params.key():
             raise TableMismatchError(f"{path}: built for {meta.get('params')}, not for {params.key()}")
-        return cls(params, meta["half_width"], meta["resolution"], cells, seed, meta.get("us_band", 0.01),
+        try:
+            hw = float(meta["half_width"])
+            h = float(meta["resolution"])
+        except (KeyError, TypeError, ValueError):
+            hw = h = _NAN
+        if not (math.isfinite(hw) and math.isfinite(h) and 0.0 < h <= hw):
+            raise TableMismatchError(f"{path}: half_width={meta.get('half_width')!r}, resolution="
+                                     f"{meta.get('resolution')!r}: need finite 0 < resolution <= half_width [m]")
+        return cls(params, hw, h, cells, seed, meta.get("us_band", 0.01),
                    values, meta.get("value_resolution", 0.0))
 
     # -- hot path ------------------------------------------------------------------------

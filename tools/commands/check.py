@@ -7,7 +7,8 @@ Example (the study in docs/theory-check.md)::
 
 Exit status 0 when the analytic value agrees with the converged numerical
 value within the numerical error on at least ``--agree`` of the points (where
-both are finite) and the capture/escape decision agrees on as many, else 1.
+both are finite) and the capture/escape decision agrees on as many, else 1
+(always 1 with ``--refine 1``: one grid gives no error estimate).
 ``check track`` exits 1 if any simulated winner differs from the predicted one.
 """
 from __future__ import annotations
@@ -118,7 +119,10 @@ def _main_capture(args) -> int:
     stats = cmp.region_stats()
     share = stats["all"]["share_beyond_error"]
     decided = cmp.decision_agreement()
-    ok = math.isfinite(share) and (1.0 - share) >= args.agree and decided >= args.agree
+    # one grid (--refine 1) has no error estimate: every point's error is then inf, so
+    # "within the error" holds vacuously -- no agreement can be claimed from it
+    estimated = math.isfinite(ref.error_estimate_median)
+    ok = estimated and math.isfinite(share) and (1.0 - share) >= args.agree and decided >= args.agree
     if args.json:
         out = {
             "params": params.key(),
@@ -132,5 +136,6 @@ def _main_capture(args) -> int:
     else:
         print(format_capture_report(cmp))
         print("agreement:", "yes" if ok else "no", f"({100 * (1 - share):.1f}% of the finite values within the error, "
-              f"{100 * decided:.1f}% same decision)")
+              f"{100 * decided:.1f}% same decision)"
+              + ("" if estimated else "; no error estimate from one grid: use --refine >= 2"))
     return 0 if ok else 1
