@@ -139,40 +139,26 @@ class CiA402Drive(WheelDrive):
         return out
 
     # -- Notifier thread ---------------------------------------------------------------
+    #: frame kind -> (decoder, attribute for the value, attribute for the count)
+    _FRAME_KINDS = {
+        "tpdo1": (c.decode_tpdo1, "tpdo1", "n1"),
+        "tpdo2": (c.decode_tpdo2, "tpdo2", "n2"),
+        "hb": (c.decode_heartbeat, "hb", "nhb"),
+        "emcy": (c.decode_emcy, "emcy", "nemcy"),
+    }
+
     def _on_frame(self, ax: _Axis, kind: str):
+        """A canopen subscriber for one node's frames of ``kind`` (any other kind: EMCY)."""
         stats = self.stats
-        if kind == "tpdo1":
-            def cb(can_id, data, timestamp):
-                v = c.decode_tpdo1(data)
-                if v is None:
-                    stats.ignored_malformed += 1
-                else:
-                    ax.tpdo1 = v
-                    ax.n1 += 1
-        elif kind == "tpdo2":
-            def cb(can_id, data, timestamp):
-                v = c.decode_tpdo2(data)
-                if v is None:
-                    stats.ignored_malformed += 1
-                else:
-                    ax.tpdo2 = v
-                    ax.n2 += 1
-        elif kind == "hb":
-            def cb(can_id, data, timestamp):
-                v = c.decode_heartbeat(data)
-                if v is None:
-                    stats.ignored_malformed += 1
-                else:
-                    ax.hb = v
-                    ax.nhb += 1
-        else:
-            def cb(can_id, data, timestamp):
-                v = c.decode_emcy(data)
-                if v is None:
-                    stats.ignored_malformed += 1
-                else:
-                    ax.emcy = v
-                    ax.nemcy += 1
+        decode, value_attr, count_attr = self._FRAME_KINDS.get(kind, self._FRAME_KINDS["emcy"])
+
+        def cb(can_id, data, timestamp):
+            v = decode(data)
+            if v is None:
+                stats.ignored_malformed += 1
+            else:
+                setattr(ax, value_attr, v)
+                setattr(ax, count_attr, getattr(ax, count_attr) + 1)
         return cb
 
     # -- configure time ----------------------------------------------------------------
