@@ -21,21 +21,18 @@ import pytest
 from bridge.mavlink.bridge import MavlinkBridge
 from bridge.mavlink.dialect import mavlink, mavutil, new_parser
 from bridge.mavlink.link import MavlinkLink
-from bridge.mavlink.run import add_arguments_mavlink, build_controller, connect_wait, run_mavlink
+from bridge.mavlink.run import build_controller, connect_wait, run_mavlink
 from sim.scenarios import get
 
 pytestmark = pytest.mark.timeout(120)
 
 
 def _args(argv):
-    # the shared options as tools/commands/run.py defines them, plus ours
+    # the real `ddr-pursuit run` parser (shared options + the MAVLink ones)
+    from tools.commands.run import add_arguments
+
     p = argparse.ArgumentParser()
-    p.add_argument("--mavlink")
-    p.add_argument("--sil", action="store_true")
-    p.add_argument("--scenario")
-    p.add_argument("--seconds", type=float)
-    p.add_argument("--json", action="store_true")
-    add_arguments_mavlink(p)
+    add_arguments(p)
     return p.parse_args(argv)
 
 

@@ -34,14 +34,10 @@ def test_run_can_interrupted_mid_run_still_disarms_the_drives():
 
 
 def _mavlink_args(argv):
-    from bridge.mavlink.run import add_arguments_mavlink
+    from tools.commands.run import add_arguments  # the real `ddr-pursuit run` parser
+
     p = argparse.ArgumentParser()
-    p.add_argument("--mavlink")
-    p.add_argument("--sil", action="store_true")
-    p.add_argument("--scenario")
-    p.add_argument("--seconds", type=float)
-    p.add_argument("--json", action="store_true")
-    add_arguments_mavlink(p)
+    add_arguments(p)
     return p.parse_args(argv)
 
 
