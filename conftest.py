@@ -7,13 +7,13 @@ import pytest
 def run_over(transport: str = "can", *, bus: str | None = None, drive: str = "odrive", clock: str = "sim",
              at_tick=None, drop_rate: float = 0.0, sync_timeout_s: float = 5.0, arm_timeout_s: float = 3.0,
              url: str = "udpin:127.0.0.1:0", allow_no_drive_stop: bool = False, **kw):
-    """Run ``tools.runtime.run`` and return ``(summary, result)``.
+    """Run ``ddr_pursuit.runtime.run`` and return ``(summary, result)``.
 
     ``at_tick=(n, action)`` calls ``action(transport, session)`` once, before tick ``n``
     (faults, signals, Ctrl-C injected mid-run). ``kw`` are further RunOptions fields
     (``scenario``, ``seconds``, ``seed``, ``evader``, ``rate_hz``).
     """
-    from ddr_pursuit.tools.runtime import CanOptions, MavlinkOptions, RunOptions, run
+    from ddr_pursuit.runtime import CanOptions, MavlinkOptions, RunOptions, run
 
     can = CanOptions(bus=bus or "virtual:rig", drive=drive, drop_rate=drop_rate, sync_timeout_s=sync_timeout_s,
                      arm_timeout_s=arm_timeout_s, allow_no_drive_stop=allow_no_drive_stop)

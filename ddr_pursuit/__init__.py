@@ -1,19 +1,13 @@
 """ddr-pursuit: the distribution's one import package.
 
-The repository keeps its four top-level folders (``controller/``, ``bridge/``, ``sim/``,
-``tools/``); the wheel installs them as ``ddr_pursuit.controller``, ``ddr_pursuit.bridge``,
-``ddr_pursuit.sim`` and ``ddr_pursuit.tools`` (``pyproject.toml``'s ``package-dir``), so an
-installed ddr-pursuit claims no generic top-level name such as ``tools`` or ``sim`` on a
-companion computer. In a source checkout the four folders sit next to this one, and the
-package's search path is extended to the checkout's root so that the same imports work
-without installing.
+The code lives where its module name says: ``ddr_pursuit/controller/loop.py`` is
+``ddr_pursuit.controller.loop``. The repository's top-level ``controller``, ``bridge`` and
+``sim`` are symbolic links into this package (the layout the project was specified with);
+each refuses to import under the short name, so a module is loaded once, under one name
+(``docs/architecture.md`` says why). ``tools/`` at the top level is the workshop
+(benchmarks, studies, the QEMU launcher): it is not in the wheel and nothing in this
+package imports it.
 """
-from pathlib import Path as _Path
-
-_here = _Path(__file__).resolve().parent
-if not (_here / "controller").is_dir() and (_here.parent / "controller" / "__init__.py").is_file():
-    __path__.append(str(_here.parent))  # noqa: F821 -- a package's __path__ (source checkout only)
-del _Path, _here
 
 
 def package_root() -> str:

@@ -22,13 +22,13 @@ import sys
 import time
 
 try:
-    import ddr_pursuit.tools.runtime  # noqa: F401  (installed, or run from the repository's root)
+    import ddr_pursuit.runtime  # noqa: F401  (installed, or run from the repository's root)
 except ImportError:  # run from a checkout as examples/python_target.py
     sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
-from ddr_pursuit.tools.runtime import RunOptions  # noqa: E402
-from ddr_pursuit.tools.runtime.background import TargetFeed, run_in_background  # noqa: E402
-from ddr_pursuit.tools.runtime.options import TargetOptions  # noqa: E402
+from ddr_pursuit.runtime import RunOptions  # noqa: E402
+from ddr_pursuit.runtime.background import TargetFeed, run_in_background  # noqa: E402
+from ddr_pursuit.runtime.options import TargetOptions  # noqa: E402
 
 
 def person(t):

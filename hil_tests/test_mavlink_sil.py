@@ -22,15 +22,15 @@ import pytest
 from ddr_pursuit.bridge.mavlink.bridge import MavlinkBridge
 from ddr_pursuit.bridge.mavlink.dialect import mavlink, mavutil, new_parser
 from ddr_pursuit.bridge.mavlink.link import MavlinkLink
-from ddr_pursuit.sim.games import build_controller, games_for, spec
+from ddr_pursuit.runtime.games import build_controller, games_for, spec
 from ddr_pursuit.sim.scenarios import get
-from ddr_pursuit.tools.runtime.mavlink import connect_wait
+from ddr_pursuit.runtime.mavlink import connect_wait
 
 pytestmark = pytest.mark.timeout(120)
 
 
 def run_json(capsys, *argv):
-    from ddr_pursuit.tools.cli import main  # the real `ddr-pursuit run`
+    from ddr_pursuit.runtime.cli import main  # the real `ddr-pursuit run`
 
     rc = main(["run", "--sil", "--json", "--no-plot", *argv])
     out = capsys.readouterr().out.strip().splitlines()[-1]
@@ -177,7 +177,7 @@ def test_signed_autopilot_rejects_injected_unsigned_and_forged_setpoints():
 
 
 def test_cli_run_mavlink_sil_json(capsys):
-    from ddr_pursuit.tools.cli import main
+    from ddr_pursuit.runtime.cli import main
 
     rc = main(["run", "--mavlink", "udpin:127.0.0.1:0", "--sil", "--sim-time", "--scenario", "fig6.13",
                "--seconds", "6", "--json", "--no-plot"])
@@ -195,7 +195,7 @@ def test_cli_run_mavlink_sil_json(capsys):
     ["--mavlink", "udpin:127.0.0.1:0", "--sil", "--require-signed-inputs"],   # nothing to check them with
 ])
 def test_cli_bad_input_is_exit_2(capsys, argv):
-    from ddr_pursuit.tools.cli import main
+    from ddr_pursuit.runtime.cli import main
 
     assert main(["run", *argv]) == 2
     assert capsys.readouterr().err.count("\n") == 1
@@ -274,7 +274,7 @@ def test_a_chase_through_mavproxy_drives_and_stops_the_rover(capsys, tmp_path):
 
 def run_json_real(capsys, *argv):
     """``ddr-pursuit run`` against a real (here: routed) autopilot: no --sil, wall clock."""
-    from ddr_pursuit.tools.cli import main
+    from ddr_pursuit.runtime.cli import main
 
     rc = main(["run", "--json", "--no-plot", *argv])
     out = capsys.readouterr().out.strip().splitlines()

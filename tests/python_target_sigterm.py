@@ -3,8 +3,8 @@ import sys
 import time
 
 from ddr_pursuit.controller.session import Terminated
-from ddr_pursuit.tools.runtime import RunOptions
-from ddr_pursuit.tools.runtime.background import TargetFeed, run_in_background
+from ddr_pursuit.runtime import RunOptions
+from ddr_pursuit.runtime.background import TargetFeed, run_in_background
 
 feed = TargetFeed()
 try:

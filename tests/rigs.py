@@ -1,6 +1,6 @@
 """Test-only rigs: the hand-stepped SIL harness of the loop tests and the in-memory CAN bus.
 
-Not part of the product: ``tools.profiler`` and ``ddr-pursuit run`` use the one session
+Not part of the product: ``ddr_pursuit.sim.profiler`` and ``ddr-pursuit run`` use the one session
 loop (``controller.session``); these rigs let the loop and bus tests step every stage
 by hand and count allocations inside the cycle.
 """
@@ -16,7 +16,7 @@ from ddr_pursuit.controller.loop import PursuitController
 from ddr_pursuit.controller.policies import CODE_CAPTURED
 from ddr_pursuit.sim.evader import Evader
 from ddr_pursuit.sim.plant import DDRPlant, PlantConfig
-from ddr_pursuit.tools.profiler import StepClock, default_params  # noqa: F401 - re-exported for the tests
+from ddr_pursuit.sim.profiler import StepClock, default_params  # noqa: F401 - re-exported for the tests
 
 _GOLDEN = math.pi * (3.0 - math.sqrt(5.0))  # respawn bearing increment [rad]: never repeats
 
@@ -212,7 +212,7 @@ class LockstepDrives:
         self.now = 0
 
     def tick(self, left: float = 0.0, right: float = 0.0, send: bool = True) -> None:
-        from ddr_pursuit.tools.runtime.can import lockstep_wait
+        from ddr_pursuit.runtime.can import lockstep_wait
         self.now += self.dt_ns
         now = self.now
         if not self.sup.started:

@@ -1,4 +1,4 @@
-"""tools.plots.partition_band: Fig. 4.1 grid agrees with BandGame.M and the PNG is written."""
+"""ddr_pursuit.runtime.plots.partition_band: Fig. 4.1 grid agrees with BandGame.M and the PNG is written."""
 from __future__ import annotations
 
 import math
@@ -8,7 +8,7 @@ import pytest
 
 from ddr_pursuit.controller.band import BandGame
 from ddr_pursuit.controller.params import BandParams
-from ddr_pursuit.tools.plots.partition_band import band_partition_grid, plot_band_partition
+from ddr_pursuit.runtime.plots.partition_band import band_partition_grid, plot_band_partition
 
 
 def test_grid_matches_band_game_and_its_zero_set_is_delta_star():

@@ -4,7 +4,7 @@ import math
 import numpy as np
 import pytest
 
-from ddr_pursuit.tools import bench_robust as br
+from tools import bench_robust as br
 
 
 def _runs(pursuer, gain, outcomes_ratios):

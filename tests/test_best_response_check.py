@@ -11,7 +11,7 @@ import pytest
 
 from ddr_pursuit.controller.capture import CaptureGame
 from ddr_pursuit.controller.params import CaptureParams
-from ddr_pursuit.tools import best_response as br
+from tools import best_response as br
 
 
 def _naive(p, x0, y0, budget, h=0.005):
@@ -35,7 +35,7 @@ def test_naive_evader_search_matches_hji_where_both_converge():
     """Ve = 0.5, b = l = 1 at (0, 3): the HJI value of docs/theory-check.md converges (4.135 / 4.164 s
     at h = 0.05 / 0.025, Richardson 4.184); the naive evader search, which starts from the thesis's
     radial escape (4.000 s), must climb to it without the library evader."""
-    from ddr_pursuit.tools.hji.refine import solve_capture
+    from tools.hji.refine import solve_capture
 
     p = CaptureParams(1.0, 0.5, 1.0, 1.0)
     v, (t_radial, t_best, _) = _naive(p, 0.0, 3.0, budget=120)
@@ -93,7 +93,7 @@ def test_backing_up_at_the_hji_disagreement_point_loses_to_ccw():
 def test_check_best_response_command(capsys):
     import json
 
-    from ddr_pursuit.tools.cli import main
+    from tools.cli import main  # the product CLI plus the workshop's check
 
     rc = main(["check", "best-response", "--ve", "0.5", "--b", "1", "--budget", "4", "--json"])
     rows = json.loads(capsys.readouterr().out)

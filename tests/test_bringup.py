@@ -9,14 +9,14 @@ import pytest
 from ddr_pursuit.bridge.can import cia402_protocol as c
 from ddr_pursuit.bridge.can import odrive_protocol as p
 from ddr_pursuit.controller.session import Terminated
-from ddr_pursuit.tools.bringup.can_rig import FAULTS, physical_wheels
-from ddr_pursuit.tools.bringup.can_steps import CHECK_NAMES, Settings
-from ddr_pursuit.tools.bringup.checks import FAIL, PASS, SKIP, exit_status
-from ddr_pursuit.tools.bringup.observers import OperatorObserver
-from ddr_pursuit.tools.bringup.session import run_bringup
-from ddr_pursuit.tools.cli import main
-from ddr_pursuit.tools.robotfile import load
-from ddr_pursuit.tools.runtime.options import WheelMap
+from ddr_pursuit.runtime.bringup.can_rig import FAULTS, physical_wheels
+from ddr_pursuit.runtime.bringup.can_steps import CHECK_NAMES, Settings
+from ddr_pursuit.runtime.bringup.checks import FAIL, PASS, SKIP, exit_status
+from ddr_pursuit.runtime.bringup.observers import OperatorObserver
+from ddr_pursuit.runtime.bringup.session import run_bringup
+from ddr_pursuit.runtime.cli import main
+from ddr_pursuit.runtime.robotfile import load
+from ddr_pursuit.runtime.options import WheelMap
 
 FILES = {"odrive": "examples/odrive-can.toml", "cia402": "examples/cia402-base.toml"}
 #: the one check (per wheel) each fault must fail, and the robot-file key or setup its hint names
@@ -224,8 +224,8 @@ class _FakeClock:
 
 
 def test_real_path_with_nothing_on_the_bus_fails_errors_and_skips_the_rest(tmp_path):
-    from ddr_pursuit.tools.bringup.can_rig import CanRig
-    from ddr_pursuit.tools.bringup.can_steps import run_can
+    from ddr_pursuit.runtime.bringup.can_rig import CanRig
+    from ddr_pursuit.runtime.bringup.can_steps import run_can
     robot = tmp_path / "r.toml"
     robot.write_text(open(FILES["odrive"]).read().replace('"socketcan:can0"', '"virtual:bringup-empty-test"'))
     clock = _FakeClock()
@@ -272,7 +272,7 @@ def test_real_drive_path_on_the_wall_clock_against_emulators_in_their_own_thread
     from ddr_pursuit.sim.drives.bench import DriveBench
     from ddr_pursuit.sim.drives.gearing import MotorSidePlant
     from ddr_pursuit.sim.plant import DDRPlant, PlantConfig
-    from ddr_pursuit.tools.robotfile import loads
+    from ddr_pursuit.runtime.robotfile import loads
     ch = f"virtual:bringup-wall-{uuid.uuid4().hex[:6]}"
     rf = loads(open(FILES["odrive"]).read().replace('"socketcan:can0"', f'"{ch}"'), "wall.toml")
     dbus = open_bus(ch, emulator_class("odrive").filters((0, 1)))

@@ -5,11 +5,11 @@ import json
 
 import pytest
 
-from ddr_pursuit.tools.bringup.checks import FAIL, PASS, SKIP
-from ddr_pursuit.tools.bringup.mavlink_steps import CHECK_NAMES
-from ddr_pursuit.tools.bringup.session import run_bringup
-from ddr_pursuit.tools.cli import main
-from ddr_pursuit.tools.robotfile import load, loads
+from ddr_pursuit.runtime.bringup.checks import FAIL, PASS, SKIP
+from ddr_pursuit.runtime.bringup.mavlink_steps import CHECK_NAMES
+from ddr_pursuit.runtime.bringup.session import run_bringup
+from ddr_pursuit.runtime.cli import main
+from ddr_pursuit.runtime.robotfile import load, loads
 
 ROVER = "examples/ardupilot-rover.toml"
 
@@ -57,7 +57,7 @@ def test_ros2_file_is_refused_with_one_line(capsys):
 def test_sigterm_during_the_rover_bringup_sends_the_stop_and_reaps_the_simulator(monkeypatch):
     import signal
 
-    import ddr_pursuit.tools.bringup.mavlink_steps as ms
+    import ddr_pursuit.runtime.bringup.mavlink_steps as ms
     from ddr_pursuit.controller.session import Terminated
     made = []
     real = ms._transport
@@ -95,7 +95,7 @@ def _fake(autopilot, vehicle_type, *, custom_mode=15, base_mode=0x80 | 0x01):
     (3, 11, set()),                    # ArduPilot Rover on a boat
 ])
 def test_autopilot_and_vehicle_type_verdicts(autopilot, vehicle_type, failed):
-    from ddr_pursuit.tools.bringup.mavlink_steps import _verdicts
+    from ddr_pursuit.runtime.bringup.mavlink_steps import _verdicts
     checks = _verdicts(_fake(autopilot, vehicle_type), _rover(), None)
     assert {c.name for c in checks if c.verdict == FAIL} == failed
     px4 = {c.name: c for c in checks}["autopilot"]
@@ -103,6 +103,6 @@ def test_autopilot_and_vehicle_type_verdicts(autopilot, vehicle_type, failed):
 
 
 def test_disarmed_rover_fails_armed_only():
-    from ddr_pursuit.tools.bringup.mavlink_steps import _verdicts
+    from ddr_pursuit.runtime.bringup.mavlink_steps import _verdicts
     checks = _verdicts(_fake(3, 10, base_mode=0x01), _rover(), None)
     assert {c.name for c in checks if c.verdict == FAIL} == {"armed"}

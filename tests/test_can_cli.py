@@ -4,7 +4,7 @@ import uuid
 
 import pytest
 
-from ddr_pursuit.tools.cli import main
+from ddr_pursuit.runtime.cli import main
 
 
 def _vbus():
@@ -69,8 +69,8 @@ def test_bad_input_exits_2_with_one_line(argv, capsys):
 
 
 def test_mavlink_path_is_handed_to_the_runtime_as_typed_options(monkeypatch):
-    import ddr_pursuit.tools.runtime as rt
-    from ddr_pursuit.tools.runtime.session_run import RunOutcome
+    import ddr_pursuit.runtime as rt
+    from ddr_pursuit.runtime.session_run import RunOutcome
     seen = {}
 
     def fake_run(opts, **kw):

@@ -1,12 +1,12 @@
-"""``tools.runtime.run`` over CAN: option checks before anything opens, the shared record."""
+"""``ddr_pursuit.runtime.run`` over CAN: option checks before anything opens, the shared record."""
 import pytest
 
 from ddr_pursuit.controller.errors import ParameterError
-from ddr_pursuit.tools.runtime import CanOptions, RunOptions, run
+from ddr_pursuit.runtime import CanOptions, RunOptions, run
 
 
 def test_a_run_records_the_sim_runners_columns(run_rig):
-    from ddr_pursuit.sim.record import COLUMNS
+    from ddr_pursuit.runtime.record import COLUMNS
     s, result = run_rig("can", bus="virtual:cols", scenario="fig3.8", seconds=0.2)
     assert result.data.shape[1] == len(COLUMNS) and s["steps"] == len(result.data)
 

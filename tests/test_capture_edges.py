@@ -119,7 +119,7 @@ def test_every_finite_state_has_a_region_a_control_and_no_nan(x, y, prm):
 
 
 def _cli(capsys, *args):
-    from ddr_pursuit.tools.cli import main
+    from ddr_pursuit.runtime.cli import main
     rc = main(["decide", "capture", *args])
     return rc, capsys.readouterr()
 

@@ -13,7 +13,7 @@ from ddr_pursuit.controller.capture.layer import BAND_MAX, GAIN_PERIODS, LAYER_P
 from ddr_pursuit.controller.capture.quadrant1 import escape_heading
 from ddr_pursuit.controller.errors import ParameterError
 from ddr_pursuit.controller.params import CaptureParams
-from ddr_pursuit.tools import best_response as br
+from tools import best_response as br
 
 
 def _play(p, x0, y0, dt, evader=None, t_max=40.0, source="exact"):

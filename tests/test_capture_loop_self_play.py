@@ -5,7 +5,7 @@ import math
 import pytest
 
 from ddr_pursuit.controller.params import CaptureParams
-from ddr_pursuit.tools.loop_self_play import format_worst, play, sweep, sweep_starts, worst_per_set
+from tools.loop_self_play import format_worst, play, sweep, sweep_starts, worst_per_set
 
 
 @pytest.mark.parametrize("ve, b, x, y, hz, before", [
@@ -45,7 +45,7 @@ def test_sweep_rows_and_worst_table():
 def test_check_self_play_command(capsys):
     import json
 
-    from ddr_pursuit.tools.cli import main
+    from tools.cli import main  # the product CLI plus the workshop's check
 
     assert main(["check", "self-play", "--ve", "0.7", "--b", "0.25", "--rates", "100", "--json"]) == 0
     out = json.loads(capsys.readouterr().out)

@@ -65,7 +65,7 @@ def test_the_evaders_search_finds_no_standoff_against_the_table_pursuer_at_the_t
     """Thesis-notes finding 21: at (1, 0.9, 0.5, 1) from (0, 1.45) the evader's best response held
     the 200 Hz table pursuer off until the time limit (44.3 s against V = 12.77 s) through the cells
     at region I's tip; with the exact test there it finds nothing beyond the value."""
-    import ddr_pursuit.tools.best_response as br
+    import tools.best_response as br
     p = CaptureParams(1.0, 0.9, 0.5, 1.0)
     g = CaptureGame(p)
     v = g.value(0.0, 1.45)

@@ -22,7 +22,7 @@ from ddr_pursuit.bridge.can.cia402_setup import RPDO1_MAP, TPDO1_MAP, TPDO2_MAP
 from ddr_pursuit.bridge.can.drive import DriveSetupError
 from rigs import LockstepDrives
 from ddr_pursuit.sim.drives.cia402_node import EMCY_HEARTBEAT, EMCY_RPDO_TIMEOUT, CiA402Emulators
-from ddr_pursuit.tools.runtime.can import lockstep_wait
+from ddr_pursuit.runtime.can import lockstep_wait
 
 S = c
 DT = 10_000_000

@@ -19,7 +19,7 @@ import pytest
 from ddr_pursuit.bridge.can.bus import open_bus
 from ddr_pursuit.bridge.can.cia402 import CiA402Drive
 from ddr_pursuit.bridge.can.drive import DriveSetupError
-from ddr_pursuit.tools.runtime.can import lockstep_wait
+from ddr_pursuit.runtime.can import lockstep_wait
 
 EDS = str(Path(__file__).resolve().parents[1] / "bridge" / "can" / "cia402_stock_akd_style.eds")
 NODES = (3, 4)

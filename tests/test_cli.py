@@ -6,7 +6,7 @@ import sys
 
 import pytest
 
-from ddr_pursuit.tools.cli import COMMANDS, main
+from ddr_pursuit.runtime.cli import COMMANDS, main
 
 
 def test_no_arguments_prints_help_and_exits_2(capsys):
@@ -47,7 +47,7 @@ def test_every_command_module_has_the_contract():
 def test_console_script_bad_parameters_exit_2_without_traceback():
     # Vp <= Ve is a parameter error: the real process must exit 2 with one line.
     proc = subprocess.run(
-        [sys.executable, "-m", "ddr_pursuit.tools.cli", "decide", "capture", "--vp", "0.5", "--ve", "1",
+        [sys.executable, "-m", "ddr_pursuit.runtime.cli", "decide", "capture", "--vp", "0.5", "--ve", "1",
          "--b", "1", "--l", "1", "--x", "0", "--y", "3", "--json"],
         capture_output=True, text=True, timeout=120,
     )

@@ -7,7 +7,7 @@ import os
 import pytest
 from hypothesis import HealthCheck, given, settings, strategies as st
 
-from ddr_pursuit.tools.cli import main
+from tools.cli import main  # the product CLI plus the workshop's check
 
 NUMBERS = st.one_of(
     st.sampled_from(["0", "-0", "1", "-1", "-1e-3", "1e-9", "1e308", "-1e308", "nan", "inf", "-inf", "300", "-5",

@@ -7,9 +7,9 @@ import numpy as np
 import pytest
 
 from ddr_pursuit.controller.params import CaptureParams
-from ddr_pursuit.tools.hji.motions import ddr_motions
-from ddr_pursuit.tools.hji.play import NumericEvader, NumericPursuer, play
-from ddr_pursuit.tools.hji.refine import solve_capture
+from tools.hji.motions import ddr_motions
+from tools.hji.play import NumericEvader, NumericPursuer, play
+from tools.hji.refine import solve_capture
 
 KW = dict(vp=1.0, ve=0.5, b=1.0, l=1.0)
 

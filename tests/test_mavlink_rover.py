@@ -17,9 +17,9 @@ from ddr_pursuit.bridge.mavlink.dialect import mavlink, new_parser
 from ddr_pursuit.bridge.mavlink.inputs import InputState
 from ddr_pursuit.bridge.mavlink.link import MavlinkLink
 from ddr_pursuit.sim.autopilot import WP_SPEED, SimAutopilot, rover_setpoint
-from ddr_pursuit.sim.games import build_controller
+from ddr_pursuit.runtime.games import build_controller
 from ddr_pursuit.sim.scenarios import get
-from ddr_pursuit.tools.runtime.mavlink import refuse_autopilot
+from ddr_pursuit.runtime.mavlink import refuse_autopilot
 
 DT_NS = 10_000_000  # 100 Hz: the simulated Rover's physics period and the loop's
 LPN, ATT, GPI = 32, 30, 33

@@ -10,8 +10,8 @@ from hypothesis import strategies as st
 from ddr_pursuit.bridge.mavlink.dialect import mavutil  # MAVLink 2 before any other pymavlink import
 from ddr_pursuit.bridge.target.mavlink import MavlinkTargetSource, check_origin, world_from_enu
 from ddr_pursuit.controller.errors import ParameterError
-from ddr_pursuit.tools.runtime import RunOptions, run
-from ddr_pursuit.tools.runtime.options import TargetOptions
+from ddr_pursuit.runtime import RunOptions, run
+from ddr_pursuit.runtime.options import TargetOptions
 
 from pymavlink import mavextra  # noqa: E402  (the oracle: pymavlink's great-circle offset)
 
@@ -223,7 +223,7 @@ def test_bad_ids_and_heading_are_parameter_errors(kw, words):
 
 def test_a_bad_url_is_a_one_line_parameter_error_naming_the_url():
     from ddr_pursuit.sim import scenarios
-    from ddr_pursuit.tools.runtime.targets import make_target
+    from ddr_pursuit.runtime.targets import make_target
     opts = RunOptions(transport="plant", target=TargetOptions(source="mavlink", mavlink_url="file:/etc/passwd"))
     with pytest.raises(ParameterError, match="target mavlink: url='file:/etc/passwd'"):
         make_target(opts, scenarios.get("capture-default"), {})
@@ -251,7 +251,7 @@ def _tracker(port, stop, *, until=None, e0=3.0):
 
 
 def _opts(port, seconds, transport="plant", **kw):
-    from ddr_pursuit.tools.runtime import CanOptions
+    from ddr_pursuit.runtime import CanOptions
     return RunOptions(transport=transport, scenario="capture-default", seconds=seconds, sil=True,
                       can=CanOptions(bus=f"virtual:mav-{port}"),
                       target=TargetOptions(source="mavlink", mavlink_url=f"udpin:127.0.0.1:{port}", origin_lat=LAT0,
@@ -293,7 +293,7 @@ def test_a_silent_tracker_stops_the_robot():
 # -- the robot file and the command line ----------------------------------------------------------------------
 def _options(argv):
     import argparse
-    from ddr_pursuit.tools.commands import run as run_cmd
+    from ddr_pursuit.runtime.commands import run as run_cmd
     p = argparse.ArgumentParser()
     run_cmd.add_arguments(p)
     return run_cmd.options(p.parse_args(argv))
@@ -321,19 +321,19 @@ def test_the_robot_file_keys_reach_the_target_options_and_the_flag_wins(tmp_path
     ('[target]\nsource = "gps"\n', "target.source = 'gps'"),
 ])
 def test_robot_file_rules_of_the_mavlink_target(text, words):
-    from ddr_pursuit.tools.robotfile.load import loads
-    from ddr_pursuit.tools.robotfile.schema import RobotFileError
+    from ddr_pursuit.runtime.robotfile.load import loads
+    from ddr_pursuit.runtime.robotfile.schema import RobotFileError
     with pytest.raises(RobotFileError) as e:
         loads(text)
     assert words in str(e.value)
 
 
 def test_the_target_choices_are_the_registry():
-    from ddr_pursuit.tools.robotfile.schema import key
-    from ddr_pursuit.tools.runtime.targets import TARGETS
+    from ddr_pursuit.runtime.robotfile.schema import key
+    from ddr_pursuit.runtime.targets import TARGETS
     assert key("target.source").choices == tuple(TARGETS) == ("sim", "udp", "mavlink", "python")
     import argparse
-    from ddr_pursuit.tools.commands import run as run_cmd
+    from ddr_pursuit.runtime.commands import run as run_cmd
     p = argparse.ArgumentParser()
     run_cmd.add_arguments(p)
     choices = next(a.choices for a in p._actions if a.dest == "target")

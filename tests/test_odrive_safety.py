@@ -101,7 +101,7 @@ def test_the_0_5_profile_is_one_registry_line_with_its_emulator():
 
 
 def test_run_sil_with_the_0_5_profile_from_the_cli(capsys):
-    from ddr_pursuit.tools.cli import main
+    from ddr_pursuit.runtime.cli import main
     rc = main(["run", "--sil", "--drive", "odrive05", "--sim-time", "--scenario", "fig3.8", "--seconds", "2",
                "--json", "--no-plot"])
     out = json.loads(capsys.readouterr().out)

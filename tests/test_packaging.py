@@ -21,13 +21,15 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
-TOP = ("controller", "bridge", "sim", "tools")
+#: short names of the package's layers: importing one loads a second copy of a module
+TOP = ("controller", "bridge", "sim", "runtime")
 SKIP_DIRS = {".venv", ".git", "out", "build", "__pycache__", ".hypothesis", ".pytest_cache"}
 
 
 def _py_files():
     for p in ROOT.rglob("*.py"):
-        if not SKIP_DIRS.intersection(p.relative_to(ROOT).parts) and not p.name.startswith("."):
+        rel = p.relative_to(ROOT)
+        if not SKIP_DIRS.intersection(rel.parts) and not p.name.startswith(".") and not (ROOT / rel.parts[0]).is_symlink():
             yield p
 
 
@@ -47,7 +49,7 @@ def test_no_module_imports_a_generic_top_level_name():
 def wheel(tmp_path_factory) -> Path:
     """The wheel built (no build isolation, no network) from a copy of the working tree."""
     src = tmp_path_factory.mktemp("src") / "ddr-pursuit"
-    shutil.copytree(ROOT, src, ignore=shutil.ignore_patterns(*SKIP_DIRS, "*.egg-info"))
+    shutil.copytree(ROOT, src, symlinks=True, ignore=shutil.ignore_patterns(*SKIP_DIRS, "*.egg-info"))
     dist = tmp_path_factory.mktemp("dist")
     r = subprocess.run([sys.executable, "-m", "pip", "wheel", "--no-deps", "--no-build-isolation", "--no-index",
                         "-q", "-w", str(dist), str(src)], capture_output=True, text=True, timeout=300)
@@ -58,15 +60,18 @@ def wheel(tmp_path_factory) -> Path:
 
 @pytest.mark.slow
 def test_wheel_holds_one_import_package_with_every_module_and_data_file(wheel):
+    """The product, whole, and nothing of the workshop (tools/), the tests or conftest.py."""
     names = zipfile.ZipFile(wheel).namelist()
     tops = {n.split("/")[0] for n in names if not n.split("/")[0].endswith(".dist-info")}
     assert tops == {"ddr_pursuit"}
-    want = {f"ddr_pursuit/{p.relative_to(ROOT).as_posix()}" for p in _py_files() if p.relative_to(ROOT).parts[0] in TOP}
+    want = {p.relative_to(ROOT).as_posix() for p in _py_files() if p.relative_to(ROOT).parts[0] == "ddr_pursuit"}
     assert want - set(names) == set()
+    assert not [n for n in names if n.endswith(".py") and n not in want]  # no workshop, no test, no conftest
+    assert "ddr_pursuit/py.typed" in names
     for data in ("ddr_pursuit/bridge/can/odrive_cansimple.dbc", "ddr_pursuit/bridge/can/cia402_drive.eds"):
         assert data in names
     entry = zipfile.ZipFile(wheel).read(next(n for n in names if n.endswith("entry_points.txt"))).decode()
-    assert "ddr-pursuit = ddr_pursuit.tools.cli:main" in entry
+    assert "ddr-pursuit = ddr_pursuit.runtime.cli:main" in entry
 
 
 @pytest.mark.slow
@@ -90,8 +95,8 @@ def test_wheel_installs_in_a_fresh_venv_and_runs_outside_the_repository(wheel, t
     def run(*argv):
         return subprocess.run(argv, cwd=elsewhere, env=env, capture_output=True, text=True, timeout=300)
 
-    probe = run(str(py), "-c", "import ddr_pursuit.tools.cli as c, importlib.util as u; print(c.__file__); "
-                "print([n for n in ('controller', 'bridge', 'sim', 'tools') if u.find_spec(n)])")
+    probe = run(str(py), "-c", "import ddr_pursuit.runtime.cli as c, importlib.util as u; print(c.__file__); "
+                "print([n for n in ('controller', 'bridge', 'sim', 'runtime', 'tools', 'tests', 'conftest') if u.find_spec(n)])")
     assert probe.returncode == 0, probe.stderr
     where, generic = probe.stdout.splitlines()
     assert where.startswith(str(env_dir)) and generic == "[]", probe.stdout

@@ -14,8 +14,8 @@ import uuid
 import pytest
 
 from ddr_pursuit.bridge.can.stats import frame_bits
-from ddr_pursuit.tools import profiler
-from ddr_pursuit.tools.cli import main
+from ddr_pursuit.sim import profiler
+from ddr_pursuit.runtime.cli import main
 
 BUS_KEYS = {"bus_load", "bus_bits_per_s", "bus_bitrate", "frames_sent", "frames_received", "frames_ignored",
             "error_frames"}
@@ -94,7 +94,7 @@ def test_without_can_the_report_has_no_bus_keys(capsys):
 
 
 def test_interrupt_mid_run_closes_bus_bench_and_emulators(monkeypatch):
-    from ddr_pursuit.tools.runtime.can import CanTransport
+    from ddr_pursuit.runtime.can import CanTransport
     links = []
     real_send = CanTransport.send
     calls = [0]
@@ -119,7 +119,7 @@ def test_interrupt_mid_run_closes_bus_bench_and_emulators(monkeypatch):
 
 def test_drives_that_never_answer_fail_setup_and_close(monkeypatch):
     from ddr_pursuit.bridge.can.drive import DriveSetupError
-    from ddr_pursuit.tools.runtime.can import CanTransport
+    from ddr_pursuit.runtime.can import CanTransport
 
     links = []
     real_open = CanTransport.open

@@ -1,4 +1,4 @@
-"""Progress bars (tools.progress): drawn on a terminal's stderr only, never without a TTY or under --json."""
+"""Progress bars (ddr_pursuit.runtime.progress): drawn on a terminal's stderr only, never without a TTY or under --json."""
 from __future__ import annotations
 
 import io
@@ -12,7 +12,7 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from ddr_pursuit.tools import progress
+from ddr_pursuit.runtime import progress
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
@@ -173,7 +173,7 @@ def _cli_on_pty(args: list[str]) -> tuple[str, str, int]:
     master, slave = os.openpty()
     env = dict(os.environ, MPLBACKEND="Agg")
     try:
-        p = subprocess.Popen([sys.executable, "-m", "ddr_pursuit.tools.cli", *args], cwd=ROOT, stdout=subprocess.PIPE,
+        p = subprocess.Popen([sys.executable, "-m", "tools.cli", *args], cwd=ROOT, stdout=subprocess.PIPE,
                              stderr=slave, env=env)
         os.close(slave)
         chunks = []
@@ -205,7 +205,7 @@ def test_check_track_bar_on_a_terminal_not_under_json(json_flag):
 
 
 def test_check_track_no_bar_when_stderr_is_a_pipe():
-    p = subprocess.run([sys.executable, "-m", "ddr_pursuit.tools.cli", "check", "track", "--gamma", "1", "--delta", "20",
+    p = subprocess.run([sys.executable, "-m", "tools.cli", "check", "track", "--gamma", "1", "--delta", "20",
                         "--factors", "2", "--duration", "0.5"], cwd=ROOT, capture_output=True, text=True, timeout=120)
     assert p.returncode == 0 and p.stderr == ""
 
@@ -225,7 +225,8 @@ def test_table_build_reports_its_rows_and_builds_the_same_table():
 
 
 def test_prepare_builds_once_and_reports_only_a_real_build():
-    from ddr_pursuit.sim import games, scenarios
+    from ddr_pursuit.runtime import games
+    from ddr_pursuit.sim import scenarios
     sc = scenarios.get("fig6.13").with_(pursuer_options={"table_resolution": 0.0123})
     first, again = [], []
     games.prepare(sc, lambda k, n: first.append(k))

@@ -12,9 +12,9 @@ from hypothesis import strategies as st
 
 from ddr_pursuit.bridge.target.feed import FeedError, PythonTargetSource, TargetFeed, check_sample
 from ddr_pursuit.controller.errors import ParameterError
-from ddr_pursuit.tools.runtime import RunOptions
-from ddr_pursuit.tools.runtime.background import STOPPED, run_in_background
-from ddr_pursuit.tools.runtime.options import TargetOptions
+from ddr_pursuit.runtime import RunOptions
+from ddr_pursuit.runtime.background import STOPPED, run_in_background
+from ddr_pursuit.runtime.options import TargetOptions
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 S = 1_000_000_000
@@ -203,7 +203,7 @@ def test_a_lockstep_run_or_another_transport_is_refused():
 
 def test_a_python_target_from_the_registry_without_a_feed_is_a_one_line_error():
     from ddr_pursuit.sim import scenarios
-    from ddr_pursuit.tools.runtime.targets import make_target
+    from ddr_pursuit.runtime.targets import make_target
     with pytest.raises(ParameterError, match="run_in_background"):
         make_target(RunOptions(transport="plant", target=TargetOptions(source="python")),
                     scenarios.get("capture-default"), {})
@@ -278,7 +278,7 @@ def test_run_options_holding_a_feed_can_be_turned_into_a_dict():
 @pytest.mark.timeout(60)
 def test_a_can_robot_chases_a_python_target_seen_in_its_own_frame():
     """Robot-frame puts from the controller's own pose (a camera on the robot), over the emulated CAN drives."""
-    from ddr_pursuit.tools.runtime import CanOptions
+    from ddr_pursuit.runtime import CanOptions
     feed = TargetFeed()
     opts = RunOptions(transport="can", scenario="capture-default", seconds=10.0, sil=True,
                       can=CanOptions(bus=f"virtual:py-{os.getpid()}"))

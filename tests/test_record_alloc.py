@@ -16,8 +16,8 @@ import pytest
 
 from ddr_pursuit.controller.capture import CaptureGame, CapturePolicyTable
 from rigs import SilHarness, StepClock, default_params
-from ddr_pursuit.tools.runtime.record_mcap import RunTap
-from ddr_pursuit.tools.runtime.record_read import read_record
+from ddr_pursuit.runtime.record_mcap import RunTap
+from ddr_pursuit.runtime.record_read import read_record
 
 N = 20_000
 PERIOD = 1_000_000  # [ns]

@@ -20,9 +20,9 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from ros2_rig import ros2_env  # noqa: F401,F811  (the ROS 2 run's unicast loopback DDS)
 
-from ddr_pursuit.tools.runtime.record_format import EVENTS, SCHEMAS, TOPICS
-from ddr_pursuit.tools.runtime.record_mcap import RunTap
-from ddr_pursuit.tools.runtime.record_read import RecordError, read_record
+from ddr_pursuit.runtime.record_format import EVENTS, SCHEMAS, TOPICS
+from ddr_pursuit.runtime.record_mcap import RunTap
+from ddr_pursuit.runtime.record_read import RecordError, read_record
 
 ROOT = Path(__file__).resolve().parents[1]
 MAGIC = b"\x89MCAP0\r\n"
@@ -84,7 +84,7 @@ def raw_read(data: bytes) -> dict:
 
 
 def _plant_record(tmp_path, **kw):
-    from ddr_pursuit.tools.runtime import RunOptions, run
+    from ddr_pursuit.runtime import RunOptions, run
     path = str(tmp_path / "run.mcap")
     kw.setdefault("scenario", "capture-default")
     out = run(RunOptions(transport="plant", lockstep=True, record=path, **kw))
@@ -215,7 +215,7 @@ def test_every_transport_records_through_the_one_runtime(run_rig, tmp_path, tran
 @pytest.mark.timeout(120)
 def test_a_ros2_run_records_too(ros2_env, tmp_path):
     path = tmp_path / "ros2.mcap"
-    r = subprocess.run([sys.executable, "-m", "ddr_pursuit.tools.cli", "run", "--transport", "ros2", "--sil", "--ros2-domain",
+    r = subprocess.run([sys.executable, "-m", "ddr_pursuit.runtime.cli", "run", "--transport", "ros2", "--sil", "--ros2-domain",
                         str(ros2_env.domain), "--scenario", "fig3.8", "--seconds", "2", "--json", "--record",
                         str(path)], cwd=ROOT, env=ros2_env.env, capture_output=True, text=True, timeout=100)
     assert r.returncode == 0, r.stderr
@@ -243,7 +243,7 @@ def test_an_exception_in_the_loop_still_closes_the_record(run_rig, tmp_path):
 def test_sigterm_during_a_can_run_closes_and_flushes_the_record(tmp_path):
     """A real process on the wall clock: SIGTERM after it started ticking; the record reads back whole."""
     path = tmp_path / "term.mcap"
-    proc = subprocess.Popen([sys.executable, "-m", "ddr_pursuit.tools.cli", "run", "--sil", "--can", "virtual:rec-term",
+    proc = subprocess.Popen([sys.executable, "-m", "ddr_pursuit.runtime.cli", "run", "--sil", "--can", "virtual:rec-term",
                              "--scenario", "fig3.8", "--seconds", "60", "--json", "--no-plot", "--record", str(path),
                              "--log-level", "info"], cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                             text=True)
@@ -286,9 +286,9 @@ def test_a_continuous_run_records_every_chase(tmp_path):
 
 
 def test_a_udp_target_run_prints_no_scenario_forecast(tmp_path):
-    from ddr_pursuit.tools.runtime import RunOptions, run
-    from ddr_pursuit.tools.runtime.options import TargetOptions
-    from ddr_pursuit.tools.runtime.report import text
+    from ddr_pursuit.runtime import RunOptions, run
+    from ddr_pursuit.runtime.options import TargetOptions
+    from ddr_pursuit.runtime.report import text
     out = run(RunOptions(transport="plant", lockstep=True, scenario="capture-default", seconds=0.5,
                          target=TargetOptions(source="udp", port=0)))
     s = out.summary
@@ -299,7 +299,7 @@ def test_a_udp_target_run_prints_no_scenario_forecast(tmp_path):
 
 
 def test_cli_record_flag_and_robot_file_key(tmp_path, monkeypatch, capsys):
-    from ddr_pursuit.tools.cli import main as cli
+    from ddr_pursuit.runtime.cli import main as cli
     monkeypatch.chdir(tmp_path)
     assert cli(["run", "--transport", "plant", "--scenario", "fig3.8", "--seconds", "0.5", "--record",
                 "r.txt"]) == 2
@@ -317,7 +317,7 @@ def test_cli_record_flag_and_robot_file_key(tmp_path, monkeypatch, capsys):
 
 def test_an_unwritable_record_is_refused_before_anything_moves(tmp_path):
     from ddr_pursuit.controller.errors import ParameterError
-    from ddr_pursuit.tools.runtime import RunOptions, run
+    from ddr_pursuit.runtime import RunOptions, run
     with pytest.raises(ParameterError, match="cannot be written"):
         run(RunOptions(transport="plant", lockstep=True, scenario="fig3.8", seconds=0.5,
                        record=str(tmp_path / "no-such-dir" / "r.mcap")))
@@ -345,7 +345,7 @@ _FLOATS = st.one_of(st.floats(allow_nan=True, allow_infinity=True, width=64),
 def test_the_writers_direct_json_is_the_json_of_the_tick_message(row, mode, code, reason):
     """The writer formats a tick straight to bytes; that must be exactly what ``json`` makes of the message
     (NaN and infinities as null, floats round-tripping), for any floats and any label indices."""
-    from ddr_pursuit.tools.runtime.record_format import tick_json as _tick_json, tick_message as _tick_message
+    from ddr_pursuit.runtime.record_format import tick_json as _tick_json, tick_message as _tick_message
     row[11], row[12], row[13] = float(mode), float(code), float(reason)
     data = _tick_json(row)
     assert json.loads(data) == _tick_message(row)
@@ -356,7 +356,7 @@ def test_a_full_disk_stops_the_record_with_one_line_and_the_run_goes_on(tmp_path
     import errno
     import logging
 
-    from ddr_pursuit.tools.runtime import record_mcap
+    from ddr_pursuit.runtime import record_mcap
     real = record_mcap._Mcap.add
     count = [0]
 
@@ -373,7 +373,7 @@ def test_a_full_disk_stops_the_record_with_one_line_and_the_run_goes_on(tmp_path
     assert "No space left on device" in s["record"]["error"] and s["record"]["ticks"] < 100
     lines = [r.getMessage() for r in caplog.records if r.name == "ddr_pursuit.record"]
     assert len(lines) == 1 and "writing stopped" in lines[0]
-    from ddr_pursuit.tools.runtime.report import text
+    from ddr_pursuit.runtime.report import text
     assert "ERROR OSError" in text(s)
 
 
@@ -382,7 +382,7 @@ def test_a_full_disk_stops_the_record_with_one_line_and_the_run_goes_on(tmp_path
 def test_the_ring_hands_over_every_row_it_took_in_order_and_counts_the_rest(capacity, ops):
     """Any interleaving of puts and partial drains: the consumer sees exactly the rows the producer was
     given room for, in order; every other row is counted as dropped; nothing is overwritten unread."""
-    from ddr_pursuit.tools.runtime.record_mcap import FloatRing
+    from ddr_pursuit.runtime.record_mcap import FloatRing
     ring = FloatRing(capacity, 2)
     taken, seen, k = [], [], 0
     for op in ops:
@@ -406,7 +406,7 @@ def test_the_ring_hands_over_every_row_it_took_in_order_and_counts_the_rest(capa
 def test_a_run_refused_after_the_record_opened_still_closes_it(tmp_path):
     """Continuous settings the runtime refuses (re-arm inside the capture circle) come after the record and
     the transport exist: both are closed, the record ends with the reason."""
-    from ddr_pursuit.tools.runtime import RunOptions, run
+    from ddr_pursuit.runtime import RunOptions, run
     path = tmp_path / "bad.mcap"
     with pytest.raises(ValueError, match="rearm_distance"):
         run(RunOptions(transport="plant", lockstep=True, scenario="capture-default", seconds=1.0,

@@ -1,4 +1,4 @@
-"""`sim` and `run` count the pursuer's mode switches with one rule (sim.record.Recorder.label)."""
+"""`sim` and `run` count the pursuer's mode switches with one rule (ddr_pursuit.runtime.record.Recorder.label)."""
 from __future__ import annotations
 
 import json
@@ -10,14 +10,14 @@ import sys
 import pytest
 
 from ddr_pursuit.sim import scenarios
-from ddr_pursuit.sim.record import Recorder
+from ddr_pursuit.runtime.record import Recorder
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
 
 def _cli_json(*argv) -> dict:
     """``ddr-pursuit ARGV --json`` in a fresh process (the user's view; no state shared between the two runs)."""
-    p = subprocess.run([sys.executable, "-m", "ddr_pursuit.tools.cli", *argv, "--json"], cwd=ROOT, capture_output=True, text=True,
+    p = subprocess.run([sys.executable, "-m", "ddr_pursuit.runtime.cli", *argv, "--json"], cwd=ROOT, capture_output=True, text=True,
                        timeout=300)
     assert p.returncode == 0, p.stderr
     return json.loads(p.stdout.strip().splitlines()[-1])

@@ -10,14 +10,14 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from ddr_pursuit.tools.cli import main as cli
-from ddr_pursuit.tools.runtime.record_read import Record, RecordError, read_record
+from ddr_pursuit.runtime.cli import main as cli
+from ddr_pursuit.runtime.record_read import Record, RecordError, read_record
 
 
 @pytest.fixture(scope="module")
 def recorded(tmp_path_factory):
     """A captured plant run and a wall-less track run with its stale start, each with its record."""
-    from ddr_pursuit.tools.runtime import RunOptions, run
+    from ddr_pursuit.runtime import RunOptions, run
     d = tmp_path_factory.mktemp("rec")
     runs = {}
     for name, kw in {"capture": dict(scenario="capture-default"), "track": dict(scenario="fig3.8", seconds=2.0)}.items():
@@ -49,7 +49,7 @@ def test_replay_json_agrees_with_the_run_summary(recorded, capsys):
 
 
 def test_stops_are_counted_with_their_reasons():
-    from ddr_pursuit.tools.commands.replay import summarize
+    from ddr_pursuit.runtime.commands.replay import summarize
     tick = {"pursuer": {"x": 0.0, "y": 0.0, "theta": 0.0}, "evader": {"x": 1.0, "y": 0.0, "age": 0.0},
             "command": {"left": 0.0, "right": 0.0}, "mode": "track", "region": "none", "ttc": None,
             "distance": 1.0, "truth": None}
@@ -80,7 +80,7 @@ def test_replay_draws_the_four_panels(recorded, tmp_path, capsys):
 
 def test_replay_plot_without_matplotlib_is_one_line_and_the_summary_still_printed(recorded, tmp_path, capsys,
                                                                                  monkeypatch):
-    import ddr_pursuit.tools.runtime.report as report
+    import ddr_pursuit.runtime.report as report
     monkeypatch.setattr(report, "plotting_available", lambda: False)
     _, path = recorded["track"]
     assert cli(["replay", path, "--plot", str(tmp_path / "r.png")]) == 1

@@ -13,10 +13,11 @@ import pytest  # noqa: E402
 from matplotlib.collections import QuadMesh  # noqa: E402
 
 from ddr_pursuit.controller.params import CaptureParams  # noqa: E402
-from ddr_pursuit.sim import palette, runner  # noqa: E402
-from ddr_pursuit.sim.plots import result_figure  # noqa: E402
+from ddr_pursuit.runtime.plots import palette  # noqa: E402
+from ddr_pursuit.sim import runner  # noqa: E402
+from ddr_pursuit.runtime.plots.result import result_figure  # noqa: E402
 from ddr_pursuit.sim.scenarios import custom  # noqa: E402
-from ddr_pursuit.tools.plots.partition_capture import partition_figure  # noqa: E402
+from ddr_pursuit.runtime.plots.partition_capture import partition_figure  # noqa: E402
 
 
 def _capture_run():
@@ -157,7 +158,7 @@ def test_partition_progress_reaches_the_end():
 
 def test_band_partition_legend_off_the_shading():
     from ddr_pursuit.controller.params import BandParams
-    from ddr_pursuit.tools.plots.partition_band import band_partition_figure
+    from ddr_pursuit.runtime.plots.partition_band import band_partition_figure
     fig = band_partition_figure(BandParams(1.0, 0.4, 0.25, 0.25, 1.0), n_L=30, n_delta=37)
     try:
         fig.canvas.draw()

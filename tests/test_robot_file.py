@@ -7,10 +7,10 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from ddr_pursuit.tools.cli import main as cli
-from ddr_pursuit.tools.robotfile import SCHEMA, RobotFileError, load, loads
-from ddr_pursuit.tools.robotfile.render import DRIVES, example, markdown, splice, toml_value
-from ddr_pursuit.tools.robotfile.schema import key
+from ddr_pursuit.runtime.cli import main as cli
+from ddr_pursuit.runtime.robotfile import SCHEMA, RobotFileError, load, loads
+from ddr_pursuit.runtime.robotfile.render import DRIVES, example, markdown, splice, toml_value
+from ddr_pursuit.runtime.robotfile.schema import key
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 EXAMPLES = sorted(f for f in os.listdir(os.path.join(ROOT, "examples")) if f.endswith(".toml"))
@@ -70,7 +70,7 @@ def test_the_template_is_valid_and_names_every_key_that_applies(drive, capsys):
 def test_docs_reference_is_current():
     with open(os.path.join(ROOT, "docs", "robot-file.md"), encoding="utf-8") as f:
         doc = f.read()
-    assert splice(doc) == doc, "docs/robot-file.md is stale: regenerate it with tools/robotfile/render.splice"
+    assert splice(doc) == doc, "docs/robot-file.md is stale: regenerate it with ddr_pursuit/runtime/robotfile/render.splice"
     for k in SCHEMA:
         assert f"| `{k.name}` |" in markdown()
 
@@ -180,7 +180,7 @@ def test_config_check_of_a_bad_file_is_one_line_and_exit_2(tmp_path, capsys):
 def _options(argv):
     import argparse
 
-    from ddr_pursuit.tools.commands import run
+    from ddr_pursuit.runtime.commands import run
     p = argparse.ArgumentParser()
     run.add_arguments(p)
     return run.options(p.parse_args(argv))
@@ -218,7 +218,7 @@ def test_key_lookup():
 
 
 def test_table_resolution_reaches_the_controllers_policy_table():
-    from ddr_pursuit.sim.games import build_controller, games_for, spec
+    from ddr_pursuit.runtime.games import build_controller, games_for, spec
     sc = loads("[game]\ntable_resolution = 0.02\n").scenario()
     kw = spec("capture").controller_kwargs(sc, games_for(sc), 0, sc.pursuer_options)
     assert kw["capture_table"].resolution == 0.02
@@ -267,7 +267,7 @@ def test_the_robot_starts_at_the_origin_of_its_odometry_frame(mode):
 
 
 def test_the_signed_link_keys_become_run_options():
-    from ddr_pursuit.tools.robotfile.run_defaults import cli_values
+    from ddr_pursuit.runtime.robotfile.run_defaults import cli_values
     v = cli_values(loads('[output]\ntransport = "mavlink"\n[mavlink]\npeer = "127.0.0.1:9"\n'
                          'allow_unsigned_inputs = true\n'))
     assert v["mavlink_peer"] == "127.0.0.1:9" and v["allow_unsigned_inputs"] is True
@@ -278,8 +278,8 @@ def test_the_signed_link_keys_become_run_options():
 def test_the_robots_imperfections_reach_the_robust_capture_law():
     from ddr_pursuit.controller.capture.robust import RobustCapturePolicy
     from ddr_pursuit.controller.status import MODE_CAPTURE
-    from ddr_pursuit.sim.games import build_controller
-    from ddr_pursuit.tools.runtime.session_run import _at_rate
+    from ddr_pursuit.runtime.games import build_controller
+    from ddr_pursuit.runtime.session_run import _at_rate
     sc = loads("[robot]\nsensing_delay = 0.05\nsensing_noise = 0.02\nmax_wheel_accel = 10.0\nmotor_lag = 0.05\n"
                "[game]\ntable_resolution = 0.02\n").scenario()
     opts = _at_rate(sc, 50.0)
@@ -299,7 +299,7 @@ def test_the_robots_imperfections_reach_the_robust_capture_law():
 ])
 def test_every_example_robot_file_runs_in_the_sil(name, extra, capsys):
     """The examples as a user tries them first: configure (with their imperfections) and play a second."""
-    from ddr_pursuit.tools.cli import main
+    from ddr_pursuit.runtime.cli import main
     rc = main(["run", "--config", os.path.join(ROOT, "examples", name), "--sil", "--sim-time", "--seconds", "1",
                "--no-plot", "--json", *extra])
     out = capsys.readouterr().out
@@ -310,7 +310,7 @@ def test_every_example_robot_file_runs_in_the_sil(name, extra, capsys):
 def test_a_sil_run_of_a_robot_file_uses_the_private_virtual_bus(tmp_path):
     """``run --sil --config FILE`` never opens the file's real bus (a machine without can0 failed with
     Errno 97); only an explicit --can names another bus for the emulated drives."""
-    from ddr_pursuit.tools.commands.run import DEFAULT_SIL_BUS
+    from ddr_pursuit.runtime.commands.run import DEFAULT_SIL_BUS
     path = os.path.join(ROOT, "examples", "odrive-can.toml")  # bus = "socketcan:can0"
     assert _options(["--config", path, "--sil"]).can.bus == DEFAULT_SIL_BUS
     assert _options(["--config", path]).can.bus == "socketcan:can0"  # no SIL: the robot's own bus
@@ -324,10 +324,10 @@ def test_the_choices_of_registered_things_are_the_registries():
     """Registries are the single source of choices: a profile --drive takes is a profile the file takes."""
     from ddr_pursuit.bridge.can.drive import DRIVES as DRIVE_PROFILES
     from ddr_pursuit.sim.evaders import EVADERS
-    from ddr_pursuit.sim.games import GAMES
-    from ddr_pursuit.tools.runtime import TRANSPORTS
-    from ddr_pursuit.tools.runtime.options import ON_CAPTURE
-    from ddr_pursuit.tools.runtime.targets import TARGETS
+    from ddr_pursuit.runtime.games import GAMES
+    from ddr_pursuit.runtime import TRANSPORTS
+    from ddr_pursuit.runtime.options import ON_CAPTURE
+    from ddr_pursuit.runtime.targets import TARGETS
     want = {"can.drive": tuple(DRIVE_PROFILES), "target.source": tuple(TARGETS),
             "output.transport": tuple(TRANSPORTS), "game.mode": tuple(GAMES), "game.on_capture": ON_CAPTURE,
             "target.evader": ("", *sorted(EVADERS))}
@@ -339,8 +339,8 @@ def test_run_flags_and_robot_file_keys_offer_the_same_choices():
     """Every file key that becomes a ``run`` option with choices allows exactly the option's choices."""
     import argparse
 
-    from ddr_pursuit.tools.commands import run
-    from ddr_pursuit.tools.robotfile.run_defaults import _SAME
+    from ddr_pursuit.runtime.commands import run
+    from ddr_pursuit.runtime.robotfile.run_defaults import _SAME
     p = argparse.ArgumentParser()
     run.add_arguments(p)
     flags = {a.dest: tuple(a.choices) for a in p._actions if a.choices}

@@ -15,9 +15,9 @@ from ddr_pursuit.controller.errors import ParameterError
 from ddr_pursuit.controller.params import CaptureParams
 from ddr_pursuit.controller.policies import CODE_CAPTURED, CapturePolicy
 from ddr_pursuit.sim import runner, scenarios
-from ddr_pursuit.sim.games import capture_table
+from ddr_pursuit.runtime.games import capture_table
 from ddr_pursuit.sim.plant import DDRPlant, PlantConfig
-from ddr_pursuit.tools import bench_robust as br
+from tools import bench_robust as br
 
 A = CaptureParams(1.0, 0.5, 1.0, 1.0)
 B = CaptureParams(1.0, 0.5, 0.25, 0.5)
@@ -250,9 +250,9 @@ def test_a_fast_evader_is_captured_under_each_imperfection(key):
 
 def test_a_robot_files_noise_sets_the_track_modes_estimator_gains():
     from ddr_pursuit.controller.status import MODE_TRACK
-    from ddr_pursuit.sim.games import build_controller
-    from ddr_pursuit.tools.robotfile import loads
-    from ddr_pursuit.tools.runtime.session_run import _at_rate
+    from ddr_pursuit.runtime.games import build_controller
+    from ddr_pursuit.runtime.robotfile import loads
+    from ddr_pursuit.runtime.session_run import _at_rate
     sc = loads('[robot]\nsensing_noise = 0.05\n[game]\nmode = "track"\nevader_speed = 0.3\nrate = 50\n').scenario()
     c = build_controller(sc, options=_at_rate(sc, 50.0))
     a, b = kalata_gains(0.05, 0.02)

@@ -6,7 +6,7 @@ import sys
 import pytest
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-CLI = [sys.executable, "-m", "ddr_pursuit.tools.cli", "run"]
+CLI = [sys.executable, "-m", "ddr_pursuit.runtime.cli", "run"]
 
 
 @pytest.mark.timeout(60)

@@ -304,7 +304,7 @@ def test_a_stamped_cmd_vel_is_a_twist_stamped_in_the_robots_frame_at_the_send_ti
 def test_the_status_carries_mode_region_reason_and_distance(dds):
     from ddr_pursuit.bridge.ros2.status import StatusPublisher
     from ddr_pursuit.sim import scenarios
-    from ddr_pursuit.sim.games import build_controller
+    from ddr_pursuit.runtime.games import build_controller
     ours, theirs = dds
     ctl = build_controller(scenarios.get("capture-default"))
     pub = StatusPublisher(ours, ctl.status, StampClock(0), extra=lambda: {"target_jumps": 3})
@@ -371,8 +371,8 @@ def test_no_received_sample_raises_and_only_finite_plausible_values_reach_the_bo
 
 def test_the_transport_zeroes_stale_input_records_what_went_out_and_stops_once(ros2_env):
     from ddr_pursuit.sim import scenarios
-    from ddr_pursuit.tools.runtime.options import Ros2Options
-    from ddr_pursuit.tools.runtime.ros2 import Ros2Transport
+    from ddr_pursuit.runtime.options import Ros2Options
+    from ddr_pursuit.runtime.ros2 import Ros2Transport
     sc = scenarios.get("capture-default")                 # vp_max 1 m/s, r 1 m, b 0.25 m
     tr = Ros2Transport(Ros2Options(domain_id=ros2_env.domain), sc, sil=False, lockstep=False, seconds=1.0)
     try:

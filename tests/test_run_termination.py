@@ -134,7 +134,7 @@ def _free_port():
 def _start_run(port, *extra):
     root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
     env = dict(os.environ, PYTHONPATH=root)
-    return subprocess.Popen([sys.executable, "-m", "ddr_pursuit.tools.cli", "run", "--mavlink", f"udpin:127.0.0.1:{port}",
+    return subprocess.Popen([sys.executable, "-m", "ddr_pursuit.runtime.cli", "run", "--mavlink", f"udpin:127.0.0.1:{port}",
                              "--scenario", "fig3.8", "--seconds", "60", "--json", "--no-plot", *extra],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env, cwd=root)
 
@@ -195,7 +195,7 @@ def test_a_dead_simulated_autopilot_ends_the_run_with_a_reason(run_rig):
 
 
 def test_sigterm_while_connecting_reaps_the_simulated_autopilot_and_exits_143(run_rig, monkeypatch):
-    import ddr_pursuit.tools.runtime.mavlink as tm
+    import ddr_pursuit.runtime.mavlink as tm
     procs = []
     real_start = tm.MavlinkTransport._start_sil
 

@@ -18,7 +18,7 @@ def test_any_other_scenario_goes_as_a_file_the_child_reads_back():
     try:
         assert arg == "file:" + path and repr(scenarios.from_arg(arg)) == repr(sc)  # NaN fields: repr, not ==
         root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-        out = subprocess.run([sys.executable, "-c", "import sys; from sim.scenarios import from_arg; "
+        out = subprocess.run([sys.executable, "-c", "import sys; from ddr_pursuit.sim.scenarios import from_arg; "
                               "print(from_arg(sys.argv[1]).params)", arg], cwd=root, capture_output=True,
                              text=True, timeout=60)
         assert out.returncode == 0 and "1.2" in out.stdout and "0.145" in out.stdout

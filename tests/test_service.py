@@ -8,7 +8,7 @@ import sys
 
 import pytest
 
-from ddr_pursuit.tools.cli import main as cli
+from ddr_pursuit.runtime.cli import main as cli
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
@@ -86,7 +86,7 @@ class Status:
 
 
 def _after(policy, status, rearm=1.5):
-    from ddr_pursuit.tools.runtime.continuous import AfterCapture
+    from ddr_pursuit.runtime.continuous import AfterCapture
     return AfterCapture(lambda t, now: False, status, policy, capture_m=0.5, rearm_m=rearm)
 
 
@@ -132,7 +132,7 @@ def test_bad_continuous_settings_are_refused(policy, rearm):
 
 
 def test_holding_zeroes_the_command_and_passes_the_rest_through():
-    from ddr_pursuit.tools.runtime.continuous import HoldingTransport
+    from ddr_pursuit.runtime.continuous import HoldingTransport
 
     class Inner:
         def __init__(self):
@@ -160,7 +160,7 @@ def test_holding_zeroes_the_command_and_passes_the_rest_through():
 
 @pytest.mark.parametrize("transport", ["plant", "can"])
 def test_a_continuous_run_captures_again_after_holding(transport):
-    from ddr_pursuit.tools.runtime import CanOptions, RunOptions, run
+    from ddr_pursuit.runtime import CanOptions, RunOptions, run
     out = run(RunOptions(transport=transport, scenario="capture-default", seconds=12.0, lockstep=True, sil=True,
                          on_capture="hold", rearm_distance_m=1.0, can=CanOptions(bus=f"virtual:cont-{transport}")))
     s, r = out.summary, out.result

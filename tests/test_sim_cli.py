@@ -3,7 +3,7 @@ import json
 
 import pytest
 
-from ddr_pursuit.tools.cli import main
+from ddr_pursuit.runtime.cli import main
 
 
 def test_list_names_every_scenario(capsys):

@@ -5,7 +5,7 @@ import pytest
 
 from ddr_pursuit.controller.errors import StateError
 from ddr_pursuit.sim import scenarios
-from ddr_pursuit.tools.cli import main
+from tools.cli import main  # the product CLI plus the workshop's check
 
 
 @pytest.mark.parametrize("xy", [("0.1", "0.1"), ("0", "0"), ("1", "0")])

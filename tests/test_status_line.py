@@ -7,7 +7,7 @@ import re
 
 import pytest
 
-from ddr_pursuit.tools.runtime.record_mcap import RunTap
+from ddr_pursuit.runtime.record_mcap import RunTap
 
 LINE = re.compile(r"^status t=-?\d+\.\ds mode=(track|band|capture|none) region=\S+ d=(\d+\.\d\d|-)m "
                   r"reason=[a-z_]+( load=(\d+\.\d%|-))?$")
@@ -103,14 +103,14 @@ def test_cli_log_level_info_prints_status_lines_on_stderr(tmp_path):
     import sys
     from pathlib import Path
     root = Path(__file__).resolve().parents[1]
-    r = subprocess.run([sys.executable, "-m", "ddr_pursuit.tools.cli", "run", "--transport", "plant", "--sim-time", "--scenario",
+    r = subprocess.run([sys.executable, "-m", "ddr_pursuit.runtime.cli", "run", "--transport", "plant", "--sim-time", "--scenario",
                         "fig3.8", "--seconds", "1", "--log-level", "info", "--json"], cwd=root, capture_output=True,
                        text=True, timeout=100)
     assert r.returncode == 0, r.stderr
     status = [ln for ln in r.stderr.splitlines() if "status t=" in ln]
     assert status and all(ln.startswith("INFO ddr_pursuit.status: status t=") for ln in status)
     assert "\x1b" not in r.stderr
-    q = subprocess.run([sys.executable, "-m", "ddr_pursuit.tools.cli", "run", "--transport", "plant", "--sim-time", "--scenario",
+    q = subprocess.run([sys.executable, "-m", "ddr_pursuit.runtime.cli", "run", "--transport", "plant", "--sim-time", "--scenario",
                         "fig3.8", "--seconds", "1", "--log-level", "warning", "--json"], cwd=root,
                        capture_output=True, text=True, timeout=100)
     assert q.returncode == 0 and "status t=" not in q.stderr

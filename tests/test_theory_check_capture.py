@@ -8,8 +8,8 @@ import pytest
 
 from ddr_pursuit.controller.params import CaptureParams
 from ddr_pursuit.controller.wheels import BACKWARD, FORWARD
-from ddr_pursuit.tools.hji.refine import refine_capture
-from ddr_pursuit.tools.theory_check import (compare_capture, format_capture_report, numeric_decision,
+from tools.hji.refine import refine_capture
+from tools.theory_check import (compare_capture, format_capture_report, numeric_decision,
                                 plot_capture_difference)
 
 HALF = CaptureParams(1.0, 0.5, 1.0, 1.0)   # the thesis's example: capture everywhere
@@ -89,7 +89,7 @@ def test_comparison_statistics_and_controls(ref_half):
 
 
 def test_an_undefined_share_prints_as_a_dash():
-    from ddr_pursuit.tools.theory_check import _pct
+    from tools.theory_check import _pct
     assert _pct(float("nan"), 8, 1) == "        -" and _pct(0.5, 8, 1) == "    50.0%"
 
 
@@ -113,7 +113,7 @@ def test_analytic_value_and_controls_agree_with_the_numerical_game(ref_half):
 def test_check_capture_command_json(capsys):
     import json
 
-    from ddr_pursuit.tools.cli import main
+    from tools.cli import main  # the product CLI plus the workshop's check
 
     rc = main(["check", "capture", "--vp", "1", "--ve", "0.5", "--b", "1", "--l", "1",
                "--h", "0.25", "--refine", "2", "--json"])
@@ -124,7 +124,7 @@ def test_check_capture_command_json(capsys):
 
 @pytest.mark.parametrize("argv", [["--ve", "1.5"], ["--refine", "9"], ["--h", "-1"]])
 def test_check_capture_bad_input_is_one_line_exit_2(argv, capsys):
-    from ddr_pursuit.tools.cli import main
+    from tools.cli import main  # the product CLI plus the workshop's check
 
     base = {"--vp": "1", "--ve": "0.5", "--b": "1", "--l": "1", "--h": "0.25", "--refine": "1"}
     for k, v in zip(argv[::2], argv[1::2]):
@@ -135,7 +135,7 @@ def test_check_capture_bad_input_is_one_line_exit_2(argv, capsys):
 
 
 def test_numerical_value_on_the_us_is_closer_to_the_conjecture_than_to_the_thesis(ref_half):
-    from ddr_pursuit.tools.theory_check import us_value_conjecture
+    from tools.theory_check import us_value_conjecture
 
     v = float(ref_half.levels[-1].value(0.0, 3.0))
     conj = us_value_conjecture(HALF, 3.0)

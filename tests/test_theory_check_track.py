@@ -3,8 +3,8 @@ from __future__ import annotations
 
 import json
 
-from ddr_pursuit.tools.cli import main
-from ddr_pursuit.tools.theory_check import track_confusion
+from tools.cli import main  # the product CLI plus the workshop's check
+from tools.theory_check import track_confusion
 
 
 def test_predicted_and_simulated_winner_agree_around_the_critical_ratio():
@@ -29,7 +29,7 @@ def test_check_track_rejects_gamma_above_one(capsys):
 
 
 def test_json_output_is_strict_json_even_with_nan():
-    from ddr_pursuit.tools.commands.check import _finite
+    from tools.commands.check import _finite
 
     out = json.dumps(_finite({"a": float("nan"), "b": [1.0, float("inf")], "c": "x"}), allow_nan=False)
     assert json.loads(out) == {"a": None, "b": [1.0, None], "c": "x"}

@@ -5,8 +5,8 @@ import json
 
 import pytest
 
-import ddr_pursuit.tools.commands.decide as decide
-from ddr_pursuit.tools.cli import main
+import ddr_pursuit.runtime.commands.decide as decide
+from ddr_pursuit.runtime.cli import main
 
 
 @pytest.fixture(autouse=True)

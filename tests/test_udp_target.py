@@ -13,8 +13,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from ddr_pursuit.bridge.target.udp import MAX_BYTES, DatagramError, UdpTargetSource, decode, encode, send_target
-from ddr_pursuit.tools.runtime import RunOptions, run
-from ddr_pursuit.tools.runtime.options import TargetOptions
+from ddr_pursuit.runtime import RunOptions, run
+from ddr_pursuit.runtime.options import TargetOptions
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
@@ -193,7 +193,7 @@ def test_another_world_frame_and_garbage_are_counted(rig):
 
 def test_a_port_in_use_is_a_one_line_parameter_error():
     from ddr_pursuit.controller.errors import ParameterError
-    from ddr_pursuit.tools.runtime.targets import make_target
+    from ddr_pursuit.runtime.targets import make_target
     with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as busy:
         busy.bind(("127.0.0.1", 0))
         port = busy.getsockname()[1]
@@ -225,7 +225,7 @@ def test_a_run_chases_a_udp_target_to_capture(transport):
     th = threading.Thread(target=_sender, args=(port, stop), daemon=True)
     th.start()
     try:
-        from ddr_pursuit.tools.runtime import CanOptions
+        from ddr_pursuit.runtime import CanOptions
         out = run(RunOptions(transport=transport, scenario="capture-default", seconds=10.0, sil=True,
                              can=CanOptions(bus=f"virtual:udp-{port}"), target=TargetOptions(source="udp", port=port)))
     finally:
@@ -273,7 +273,7 @@ def test_the_perception_example_drives_a_run():
 @pytest.mark.timeout(60)
 def test_a_can_robot_chases_a_target_seen_in_its_own_frame():
     """A camera-like sender: range and bearing from the robot's true pose (the emulated drives' plant)."""
-    from ddr_pursuit.tools.runtime import CanOptions
+    from ddr_pursuit.runtime import CanOptions
     port, stop = _free_port(), threading.Event()
     threads = []
 
@@ -311,7 +311,7 @@ def test_a_run_whose_target_never_came_still_plots_and_exits_with_the_runs_statu
     """No datagram: the evader's rows are NaN (no valid input). The plot used to crash in pcolormesh
     after the summary (exit 2); it is drawn without the target and the status is the run's."""
     pytest.importorskip("matplotlib")
-    from ddr_pursuit.tools.cli import main
+    from ddr_pursuit.runtime.cli import main
     port, png = _free_port(), tmp_path / "udp.png"
     rc = main(["run", "--transport", transport, "--sil", "--sim-time", "--target", "udp", "--udp-port", str(port),
                "--can", f"virtual:noplot-{port}", "--seconds", "0.3", "--plot", str(png), "--json"])

@@ -19,7 +19,7 @@ from pathlib import Path
 
 import pytest
 
-from ddr_pursuit.tools.vm import initramfs, job, launcher
+from tools.vm import initramfs, job, launcher
 
 REPO = Path(__file__).resolve().parents[1]
 ENTRY = REPO / "tools" / "vcan-vm"

@@ -1,1 +1,1 @@
-"""Command-line tools: the ``ddr-pursuit`` CLI, profiler, benchmarks, checks."""
+"""The workshop: benchmarks, numerical studies, the QEMU vcan launcher, fresh-clone wrappers (checkout only, not in the wheel)."""

@@ -42,7 +42,7 @@ def machine() -> dict:
 
 def main(argv: list[str] | None = None) -> int:
     from ddr_pursuit.controller.rt import RtSettings
-    from ddr_pursuit.tools.profiler import measure_step, measure_update, profile
+    from ddr_pursuit.sim.profiler import measure_step, measure_update, profile
 
     ap = argparse.ArgumentParser(prog="bench_loop", description=__doc__.split("\n")[0])
     ap.add_argument("--seconds", type=float, default=60.0)
@@ -56,7 +56,7 @@ def main(argv: list[str] | None = None) -> int:
     a = ap.parse_args(argv)
     modes = [m for m in a.modes.split(",") if m]
     cpus = {int(c) for c in a.cpus.split(",")} if a.cpus else None
-    from ddr_pursuit.tools.progress import bar
+    from ddr_pursuit.runtime.progress import bar
     out = {"machine_before": machine(), "step": {}, "update": {}, "loop": {}}
     with bar(len(modes), "step and update timing", quiet=a.json) as b:  # drawn between the timings
         for m in modes:

@@ -81,7 +81,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--rounds", type=int, default=15)
     ap.add_argument("--json", action="store_true", help="print one JSON object")
     a = ap.parse_args(argv)
-    from ddr_pursuit.tools.progress import bar
+    from ddr_pursuit.runtime.progress import bar
     with bar(a.rounds, "rounds", quiet=a.json) as pb:
         out = run(a.vp, a.ve, a.b, a.l, a.rounds, progress=pb)
     if a.json:

@@ -27,7 +27,7 @@ def _hot_path(n: int = 20_000, batches: int = 7) -> dict:
     from rigs import SilHarness, StepClock, default_params
 
     from ddr_pursuit.controller.capture import CaptureGame, CapturePolicyTable
-    from ddr_pursuit.tools.runtime.record_mcap import RunTap
+    from ddr_pursuit.runtime.record_mcap import RunTap
     prm = default_params()
     table = CapturePolicyTable.build(CaptureGame(prm["capture"]), resolution=0.01)
     h = SilHarness("capture", 1_000_000, params=prm, clock=StepClock(step=500_000), capture_table=table)
@@ -64,7 +64,7 @@ def _hot_path(n: int = 20_000, batches: int = 7) -> dict:
 
 
 def _writer(n: int = 20_000) -> dict:
-    from ddr_pursuit.tools.runtime.record_mcap import RunTap
+    from ddr_pursuit.runtime.record_mcap import RunTap
 
     class C:
         xp = yp = th = 0.1
@@ -86,7 +86,7 @@ def _writer(n: int = 20_000) -> dict:
 
 def _wall(seconds: float, hz: float, record: bool) -> dict:
     from ddr_pursuit.controller.perf import StagePerf
-    from ddr_pursuit.tools.runtime import RunOptions, run
+    from ddr_pursuit.runtime import RunOptions, run
     perf = StagePerf(int(seconds * hz) + 100)
 
     def on_open(tr, session):
@@ -101,7 +101,7 @@ def _wall(seconds: float, hz: float, record: bool) -> dict:
 
 
 def main(argv=None) -> int:
-    from ddr_pursuit.tools.bench_loop import machine
+    from tools.bench_loop import machine
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seconds", type=float, default=10.0)
     ap.add_argument("--hz", type=float, default=100.0)

@@ -38,7 +38,7 @@ from functools import lru_cache
 
 import numpy as np
 
-from ddr_pursuit.tools.progress import bar
+from ddr_pursuit.runtime.progress import bar
 
 #: reduced-space starts (x, y) in units of l
 STARTS = ((1.08, 0.0), (3.0, 0.0), (-2.0, 0.0), (0.0, 3.0), (0.0, -3.0), (0.0, 4.5), (0.0, -4.5), (1.2, 0.5),
@@ -346,7 +346,7 @@ def perf(n: int = 20000) -> list[dict]:
     import time as _t
     from ddr_pursuit.controller.capture.robust import build_capture_policy
     from ddr_pursuit.controller.params import CaptureParams
-    from ddr_pursuit.sim.games import capture_table
+    from ddr_pursuit.runtime.games import capture_table
     out = []
     d, nz, a, tau, _ = ROWS["realistic"]
     real = {"policy": "robust", "delay": d, "noise": nz, "accel_max": a, "tau": tau}

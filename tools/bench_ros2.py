@@ -25,7 +25,7 @@ import subprocess
 import sys
 import time
 
-from ddr_pursuit.tools.bench_loop import machine
+from tools.bench_loop import machine
 
 
 def _child(domain: int, port: int, seconds: float) -> int:
@@ -74,7 +74,7 @@ def latency(domain: int, seconds: float, hz: float) -> dict:
     s.bind(("127.0.0.1", 0))
     port = s.getsockname()[1]
     s.close()
-    child = subprocess.Popen([sys.executable, "-m", "ddr_pursuit.tools.bench_ros2", "--child", str(domain), str(port),
+    child = subprocess.Popen([sys.executable, "-m", "tools.bench_ros2", "--child", str(domain), str(port),
                               repr(seconds + 3.0)], stdout=subprocess.PIPE, text=True)
     assert child.stdout.readline().strip() == "ready"
     node = Ros2Node(domain)
@@ -148,7 +148,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--domain", type=int, default=os.getpid() % 200 + 1)
     ap.add_argument("--json", action="store_true")
     a = ap.parse_args(argv)
-    from ddr_pursuit.tools.progress import timed
+    from ddr_pursuit.runtime.progress import timed
     with timed(a.seconds, "DDS latency", quiet=a.json):  # a bar on a terminal's stderr only
         lat = latency(a.domain, a.seconds, a.hz)
     res = {"machine": machine(), "cyclonedds_uri": os.environ.get("CYCLONEDDS_URI"),

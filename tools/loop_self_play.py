@@ -4,7 +4,7 @@ The value ``V`` is only useful to a robot if its controller, sampled at the loop
 achieves it. This sweep plays the game as ``ddr-pursuit run --sil`` does: the pursuer is
 ``controller.loop.PursuitController`` (the partition table, the evader-velocity estimator,
 the capture law the default picks for the speed ratio, configured with the runtime's
-options for the loop rate, ``tools.runtime.session_run``), stepped in lockstep with the
+options for the loop rate, ``ddr_pursuit.runtime.session_run``), stepped in lockstep with the
 ideal plant (``sim.runner.run``, ``sil=True``); the evader is ``capture-optimal``
 (``CaptureGame.evader_heading``, deciding every period). One row per parameter set, start
 and rate: ``V`` [s], the capture time [s] and ``T / V - 1`` [-].
@@ -34,7 +34,7 @@ def sweep_starts(p: CaptureParams, v_max: float = 60.0) -> list[tuple[float, flo
     """Starts ``(x [m], y [m], label)``: the study's (capture states with ``V <= v_max`` [s]) and
     the region-II start next to the transition surface when it is one too."""
     from ddr_pursuit.controller.capture import CaptureGame
-    from ddr_pursuit.tools.best_response import study_starts
+    from tools.best_response import study_starts
 
     out = study_starts(p, v_max)
     x, y = 0.3 * p.l, 0.8 * p.y_c
@@ -60,7 +60,7 @@ def play(p: CaptureParams, x: float, y: float, rate_hz: float, *, policy: str = 
     from ddr_pursuit.controller.capture import CaptureGame
     from ddr_pursuit.sim.runner import run
     from ddr_pursuit.sim.scenarios import custom
-    from ddr_pursuit.tools.runtime.session_run import _at_rate  # the runtime's own options for a rate: one source
+    from ddr_pursuit.runtime.session_run import _at_rate  # the runtime's own options for a rate: one source
 
     v = CaptureGame(p).value(x, y)
     sc = custom("capture", vp=p.vp_max, ve=p.ve_max, b=p.b, l=p.l, x=x, y=y, evader="capture-optimal",

@@ -20,7 +20,7 @@ from .hji.refine import Refinement, compare_levels
 
 def _save(fig, path: str) -> None:
     """Write ``fig`` as PNG to ``path`` atomically (a full disk leaves no partial file), then close it."""
-    from ddr_pursuit.sim.files import save_png
+    from ddr_pursuit.runtime.files import save_png
     save_png(fig, path, dpi=110)
 
 __all__ = ["CaptureComparison", "compare_capture", "numeric_decision", "format_capture_report",

@@ -16,7 +16,7 @@ import os
 import numpy as np
 
 OUT = os.path.join(os.path.dirname(os.path.abspath(__file__)), "game-primer.png")
-#: region -> (code, colour); the colours of tools/plots/partition_capture.py
+#: region -> (code, colour); the colours of ddr_pursuit/runtime/plots/partition_capture.py
 REGIONS = {"I": (0, "#bfe3f7"), "II": (1, "#fff2b3"), "III": (2, "#c9ecc4"), "escape": (3, "#f4c6c6"),
            "captured": (4, "#ffffff")}
 

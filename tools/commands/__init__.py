@@ -1,6 +1,1 @@
-"""One module per ``ddr-pursuit`` sub-command.
-
-Each module defines ``HELP`` (one line), ``add_arguments(parser)`` and
-``main(args) -> int``. Modules are imported only when their command runs, so
-``ddr-pursuit decide`` never pays for matplotlib or python-can.
-"""
+"""Workshop sub-commands (``tools/ddr-pursuit check``): need a source checkout, not in the wheel."""

@@ -20,8 +20,8 @@ from __future__ import annotations
 import json
 import math
 
-from ddr_pursuit.tools.cli import COORD, LENGTH, SEED, SPEED, bounded, finite_float, json_safe, png_path
-from ddr_pursuit.tools.progress import bar
+from ddr_pursuit.runtime.cli import COORD, LENGTH, SEED, SPEED, bounded, finite_float, json_safe, png_path
+from ddr_pursuit.runtime.progress import bar
 
 HELP = "compare the analytic capture solution with an independent numerical one"
 
@@ -88,7 +88,7 @@ def _add_best_response(sub, parser) -> None:
 
 
 def _add_self_play(sub, parser) -> None:
-    from ddr_pursuit.tools.loop_self_play import POLICIES, RATES
+    from tools.loop_self_play import POLICIES, RATES
 
     s = sub.add_parser("self-play", help="chapter 6: the real controller through the loop (lockstep plant) against "
                                          "the library's optimal evader, capture time against the value")
@@ -108,8 +108,8 @@ def _add_self_play(sub, parser) -> None:
 def _main_self_play(args) -> int:
     from ddr_pursuit.controller.capture import CaptureGame
     from ddr_pursuit.controller.params import CaptureParams
-    from ddr_pursuit.tools import loop_self_play as lsp
-    from ddr_pursuit.tools.cli import UsageError
+    from tools import loop_self_play as lsp
+    from ddr_pursuit.runtime.cli import UsageError
 
     if not 0.0 <= args.tol < 1.0:
         raise UsageError(f"--tol={args.tol}: must be in [0, 1)")
@@ -153,8 +153,8 @@ def main(args) -> int:
 
 
 def _main_best_response(args) -> int:
-    from ddr_pursuit.tools import best_response as br
-    from ddr_pursuit.tools.cli import UsageError
+    from tools import best_response as br
+    from ddr_pursuit.runtime.cli import UsageError
 
     if args.budget < 4:
         raise UsageError(f"--budget={args.budget}: must be >= 4")
@@ -181,8 +181,8 @@ def _main_best_response(args) -> int:
 
 
 def _main_track(args) -> int:
-    from ddr_pursuit.tools.cli import UsageError
-    from ddr_pursuit.tools.theory_check import track_confusion
+    from ddr_pursuit.runtime.cli import UsageError
+    from tools.theory_check import track_confusion
 
     if not args.duration > 0.0:
         raise UsageError(f"--duration={args.duration}: must be > 0 [s]")
@@ -212,9 +212,9 @@ def _main_track(args) -> int:
 
 def _main_capture(args) -> int:
     from ddr_pursuit.controller.params import CaptureParams
-    from ddr_pursuit.tools.cli import UsageError
-    from ddr_pursuit.tools.hji.refine import refine_capture
-    from ddr_pursuit.tools.theory_check import (compare_capture, format_capture_report, plot_capture_difference,
+    from ddr_pursuit.runtime.cli import UsageError
+    from tools.hji.refine import refine_capture
+    from tools.theory_check import (compare_capture, format_capture_report, plot_capture_difference,
                                     plot_capture_profiles)
 
     params = CaptureParams(args.vp, args.ve, args.b, args.l)

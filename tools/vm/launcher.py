@@ -19,7 +19,7 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
-from ddr_pursuit.tools.vm import initramfs, job
+from tools.vm import initramfs, job
 
 ROOT = Path(__file__).resolve().parents[2]
 INSTALL_DEPS = Path(__file__).with_name("install-deps.sh")

@@ -1,0 +1,164 @@
+"""The MAVLink bring-up: an autopilot owns the motors, so what a run needs of it is checked instead.
+
+Through the run's own :class:`ddr_pursuit.runtime.mavlink.MavlinkTransport` (``--sil``: the
+simulated Rover as a child process on loopback): a heartbeat from the autopilot, an
+ArduPilot (PX4 refused as the run refuses it), a Rover vehicle type, GUIDED mode, armed,
+an EKF origin, the streams the loop reads at its rate after SET_MESSAGE_INTERVAL
+(measured), the target's position if a target system is configured, and the stop
+setpoints at the end. Wall-clock time: an autopilot does not wait for us.
+"""
+from __future__ import annotations
+
+import time
+
+from ddr_pursuit.bridge.mavlink.dialect import mavlink
+from ddr_pursuit.bridge.mavlink.heartbeat import is_guided
+from ddr_pursuit.bridge.mavlink.inputs import NEVER
+from ddr_pursuit.controller.session import TransportError
+from ddr_pursuit.runtime.mavlink import MavlinkTransport, refuse_autopilot
+from ddr_pursuit.runtime.options import MavlinkOptions
+
+from .checks import FAIL, PASS, SKIP, Check
+
+__all__ = ["run_mavlink", "CHECK_NAMES", "ROVER_TYPES"]
+
+CHECK_NAMES = ("heartbeat", "autopilot", "vehicle_type", "mode", "armed", "ekf_origin", "streams", "target", "stop")
+#: the vehicle types ArduPilot Rover reports
+ROVER_TYPES = (mavlink.MAV_TYPE_GROUND_ROVER, mavlink.MAV_TYPE_SURFACE_BOAT)
+
+
+class _Box:
+    def put(self, *sample) -> None:
+        return None
+
+
+class _NoController:
+    """The bridge hands samples to a controller's boxes; the bring-up only reads the bridge's inputs."""
+
+    pose_box = evader_box = _Box()
+
+
+def _options(rf, sil: bool) -> MavlinkOptions:
+    v = rf.values
+    return MavlinkOptions(url="udpin:127.0.0.1:0" if sil else v["mavlink.url"], target_sysid=v["mavlink.target_sysid"],
+                          target_compid=v["mavlink.target_compid"], evader_sysid=v["mavlink.evader_sysid"],
+                          signing_key_file=v["mavlink.signing_key_file"] or None,
+                          allow_unsigned_inputs=v["mavlink.allow_unsigned_inputs"], peer=v["mavlink.peer"] or None,
+                          heartbeat_timeout_s=v["mavlink.heartbeat_timeout"], pose_timeout_s=v["mavlink.pose_timeout"],
+                          connect_timeout_s=v["mavlink.connect_timeout"], allow_not_guided=True)
+
+
+def _transport(rf, sil: bool, sim_args) -> MavlinkTransport:
+    opts = _options(rf, sil)
+    rate = rf["game.rate"] or (100.0 if opts.url.startswith(("udp", "tcp")) else 25.0)  # as run's default_rate
+    t = MavlinkTransport(opts, rf.scenario(), sil=sil, lockstep=False, rate_hz=rate, seconds=120.0)
+    t.sil_extra_args = tuple(sim_args)
+    return t
+
+
+def run_mavlink(rf, *, sil: bool, say=lambda text: None, sim_args=(), settle_s: float = 8.0) -> list:
+    """The MAVLink check list of robot file ``rf``; one :class:`Check` per :data:`CHECK_NAMES`.
+
+    ``settle_s`` [s]: how long to wait for the requested stream rates and the origin after connecting.
+    ``sim_args``: extra options of the simulated autopilot (tests). Stops on every ending.
+    """
+    say("connecting to the autopilot")
+    t = _transport(rf, sil, sim_args)
+    try:
+        try:
+            t.open(_NoController())
+            why = None
+        except TransportError as e:
+            why = str(e)
+        if not hasattr(t, "bridge"):
+            raise TransportError(why or "the MAVLink bridge did not start")
+        say("waiting for the stream rates and the EKF origin")
+        _settle(t, settle_s)
+        return _verdicts(t, rf, why)
+    finally:
+        t.stop(0)
+        t.close()
+
+
+def _settle(t, seconds: float) -> None:
+    """Receive and send housekeeping (heartbeat, stream and origin requests) until every stream rate is
+    verified and an origin is known, or ``seconds`` [s] of wall time."""
+    b = t.bridge
+    end = time.monotonic() + seconds
+    while time.monotonic() < end and t.fault(0) is None:
+        now = t.clock()
+        b.receive(now)
+        b.housekeeping(now)
+        inp = b.inputs
+        if inp.hb_ns != NEVER and inp.lat0 is not None and (b.streams is None or b.streams.verified):
+            return
+        time.sleep(0.01)
+
+
+def _verdicts(t, rf, connect_error) -> list:
+    b = t.bridge
+    inp = b.inputs
+    sysid = rf["mavlink.target_sysid"]
+    if inp.hb_ns == NEVER:
+        return [Check("heartbeat", connect_error or "none", f"HEARTBEAT from system {sysid}", FAIL,
+                      "mavlink.url (udpin: is it the port the router forwards to?), mavlink.target_sysid / "
+                      "target_compid, the link's baud rate")] + [
+            Check(n, "-", "-", SKIP, "not reached: no heartbeat") for n in CHECK_NAMES[1:-1]] + [_stop(t)]
+    out = [Check("heartbeat", f"system {sysid}, {b.stats.heartbeats_in} received", f"HEARTBEAT from system {sysid}",
+                 PASS)]
+    refused = refuse_autopilot(inp.autopilot)
+    out.append(Check("autopilot", "ArduPilot" if refused is None else f"HEARTBEAT.autopilot = {inp.autopilot}",
+                     "ArduPilot (MAV_AUTOPILOT_ARDUPILOTMEGA)", PASS if refused is None else FAIL, refused or ""))
+    rover = inp.vehicle_type in ROVER_TYPES
+    out.append(Check("vehicle_type", f"MAV_TYPE {inp.vehicle_type}", "a Rover (GROUND_ROVER 10 or SURFACE_BOAT 11)",
+                     PASS if rover else FAIL, "" if rover else "this is not Rover firmware: flash ArduPilot Rover"))
+    guided = is_guided(inp.autopilot, inp.custom_mode)
+    out.append(Check("mode", b.autopilot_mode, "GUIDED", PASS if guided else FAIL,
+                     "" if guided else "switch the vehicle to GUIDED (RC mode switch or GCS): the run halts otherwise"))
+    armed = bool(inp.base_mode & mavlink.MAV_MODE_FLAG_SAFETY_ARMED)
+    out.append(Check("armed", "armed" if armed else "disarmed", "armed", PASS if armed else FAIL,
+                     "" if armed else "the run never arms the vehicle: clear its pre-arm checks (GCS messages), "
+                                      "then arm it from the RC or the GCS"))
+    origin = inp.lat0 is not None
+    out.append(Check("ekf_origin", f"lat {inp.lat0 / 1e7:.6f}, lon {inp.lon0 / 1e7:.6f}" if origin else "none",
+                     "an EKF origin", PASS if origin else FAIL,
+                     "" if origin else "Rover ignores setpoints until it has one: wait for a GPS fix, or set the "
+                                       "origin from the GCS (SET_GPS_GLOBAL_ORIGIN) indoors"))
+    if origin:
+        out += [_streams(b), _target(b, rf)]
+    else:  # Rover sends no local position, and no target can be placed, without an origin
+        out += [Check(n, "-", "-", SKIP, "not measurable without an EKF origin") for n in ("streams", "target")]
+    out.append(_stop(t))
+    return out
+
+
+def _streams(b) -> Check:
+    s = b.streams
+    if s is None:
+        return Check("streams", "-", "-", SKIP, "no stream requests asked")
+    shown = ", ".join(f"{x.name}({x.system}) {max(x.measured_hz, 0.0):.0f} Hz" for x in s.streams)
+    want = f">= {s.min_fraction * s.streams[0].rate_hz:g} Hz each after SET_MESSAGE_INTERVAL"
+    if s.verified:
+        return Check("streams", shown, want, PASS)
+    why = "; ".join(s.problems()) or "rates not reached"
+    return Check("streams", shown, want, FAIL, why + ": a slow link (serial radio: lower game.rate) or a GCS "
+                 "resetting the rates (SRn_POSITION, SRn_EXTRA1 on the autopilot)")
+
+
+def _target(b, rf) -> Check:
+    ev = rf["mavlink.evader_sysid"]
+    if ev == 0:
+        return Check("target", "-", "no target system configured", SKIP, "mavlink.evader_sysid = 0")
+    ok = b.inputs.ev_ns != NEVER
+    return Check("target", f"system {ev}: {'position received' if ok else 'nothing'}",
+                 f"GLOBAL_POSITION_INT / FOLLOW_TARGET from system {ev}", PASS if ok else FAIL,
+                 "" if ok else f"nothing publishes the target as system {ev} (mavlink.evader_sysid); it needs an "
+                               "EKF origin to be placed, too")
+
+
+def _stop(t) -> Check:
+    """The stop edge and its linger (what every ending of a run sends)."""
+    t.stop(0)
+    n = t.bridge.stats.stops_out
+    return Check("stop", f"{n} stop setpoints sent", ">= 1 stop setpoint", PASS if n else FAIL,
+                 "" if n else "the link could not send: check mavlink.url")

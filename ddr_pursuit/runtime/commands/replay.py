@@ -1,0 +1,196 @@
+"""``ddr-pursuit replay``: summarise and draw a run record (``run --record PATH.mcap``).
+
+Examples::
+
+    ddr-pursuit replay out/run.mcap                      # summary: duration, outcome, stops, regions, wheels
+    ddr-pursuit replay out/run.mcap --plot out/run.png   # + paths, wheel speeds, region and reason over time
+    ddr-pursuit replay out/run.mcap --json               # the summary as one JSON line
+
+The record is read with the ``mcap`` package (every chunk's CRC checked); the
+channels and fields are described in docs/records.md.
+Exit status: 0 read (and drawn), 1 the plot could not be written, 2 bad input:
+a file that is not a complete record (not MCAP, truncated, broken) is one line.
+"""
+from __future__ import annotations
+
+import json
+import math
+import sys
+
+from ddr_pursuit.runtime.cli import UsageError, png_path
+
+HELP = "summarise and draw a run record (MCAP) written by `ddr-pursuit run --record`"
+
+
+def add_arguments(parser) -> None:
+    parser.add_argument("record", metavar="PATH.mcap", help="the run record")
+    parser.add_argument("--plot", metavar="PNG", type=png_path, default=None,
+                        help="draw paths, wheel speeds over time, region and reasons over time (needs [plot])")
+    parser.add_argument("--json", action="store_true", help="print the summary as one JSON line")
+
+
+def _stops(ticks: list) -> dict:
+    """Ticks whose sent command is zero, by the controller's reason [-], and their spans (t0, t1 [s], reason)."""
+    by_reason: dict[str, int] = {}
+    spans: list = []  # [t0, t1, reason, index of the span's last tick]
+    for k, m in enumerate(ticks):
+        s = m["sent"]
+        if (s["left"] or 0.0) != 0.0 or (s["right"] or 0.0) != 0.0:
+            continue
+        why = m["reason"] if m["reason"] != "ok" else "zero command"
+        by_reason[why] = by_reason.get(why, 0) + 1
+        if spans and spans[-1][2] == why and spans[-1][3] == k - 1:
+            spans[-1][1], spans[-1][3] = m["t"], k
+        else:
+            spans.append([m["t"], m["t"], why, k])
+    return {"ticks": sum(by_reason.values()), "by_reason": by_reason,
+            "spans": [[round(a, 6), round(b, 6), why] for a, b, why, _ in spans[:50]], "span_count": len(spans)}
+
+
+def _shares(ticks: list, key: str) -> dict:
+    """Share of the ticks [-] per value of ``key`` (region, reason, mode), largest first."""
+    n = len(ticks) or 1
+    counts: dict[str, int] = {}
+    for m in ticks:
+        counts[m[key]] = counts.get(m[key], 0) + 1
+    return {k: round(v / n, 4) for k, v in sorted(counts.items(), key=lambda kv: -kv[1])}
+
+
+def _max_abs(ticks: list, group: str, side: str) -> float | None:
+    vals = [abs(m[group][side]) for m in ticks if m[group][side] is not None]
+    return max(vals) if vals else None
+
+
+def _outcome(events: list, end: dict) -> str:
+    if any(e["event"] == "capture" for e in events):
+        return "captured"
+    why = str(end.get("end", ""))
+    if why.startswith("signal"):
+        return "interrupted"
+    if why.startswith(("halted", "not ready", "exception")):
+        return "halted"
+    return "not captured" if why else "unknown"
+
+
+def summarize(rec) -> dict:
+    """The summary of a :class:`ddr_pursuit.runtime.record_read.Record` (times [s], wheel speeds [rad/s], shares [-])."""
+    ticks = rec.ticks
+    end = rec.end()
+    t0 = ticks[0]["t"] if ticks else 0.0
+    t1 = ticks[-1]["t"] if ticks else 0.0
+    d = [m["distance"] for m in ticks if m["distance"] is not None]
+    return {
+        "record": rec.config.get("scenario"), "transport": rec.config.get("transport"),
+        "rate_hz": rec.config.get("rate_hz"), "duration_s": round(t1 - t0, 6), "ticks": len(ticks),
+        "outcome": _outcome(rec.events, end), "end": end.get("end"), "exit_status": end.get("exit_status"),
+        "dropped": end.get("dropped", 0),
+        "captures": [round(e["t"], 6) for e in rec.events if e["event"] == "capture"],
+        "events": [[None if e["t"] is None else round(e["t"], 6), e["event"], e["detail"]] for e in rec.events
+                   if e["event"] not in ("start", "end")][:50],
+        "stops": _stops(ticks),
+        "region_shares": _shares(ticks, "region"), "reason_shares": _shares(ticks, "reason"),
+        "mode_shares": _shares(ticks, "mode"),
+        "max_wheel_rad_s": {"left": _max_abs(ticks, "sent", "left"), "right": _max_abs(ticks, "sent", "right")},
+        "distance_m": {"min": min(d) if d else None, "final": d[-1] if d else None},
+    }
+
+
+def _pct(shares: dict) -> str:
+    return ", ".join(f"{k} {100 * v:.1f} %" for k, v in shares.items()) or "-"
+
+
+def text(s: dict) -> str:
+    """The human summary of :func:`summarize`'s ``s``."""
+    f = (lambda v, u="": "-" if v is None else f"{v:.3f}{u}")
+    st = s["stops"]
+    why = ", ".join(f"{k} {v}" for k, v in st["by_reason"].items()) or "none"
+    lines = [f"{s['record']} over {s['transport']}, {s['rate_hz']:g} Hz: {s['outcome']} [{s['end']}]",
+             f"  duration {f(s['duration_s'], ' s')}, {s['ticks']} ticks ({s['dropped']} dropped), captures "
+             + (", ".join(f"{t:g}" for t in s["captures"][:10]) + " s" if s["captures"] else "-")
+             + f", distance min {f(s['distance_m']['min'], ' m')} final {f(s['distance_m']['final'], ' m')}",
+             f"  stopped ticks {st['ticks']} in {st['span_count']} spans ({why})",
+             f"  regions: {_pct(s['region_shares'])}",
+             f"  reasons: {_pct(s['reason_shares'])}",
+             f"  max wheel speed sent: left {f(s['max_wheel_rad_s']['left'], ' rad/s')}, right "
+             f"{f(s['max_wheel_rad_s']['right'], ' rad/s')}"]
+    return "\n".join(lines)
+
+
+def _series(ticks: list, *path) -> list:
+    out = []
+    for m in ticks:
+        v = m
+        for p in path:
+            v = None if v is None else v.get(p)
+        out.append(math.nan if v is None else v)
+    return out
+
+
+def _categorical(ax, t: list, labels: list, title: str) -> None:
+    names = list(dict.fromkeys(labels))
+    ax.step(t, [names.index(v) for v in labels], where="post", lw=1.2)
+    ax.set_yticks(range(len(names)), names)
+    ax.set_title(title, fontsize=9)
+    ax.set_xlabel("t [s]")
+
+
+def plot_record(rec, path: str) -> None:
+    """Paths (controller's view, truth where recorded), wheel speeds over time, region and reason over time."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from ddr_pursuit.runtime.files import save_png
+    ticks = rec.ticks
+    t = _series(ticks, "t")
+    fig, ax = plt.subplots(2, 2, figsize=(13, 8))
+    a = ax[0][0]
+    a.plot(_series(ticks, "pursuer", "x"), _series(ticks, "pursuer", "y"), label="pursuer", color="tab:blue")
+    a.plot(_series(ticks, "evader", "x"), _series(ticks, "evader", "y"), label="evader", color="tab:red")
+    for e in rec.events:
+        if e["event"] == "capture":
+            k = min(range(len(t)), key=lambda i: abs(t[i] - e["t"]), default=None)
+            if k is not None:
+                a.plot(ticks[k]["pursuer"]["x"], ticks[k]["pursuer"]["y"], "k*", ms=10)
+    a.set_aspect("equal", adjustable="datalim")
+    a.set_title("paths [m] (* capture)", fontsize=9)
+    a.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8)  # beside the data, never over it
+    w = ax[0][1]
+    w.plot(t, _series(ticks, "sent", "left"), label="left (sent)", color="tab:green")
+    w.plot(t, _series(ticks, "sent", "right"), label="right (sent)", color="tab:purple")
+    w.plot(t, _series(ticks, "command", "left"), ":", color="tab:green", lw=0.8, label="left (command)")
+    w.plot(t, _series(ticks, "command", "right"), ":", color="tab:purple", lw=0.8, label="right (command)")
+    w.set_title("wheel speeds [rad/s]", fontsize=9)
+    w.set_xlabel("t [s]")
+    w.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=7)
+    _categorical(ax[1][0], t, [m["region"] for m in ticks], "region")
+    _categorical(ax[1][1], t, [m["reason"] for m in ticks], "reason")
+    fig.suptitle(f"record: {rec.config.get('scenario')} over {rec.config.get('transport')}", fontsize=10)
+    fig.tight_layout()
+    save_png(fig, path, dpi=100)
+
+
+def main(args) -> int:
+    from ddr_pursuit.runtime.record_read import RecordError, read_record
+    from ddr_pursuit.runtime.report import PLOT_HINT, plotting_available
+    try:
+        rec = read_record(args.record)
+    except RecordError as e:
+        raise UsageError(f"{args.record}: {e}") from None
+    s = summarize(rec)
+    if args.plot:
+        s["plot"] = args.plot
+    sys.stdout.write((json.dumps(s, allow_nan=False) if args.json else text(s)
+                      + (f"\n  plot: {args.plot}" if args.plot else "")) + "\n")
+    sys.stdout.flush()
+    if not args.plot:
+        return 0
+    if not plotting_available():
+        sys.stderr.write(f"ddr-pursuit replay: {PLOT_HINT}\n")
+        return 1
+    try:
+        plot_record(rec, args.plot)
+    except OSError as e:
+        sys.stderr.write(f"ddr-pursuit replay: plot {args.plot!r} not written: {e.strerror or e}\n")
+        return 1
+    return 0

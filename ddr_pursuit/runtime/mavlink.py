@@ -1,0 +1,279 @@
+"""MAVLink transport: :class:`bridge.mavlink.bridge.MavlinkBridge` to an autopilot, optionally simulated.
+
+Per tick: :meth:`MavlinkTransport.receive` drains the link into the
+controller's pose and evader boxes; :meth:`send` sends one
+SET_POSITION_TARGET_LOCAL_NED (the bridge's safety gates apply), the 1 Hz
+HEARTBEAT and the telemetry. :meth:`open` waits for heartbeat, pose and evader
+(``connect_timeout_s``). :meth:`stop` sends the stop setpoint and keeps stop
+setpoints flowing for ``linger_s`` so a lost datagram cannot leave the robot
+moving. With ``sil`` the simulated autopilot (``python -m ddr_pursuit.sim.autopilot``) is a
+child process on UDP loopback, pointed at our ``udpin`` port; :meth:`close`
+reaps it, and its death ends the run (:meth:`fault`).
+"""
+from __future__ import annotations
+
+import json
+import os
+import select
+import subprocess
+import sys
+import time
+
+from ddr_pursuit import package_root
+from ddr_pursuit.bridge.mavlink.bridge import HALT_NAMES, MavlinkBridge
+from ddr_pursuit.bridge.mavlink.link import MavlinkLink, check_url
+from ddr_pursuit.bridge.mavlink.signing import load_key
+from ddr_pursuit.controller.errors import ParameterError
+from ddr_pursuit.controller.session import Transport, TransportError
+
+from .options import MavlinkOptions
+
+__all__ = ["MavlinkTransport", "connect_wait", "refuse_autopilot"]
+
+
+def connect_wait(bridge: MavlinkBridge, timeout_s: float, clock=time.monotonic_ns, sleep=time.sleep,
+                 alive=lambda: True) -> bool:
+    """Receive (and send heartbeats) until heartbeat, pose and evader are in; False on timeout or ``not alive()``."""
+    end = clock() + int(timeout_s * 1e9)
+    inp = bridge.inputs
+    while clock() < end and alive():
+        now = clock()
+        bridge.receive(now)
+        bridge.housekeeping(now)
+        if inp.hb_ns >= 0 and inp.pose_ns >= 0 and (inp.ev_ns >= 0 or inp.evader_system == 0):
+            return True
+        sleep(0.01)
+    return False
+
+
+def refuse_autopilot(autopilot: int) -> str | None:
+    """Why we cannot drive behind the autopilot type of its HEARTBEAT, or None (ArduPilot)."""
+    from ddr_pursuit.bridge.mavlink.dialect import mavlink
+    if autopilot == mavlink.MAV_AUTOPILOT_ARDUPILOTMEGA:
+        return None
+    if autopilot == mavlink.MAV_AUTOPILOT_PX4:
+        return ("PX4 autopilot: not supported. Its differential-rover offboard mode turns a velocity setpoint "
+                "into speed |v| + heading atan2(vy, vx), ignores the yaw rate and U-turns on a negative vx; "
+                "there is no PX4 profile (see docs/notes/mavlink.md)")
+    return f"autopilot type {autopilot} (HEARTBEAT.autopilot): only ArduPilot Rover is supported"
+
+
+class MavlinkTransport(Transport):
+    """The controller's side of a MAVLink link for ``scenario``'s robot.
+
+    ``sil`` starts the simulated autopilot (needs a loopback ``udpin`` URL);
+    ``lockstep`` makes it step once per setpoint (needs ``sil``).
+    """
+
+    #: more ``python -m ddr_pursuit.sim.autopilot`` options for the SIL child (the bring-up's tests: ``--no-origin`` ...)
+    sil_extra_args: tuple = ()
+
+    def __init__(self, opts: MavlinkOptions, scenario, *, sil: bool, lockstep: bool, rate_hz: float,
+                 seconds: float, seed: int = 0, evader: str | None = None, clock=time.monotonic_ns) -> None:
+        self.url = check_url(opts.url)
+        if sil and not self.url.startswith(("udpin:127.0.0.1:", "udp:127.0.0.1:")):
+            raise ParameterError(f"--sil needs a loopback listening URL (udpin:127.0.0.1:PORT), got {self.url!r}")
+        if lockstep and not sil:
+            raise ParameterError("lockstep needs --sil (a real autopilot does not wait for us)")
+        self.key = load_key(opts.signing_key_file) if opts.signing_key_file else None
+        if (opts.require_signed_inputs or opts.allow_unsigned_inputs) and self.key is None:
+            raise ParameterError("--require-signed-inputs / --allow-unsigned-inputs need --signing-key-file")
+        if opts.require_signed_inputs and opts.allow_unsigned_inputs:
+            raise ParameterError("--require-signed-inputs and --allow-unsigned-inputs contradict each other")
+        self.signed_inputs = self.key is not None and not opts.allow_unsigned_inputs
+        self.opts, self.scenario, self.sil, self.lockstep = opts, scenario, sil, lockstep
+        self.rate_hz, self.seconds, self.seed, self.evader_name = rate_hz, seconds, seed, evader
+        self.clock = clock
+        self.proc: subprocess.Popen | None = None
+        self.sil_summary: dict | None = None
+        self.lock_timeouts = 0
+        self._stopped = self._closed = False
+        self.link = MavlinkLink(self.url, source_system=opts.target_sysid, key=self.key,
+                                require_signed_inputs=self.signed_inputs, peer=opts.peer)
+
+    # -- Transport ------------------------------------------------------------------------
+    def open(self, controller, m_value=None) -> None:
+        """Bridge the controller, start the SIL child if asked, wait for heartbeat + pose + evader.
+
+        Raises :class:`controller.session.TransportError` when they do not arrive in time.
+        """
+        super().open(controller)
+        o = self.opts
+        self.bridge = MavlinkBridge(self.link, controller, self.scenario.params.robot, target_system=o.target_sysid,
+                                    target_component=o.target_compid, evader_system=o.evader_sysid,
+                                    heartbeat_timeout_s=o.heartbeat_timeout_s, pose_timeout_s=o.pose_timeout_s,
+                                    require_guided=not o.allow_not_guided,
+                                    require_signed_inputs=self.signed_inputs, m_value=m_value,
+                                    boot_ns=self.clock(), stream_rate_hz=0.0 if o.no_stream_requests else self.rate_hz,
+                                    evader_local=o.evader_local_position)
+        if self.sil:
+            self.proc = self._start_sil()
+        if not connect_wait(self.bridge, o.connect_timeout_s, self.clock, alive=lambda: self.fault(0) is None):
+            why = self.fault(0) or f"no autopilot heartbeat + pose + evader within {o.connect_timeout_s:g} s"
+            raise TransportError(why)
+        refused = refuse_autopilot(self.bridge.inputs.autopilot)
+        if refused:
+            raise TransportError(refused)
+
+    def receive(self, now_ns: int) -> None:
+        self.bridge.receive(now_ns)
+
+    def send(self, now_ns: int, left: float, right: float) -> None:
+        self.bridge.last_now_ns = now_ns
+        self.bridge.write_outputs(now_ns, left, right)
+
+    def sync(self, now_ns: int) -> None:
+        """Wait (``lockstep_wait_s`` of wall time at most) for pose and evader the peer sent after our setpoint."""
+        bridge, inp = self.bridge, self.bridge.inputs
+        need_ev = inp.evader_system != 0
+        sock = getattr(self.link.conn, "port", None)
+        limit = time.monotonic() + self.opts.lockstep_wait_s
+        while True:
+            bridge.receive(now_ns)
+            if inp.pos_ns == now_ns and inp.att_ns == now_ns and (inp.ev_ns == now_ns or not need_ev):
+                return
+            if time.monotonic() > limit:
+                self.lock_timeouts += 1
+                return
+            try:
+                select.select([sock], [], [], 0.005)
+            except (OSError, ValueError, TypeError):
+                time.sleep(0.001)
+
+    def fault(self, now_ns: int) -> str | None:
+        p = self.proc
+        if p is not None and p.poll() is not None:
+            return f"the simulated autopilot exited with status {p.returncode}"
+        return None
+
+    def truth(self) -> tuple | None:
+        return None  # the record is what the bridge saw
+
+    def stop(self, now_ns: int) -> None:
+        """The stop edge (one setpoint + STATUSTEXT), then stop setpoints for ``linger_s``. Once; never raises."""
+        if self._stopped or not hasattr(self, "bridge"):
+            self._stopped = True
+            return
+        self._stopped = True
+        try:
+            self.bridge.stop(self.clock())
+            self._linger(self.opts.linger_s)
+        except Exception:  # the socket may be gone; the autopilot's own setpoint timeout stops it then
+            pass
+
+    def _linger(self, seconds: float) -> None:
+        bridge, clock = self.bridge, self.clock
+        end = clock() + int(seconds * 1e9)
+        while clock() < end:
+            now = clock()
+            bridge.receive(now)
+            bridge.link.send(bridge.setpoint.fill_stop((now - bridge.boot_ns) // 1_000_000))
+            bridge.stats.setpoints_out += 1
+            bridge.stats.stops_out += 1
+            hb = bridge.heartbeat.due(now)
+            if hb is not None:
+                bridge.link.send(hb)
+                bridge.stats.heartbeats_out += 1
+            time.sleep(0.02)
+
+    def close(self) -> None:
+        """Reap the SIL child (terminate, then kill after 10 s) and close the link. Idempotent."""
+        if self._closed:
+            return
+        self._closed = True
+        try:
+            self.sil_summary = _stop_child(self.proc)
+        finally:
+            self.proc = None
+            _remove(getattr(self, "_scenario_file", None))
+            try:
+                self.link.close()
+            except Exception:
+                pass
+
+    def report(self, run_s: float = 0.0) -> dict:
+        st, b = self.link.stats, getattr(self, "bridge", None)
+        out = {
+            "transport": "mavlink",
+            "url": self.url,
+            "halt_reason": HALT_NAMES[b.halt] if b is not None else None,
+            "halts": b.halts if b is not None else 0,
+            "autopilot_mode": b.autopilot_mode if b is not None else None,
+            "link": dict(st.as_dict(), signed=self.key is not None,
+                         msgs_in_per_s=round(st.msgs_in / run_s, 1) if run_s > 0 else None,
+                         msgs_out_per_s=round(st.msgs_out / run_s, 1) if run_s > 0 else None),
+            "lockstep_timeouts": self.lock_timeouts if self.lockstep else None,
+            "streams": b.streams.as_dict() if b is not None and b.streams is not None else None,
+        }
+        if self.sil_summary is not None:
+            out["sil"] = self.sil_summary
+        return out
+
+    # -- the SIL child --------------------------------------------------------------------
+    def _start_sil(self) -> subprocess.Popen:
+        o = self.opts
+        factor = 20.0 if self.lockstep else 1.0
+        from .scenario import handoff
+        scenario_arg, self._scenario_file = handoff(self.scenario)
+        cmd = [sys.executable, "-m", "ddr_pursuit.sim.autopilot", "--connect", f"udpout:127.0.0.1:{self.link.local_port}",
+               "--scenario", scenario_arg, "--seconds", repr(self.seconds * factor + 30.0),
+               "--sysid", str(o.target_sysid), "--evader-sysid", str(o.evader_sysid), "--seed", str(int(self.seed))]
+        if self.lockstep:
+            cmd += ["--lockstep", "--rate", repr(self.rate_hz), "--stream-rate", repr(self.rate_hz)]
+        if o.signing_key_file:
+            cmd += ["--signing-key-file", o.signing_key_file]
+        if self.evader_name:
+            cmd += ["--evader", self.evader_name]
+        cmd += list(self.sil_extra_args)
+        root = package_root()
+        env = dict(os.environ, PYTHONPATH=root + os.pathsep + os.environ.get("PYTHONPATH", ""))
+        return subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=env, text=True)
+
+
+def _stop_child(proc: subprocess.Popen | None) -> dict | None:
+    """Terminate and reap ``proc``; its last JSON line (its ground-truth summary), or what went wrong."""
+    if proc is None:
+        return None
+    if proc.poll() is None:
+        proc.terminate()
+    try:
+        out, err = proc.communicate(timeout=10.0)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+        out, err = proc.communicate()
+    for line in reversed((out or "").splitlines()):
+        try:
+            return json.loads(line)
+        except ValueError:
+            continue
+    return {"error": (err or "").strip().splitlines()[-1:] or ["no output"], "returncode": proc.returncode}
+
+
+# -- the composition hooks (ddr_pursuit.runtime.TRANSPORTS) ---------------------------------------
+def make(opts, scenario, games, seconds: float, rate_hz: float) -> MavlinkTransport:
+    """The MAVLink transport of run options ``opts`` (:class:`ddr_pursuit.runtime.options.RunOptions`)."""
+    return MavlinkTransport(opts.mavlink, scenario, sil=opts.sil, lockstep=opts.lockstep, rate_hz=rate_hz,
+                            seconds=seconds, seed=opts.seed, evader=opts.evader)
+
+
+def open(transport: MavlinkTransport, controller, scenario, games) -> None:  # noqa: A001 - the hook's name
+    from ddr_pursuit.runtime.games import spec
+    transport.open(controller, m_value=spec(scenario.game).m_value(scenario, games))
+
+
+def default_rate(opts) -> float:
+    """100 Hz on UDP/TCP; 25 Hz on a serial radio (57600 baud carries ~5.7 kB/s: 100 Hz of setpoints does not fit)."""
+    return 100.0 if opts.mavlink.url.startswith(("udp", "tcp")) else 25.0
+
+
+def ready_seconds(opts) -> float:
+    return 0.0  # connected in open()
+
+
+def _remove(path: str | None) -> None:
+    """Delete the scenario hand-off file of a SIL child, if any (idempotent, never raises)."""
+    if path:
+        try:
+            os.unlink(path)
+        except OSError:
+            pass

@@ -1,0 +1,135 @@
+"""The run summary for humans (one text block per transport) or machines (one JSON line), and the plot."""
+from __future__ import annotations
+
+import json
+import sys
+
+__all__ = ["print_summary", "write_plot", "text", "PLOT_HINT", "plotting_available"]
+
+
+def _f(v, unit: str = "") -> str:
+    return "-" if v is None else (f"{v:.3f}{unit}" if isinstance(v, float) else f"{v}{unit}")
+
+
+def _head(s: dict, where: str) -> list[str]:
+    # a target from outside the process (udp) is not the scenario's evader: no forecast, no thesis verdict
+    own = not isinstance(s.get("target"), dict)
+    predicted = f", predicted {_f(s['predicted_time_to_capture'], ' s')}" if own else ""
+    return [f"{s['scenario']} over {where}, {s['clock']} clock, {s['rate_hz']:g} Hz: {s['outcome']}"
+            + (f" (thesis: {s['expected']})" if s.get("expected") and own else "") + f" [{s['end']}]",
+            f"  time {_f(s['time'], ' s')}, capture {_f(s['capture_time'], ' s')}{predicted}, distance min "
+            f"{_f(s['min_distance'], ' m')} final {_f(s['final_distance'], ' m')}, switches {s['switches']}"]
+
+
+def _can(s: dict) -> list[str]:
+    b = s["bus"]
+    load = f"{100 * b['bus_load']:.2f} %" if "bus_load" in b else "-"
+    lines = _head(s, f"CAN ({s['bus_spec']}, {s['drive']} nodes {s['nodes'][0]},{s['nodes'][1]})")
+    lines.append(f"  bus: {b['tx']} frames sent, {b['rx']} received, {b['ignored_unknown'] + b['ignored_malformed']} "
+                 f"ignored, {b['error_frames']} error frames, {b['tx_failed']} failed sends, load {load} of "
+                 f"{b['bitrate'] / 1000:g} kbit/s, odometry error {_f(s['odometry_error'], ' m')}"
+                 + (f", {s['drive_side_dropped']} frames dropped by the drive side" if s.get("drive_side_dropped") else ""))
+    if s.get("halt_reason") and s["outcome"] == "halted":
+        lines.append(f"  HALTED: {s['halt_reason']}")
+    return lines
+
+
+def _mavlink(s: dict) -> list[str]:
+    lk = s["link"]
+    lines = _head(s, "MAVLink")
+    lines.append(f"  link {s['url']}: in {lk['msgs_in']} ({lk['msgs_in_per_s']}/s), out {lk['msgs_out']} "
+                 f"({lk['msgs_out_per_s']}/s), bad {lk['bad_data']}, rejected unsigned {lk['rejected_unsigned']}; "
+                 f"autopilot {s['autopilot_mode']}, halts {s['halts']}")
+    sil = s.get("sil") or {}
+    if "outcome" in sil:
+        lines.append(f"  sil ground truth: {sil['outcome']} at t={sil['time']} s, "
+                     f"setpoints accepted {sil['autopilot']['setpoints_accepted']}")
+    return lines
+
+
+def _ros2(s: dict) -> list[str]:
+    i, o = s["inputs"], s["outputs"]
+    lines = _head(s, f"ROS 2 (DDS domain {s['domain_id']})")
+    lines.append(f"  in: target {s['target']} {i['targets_in']} ({i['target_accepted']} accepted, {i['target_jumps']} "
+                 f"jumps, {i['wrong_frame']} in another frame), odometry {s['odometry']} {i['odometry_in']} "
+                 f"({i['odometry_wrong_frame']} in another frame); "
+                 f"out: {s['cmd_vel']} {o['twists_out']} Twists ({o['zero_twists_out']} zero, {o['stale_ticks']} "
+                 f"ticks stopped for stale input), {o['statuses_out']} statuses on {s['status_topic']}")
+    sil = s.get("sil") or {}
+    if "twists_in" in sil:
+        lines.append(f"  sil robot: {sil['twists_in']} Twists in ({sil['zero_twists_in']} zero, last "
+                     f"{sil['last_twist']}), final distance {sil['final_distance']} m")
+    return lines
+
+
+_TEXT = {"can": _can, "mavlink": _mavlink, "plant": lambda s: _head(s, "the in-process plant"),
+         "ros2": _ros2}
+
+
+def text(s: dict) -> str:
+    """The human summary of run summary ``s``."""
+    if "error" in s:
+        return f"{s.get('transport', 'run')}: {s['error']}"
+    return "\n".join(_TEXT[s["transport"]](s) + _extra(s))
+
+
+def _extra(s: dict) -> list[str]:
+    """The lines of a udp target and of continuous operation, on any transport that has them."""
+    lines = []
+    t = s.get("target")
+    if isinstance(t, dict):
+        lines.append(f"  target udp: {t['received']} datagrams, {t['accepted']} accepted, {t['stale']} stale, "
+                     f"{t['jumps']} jumps, {t['malformed']} malformed, {t['wrong_frame']} in another frame")
+    rec = s.get("record")
+    if rec:
+        lines.append(f"  record {rec['path']}: {rec['ticks']} ticks, {rec['dropped']} dropped"
+                     + (f", ERROR {rec['error']}" if rec.get("error") else ""))
+    c = s.get("continuous")
+    if c:
+        times = ", ".join(f"{x:g}" for x in c["capture_times"][:10]) + (" ..." if len(c["capture_times"]) > 10 else "")
+        lines.append(f"  continuous ({c['on_capture']}): {c['captures']} captures" + (f" at {times} s" if times else "")
+                     + f", resumed {c['resumed']} times, held {c['held_ticks']} ticks")
+    return lines
+
+
+def print_summary(s: dict, as_json: bool, plot: str | None = None) -> None:
+    """Print ``s`` (JSON: one line, never NaN/Infinity) and flush, before anything optional is written.
+
+    ``plot`` is the path the plot is about to be written to (reported as ``plot``).
+    """
+    if plot:
+        s["plot"] = plot
+    if as_json:
+        sys.stdout.write(json.dumps(s, allow_nan=False, default=str) + "\n")
+    else:
+        print(text(s) + (f"\n  plot: {plot}" if plot else ""))
+    sys.stdout.flush()
+
+
+#: the one line printed when the optional plotting library is missing
+PLOT_HINT = "plot not written: matplotlib is not installed (pip install 'ddr-pursuit[plot]')"
+
+
+def plotting_available() -> bool:
+    """True if matplotlib can be imported (the ``[plot]`` extra)."""
+    try:
+        import matplotlib  # noqa: F401
+    except ImportError:
+        return False
+    return True
+
+
+def write_plot(result, path: str, *, asked: bool = True) -> int:
+    """Write the trajectory plot atomically; 0, or 1 with one line on stderr when it cannot be written.
+
+    Without matplotlib: one line (:data:`PLOT_HINT`), and 1 only if the plot was ``asked`` for."""
+    if not plotting_available():
+        sys.stderr.write(f"ddr-pursuit run: {PLOT_HINT}\n")
+        return 1 if asked else 0
+    from ddr_pursuit.runtime.plots import result as plots
+    try:
+        plots.plot_result(result, path)
+    except OSError as e:
+        sys.stderr.write(f"ddr-pursuit run: plot {path!r} not written: {e.strerror or e}\n")
+        return 1
+    return 0

@@ -1,0 +1,262 @@
+"""Read and check a robot description file (TOML, standard library ``tomllib``) against :data:`SCHEMA`.
+
+:func:`load` returns a :class:`RobotFile`: every key's value (the file's or the
+default), and what follows from them -- the game's parameters (Vp from the
+motor speed limit, b from the track width), the wheel mapping (gear ratio and
+direction per wheel) and the scenario a run plays. Every rule that spans keys
+(Ve < Vp, l >= b, a band inside itself, two different node ids in the drive's
+range) is checked here, at configure time, with the key, the value and the rule
+in the message of a :class:`RobotFileError`.
+"""
+from __future__ import annotations
+
+import math
+import tomllib
+from dataclasses import replace
+
+from ddr_pursuit.runtime.options import TargetOptions, WheelMap
+
+from .schema import SCHEMA, SECTIONS, RobotFileError, check_value, key, suggest
+
+__all__ = ["RobotFile", "load", "loads"]
+
+
+class RobotFile:
+    """The checked values of one robot file (``values``: ``"section.name" -> value``) and what follows.
+
+    Build it with :func:`load` / :func:`loads`; ``source`` names the file in messages.
+    """
+
+    def __init__(self, values: dict, source: str = "<robot file>", given=()) -> None:
+        self.values, self.source, self.given = dict(values), source, frozenset(given)
+        self._check_cross()
+
+    def __getitem__(self, path: str):
+        return self.values[path]
+
+    # -- derived ---------------------------------------------------------------------------------------------
+    @property
+    def vp(self) -> float:
+        """Top speed Vp = max_motor_speed x wheel_radius / gear_ratio [m/s]."""
+        v = self.values
+        return v["robot.max_motor_speed"] * v["robot.wheel_radius"] / v["robot.gear_ratio"]
+
+    @property
+    def b(self) -> float:
+        """Half track [m] (the thesis's b)."""
+        return 0.5 * self.values["robot.track_width"]
+
+    @property
+    def wheel_map(self) -> WheelMap:
+        v = self.values
+        return WheelMap(v["robot.gear_ratio"], v["robot.direction_left"], v["robot.direction_right"])
+
+    @property
+    def nodes(self) -> tuple[int, int] | None:
+        """(left, right) node ids, or None for the drive profile's default."""
+        left, right = self.values["can.node_left"], self.values["can.node_right"]
+        return None if left < 0 and right < 0 else (left, right)
+
+    def params(self):
+        """The game's parameters (:mod:`controller.params`) with this robot's wheel radius."""
+        return self.scenario().params
+
+    def scenario(self):
+        """The :class:`runtime.scenario.Scenario` a run of this file plays (the robot at the origin heading +x)."""
+        from ddr_pursuit.runtime import games as scenarios  # the free-form starts
+        v = self.values
+        common = dict(vp=self.vp, ve=v["game.evader_speed"], b=self.b, evader=v["target.evader"],
+                      duration=v["game.seconds"])
+        mode = v["game.mode"]
+        if mode == "capture":
+            # reduced frame (thesis eq. 6.2): x to the robot's right, y ahead
+            sc = scenarios.custom("capture", l=v["game.capture_radius"], x=-v["target.start_left"],
+                                  y=v["target.start_ahead"], **common)
+        elif mode == "track":
+            sc = scenarios.custom("track", L=v["game.track_distance"], **common)
+        else:
+            sc = scenarios.custom("band", L=v["game.track_distance"], L_min=v["game.band_min"],
+                                  L_max=v["game.band_max"], goal_L=v["game.band_goal"], eps=v["game.band_tolerance"],
+                                  **common)
+        # the robot starts at the origin of its odometry frame, heading +x (where udp x/y targets are given)
+        xp, yp, th = sc.pursuer_pose
+        dx, dy = sc.evader_xy[0] - xp, sc.evader_xy[1] - yp
+        evader = (dx * math.cos(th) + dy * math.sin(th), -dx * math.sin(th) + dy * math.cos(th))
+        sc = sc.with_(name=f"robot-file:{self.source}", title=f"robot file {self.source}",
+                      params=replace(sc.params, r=v["robot.wheel_radius"]), pursuer_pose=(0.0, 0.0, 0.0),
+                      evader_xy=evader)
+        if mode == "track" and v["robot.sensing_noise"] > 0.0:
+            # a noisy target: the loop's estimator with the steady-state (Kalata) gains for that noise
+            # at the control rate (100 Hz when the file leaves it to the transport)
+            from ddr_pursuit.controller.capture.robust import kalata_gains
+            a, b = kalata_gains(v["robot.sensing_noise"], 1.0 / (v["game.rate"] or 100.0))
+            return sc.with_(pursuer_options={"estimator": {"estimator_alpha": a, "estimator_beta": b}})
+        if mode != "capture":
+            return sc
+        # the robust capture law is told the robot's imperfections (controller.capture.robust)
+        opts = {"capture_options": {"delay": v["robot.sensing_delay"], "noise": v["robot.sensing_noise"],
+                                    "accel_max": v["robot.max_wheel_accel"], "tau": v["robot.motor_lag"]}}
+        if v["game.table_resolution"] > 0:
+            opts["table_resolution"] = v["game.table_resolution"]
+        return sc.with_(pursuer_options=opts)
+
+    def winnable(self) -> tuple[bool, str]:
+        """Whether the game is won for the assumed Ve, and why (the thesis's criterion in words)."""
+        p = self.params()
+        mode = self.values["game.mode"]
+        if mode == "capture":
+            from ddr_pursuit.controller.capture.primary import barrier_splits
+            if barrier_splits(p):
+                return False, (f"the barrier closes on the y-axis (tan S = {math.tan(p.S):.4f} <= rho_v rho_d = "
+                               f"{p.rho_v * p.rho_d:.4f}, thesis Theorem 6.19): the target escapes from starts "
+                               f"behind it")
+            return True, (f"the barrier does not close (tan S = {math.tan(p.S):.4f} > rho_v rho_d = "
+                          f"{p.rho_v * p.rho_d:.4f}, thesis Theorem 6.19): capture from every start")
+        from ddr_pursuit.controller.track import TrackingGame
+        best = TrackingGame(p if mode == "track" else _track_of(p)).best_ratio()
+        rho = p.ve_max / p.vp_max
+        ok = rho <= best
+        at = "L" if mode == "track" else "L = band_min"
+        return ok, (f"Ve/Vp = {rho:.4f} {'<=' if ok else '>'} 1/sqrt(1 + (b/L)^2) = {best:.4f} at {at} (thesis "
+                    f"Remark 3.11, the best start: aligned): {'held from aligned starts' if ok else 'lost from every start'}")
+
+    def derived(self) -> dict:
+        """What ``config check`` prints: the robot and the game that follow from the file."""
+        v, p = self.values, self.params()
+        out = {"vp_m_s": self.vp, "ve_m_s": v["game.evader_speed"], "half_track_b_m": self.b,
+               "wheel_radius_m": v["robot.wheel_radius"], "gear_ratio": v["robot.gear_ratio"],
+               "max_wheel_rate_rad_s": self.vp / v["robot.wheel_radius"],
+               "turn_rate_max_rad_s": self.vp / self.b, "directions": [v["robot.direction_left"],
+                                                                       v["robot.direction_right"]],
+               "game": v["game.mode"], "rho_v": p.ve_max / p.vp_max}
+        if v["game.mode"] == "capture":
+            out.update(capture_radius_m=p.l, y_c_m=p.y_c, S_deg=math.degrees(p.S))
+        ok, why = self.winnable()
+        own = v["output.transport"] not in ("can", "plant")  # mavlink and ros2 bring their own target
+        out.update(winnable=ok, why=why, transport=v["output.transport"],
+                   target=f"the {v['output.transport']} transport" if own else v["target.source"])
+        return out
+
+    # -- the rules that span keys -------------------------------------------------------------------------------
+    def _check_cross(self) -> None:
+        v = self.values
+        if not v["game.evader_speed"] < self.vp:
+            raise RobotFileError(f"game.evader_speed = {v['game.evader_speed']!r}: must be < the robot's Vp = "
+                                 f"robot.max_motor_speed x robot.wheel_radius / robot.gear_ratio = {self.vp:.6g} m/s")
+        b = self.b
+        rules = {"capture": [("game.capture_radius", b, "half of robot.track_width")],
+                 "band": [("game.band_min", b, "half of robot.track_width"),
+                          ("game.band_max", v["game.band_min"], "game.band_min")],
+                 "track": []}[v["game.mode"]]
+        for path, lo, what in rules:
+            if not v[path] >= lo:
+                raise RobotFileError(f"{path} = {v[path]!r}: must be >= {what} = {lo:.6g} m")
+        if v["game.mode"] == "band" and not v["game.band_min"] <= v["game.band_goal"] <= v["game.band_max"]:
+            raise RobotFileError(f"game.band_goal = {v['game.band_goal']!r}: must be in [game.band_min, "
+                                 f"game.band_max] = [{v['game.band_min']:g}, {v['game.band_max']:g}] m")
+        self._check_nodes()
+        self._check_target()
+        self._check_continuous()
+        self._check_imperfections()
+        try:
+            self.scenario()
+        except ValueError as e:  # a start on the capture circle, a game's own rule
+            raise RobotFileError(f"{self.source}: {e}") from None
+
+    def _check_nodes(self) -> None:
+        from ddr_pursuit.bridge.can.drive import drive_class
+        left, right = self.values["can.node_left"], self.values["can.node_right"]
+        if (left < 0) != (right < 0):
+            raise RobotFileError(f"can.node_left = {left}, can.node_right = {right}: give both or neither (-1)")
+        if left >= 0:
+            try:
+                drive_class(self.values["can.drive"]).check_nodes((left, right))
+            except ValueError as e:
+                raise RobotFileError(f"can.node_left, can.node_right = {left}, {right}: {e}") from None
+
+    def _check_continuous(self) -> None:
+        v = self.values
+        if v["game.on_capture"] == "end":
+            return
+        if v["game.mode"] != "capture":
+            raise RobotFileError(f"game.on_capture = {v['game.on_capture']!r}: only the capture game ends in a "
+                                 f"capture (game.mode = {v['game.mode']!r})")
+        if not v["game.rearm_distance"] > v["game.capture_radius"]:
+            raise RobotFileError(f"game.rearm_distance = {v['game.rearm_distance']!r}: must be > "
+                                 f"game.capture_radius = {v['game.capture_radius']!r} m")
+
+    def _check_target_mavlink(self) -> None:
+        from ddr_pursuit.bridge.mavlink.link import check_url
+        v = self.values
+        try:
+            check_url(v["target.mavlink_url"])
+        except ValueError:
+            raise RobotFileError(f"target.mavlink_url = {v['target.mavlink_url']!r}: must be udpin:HOST:PORT, "
+                                 f"udpout:HOST:PORT, udp:HOST:PORT, tcp:HOST:PORT, tcpin:HOST:PORT or a serial "
+                                 f"device /dev/ttyX[,BAUD]") from None
+        if v["target.origin_sysid"] == v["target.mavlink_sysid"]:
+            raise RobotFileError(f"target.origin_sysid = {v['target.origin_sysid']}: must differ from "
+                                 f"target.mavlink_sysid")
+
+    def _check_target(self) -> None:
+        v = self.values
+        if v["target.source"] != "sim" and v["output.transport"] not in ("can", "plant"):
+            raise RobotFileError(f"target.source = {v['target.source']!r}: only with output.transport 'can' or "
+                                 f"'plant' (the {v['output.transport']!r} transport brings its own target)")
+        if v["target.source"] == "mavlink":
+            self._check_target_mavlink()
+        # target.evader: its choices are the evader registry's (schema), checked with the key itself
+
+    def _check_imperfections(self) -> None:
+        """The capture game hands the robot's imperfections to its robust pursuer, whose bounds are narrower
+        than the keys' own (a run failed later with the law's message, naming no key)."""
+        v = self.values
+        if v["game.mode"] != "capture":
+            return
+        from ddr_pursuit.controller.capture.robust import RobotImperfections
+        for path, name in (("robot.sensing_delay", "delay"), ("robot.max_wheel_accel", "accel_max"),
+                           ("robot.motor_lag", "tau"), ("robot.sensing_noise", "noise")):
+            try:
+                RobotImperfections(**{name: v[path]})
+            except ValueError as e:
+                raise RobotFileError(f"{path} = {v[path]!r}: beyond what the capture game's robust pursuer "
+                                     f"plans for ({e})") from None
+
+
+def _track_of(p):
+    from ddr_pursuit.controller.params import TrackParams
+    return TrackParams(p.vp_max, p.ve_max, p.b, p.L_min)
+
+
+def loads(text: str, source: str = "<robot file>") -> RobotFile:
+    """Check TOML ``text``; RobotFileError (a ValueError) for a syntax error, an unknown key or a broken rule."""
+    try:
+        doc = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as e:
+        raise RobotFileError(f"{source}: not valid TOML: {e}") from None
+    values = {k.path: k.default for k in SCHEMA}
+    given = []
+    for section, table in doc.items():
+        if section not in SECTIONS:
+            raise RobotFileError(f"[{section}]: unknown section" + suggest(section, SECTIONS))
+        if not isinstance(table, dict):
+            raise RobotFileError(f"{section} = {table!r}: must be a [{section}] table")
+        names = [k.name for k in SCHEMA if k.section == section]
+        for name, value in table.items():
+            if name not in names:
+                raise RobotFileError(f"{section}.{name}: unknown key" + suggest(name, names))
+            k = key(f"{section}.{name}")
+            values[k.path] = check_value(k, value)
+            given.append(k.path)
+    return RobotFile(values, source, given)
+
+
+def load(path: str) -> RobotFile:
+    """Read and check the robot file at ``path`` (OSError if it cannot be read)."""
+    with open(path, "rb") as f:
+        data = f.read()
+    try:
+        text = data.decode("utf-8")
+    except UnicodeDecodeError:
+        raise RobotFileError(f"{path}: not UTF-8 text") from None
+    return loads(text, source=path)

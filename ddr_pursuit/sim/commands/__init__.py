@@ -1,0 +1,1 @@
+"""``ddr-pursuit sim`` and ``profile``: the command-line entries that run on the SIL plant."""

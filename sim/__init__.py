@@ -1,1 +1,0 @@
-"""Simulated plant, evader, baselines, scenarios and emulators (software in the loop)."""
