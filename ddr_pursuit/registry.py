@@ -14,12 +14,16 @@ and the clash is reported by :meth:`Registry.clashes`.
 from __future__ import annotations
 
 import importlib
+import logging
+from collections.abc import Iterator
 from importlib import metadata
 from typing import Any
 
 from ddr_pursuit.controller.errors import ParameterError
 
 __all__ = ["Registry", "load_target"]
+
+_log = logging.getLogger(__name__)
 
 
 def load_target(target: str) -> Any:
@@ -61,7 +65,10 @@ class Registry:
                 found = ()
             for ep in found:
                 if ep.name in self._builtin or ep.name in extra:
-                    self._clashes.append(f"{self.group}: {ep.name!r} from {ep.value} ignored (already registered)")
+                    dist = getattr(getattr(ep, "dist", None), "name", None) or "?"
+                    clash = f"{self.group}: {ep.name!r} = {ep.value} (from {dist}) ignored: the name is taken"
+                    self._clashes.append(clash)
+                    _log.warning("%s", clash)  # once per registry and process: the entry points are read once
                     continue
                 extra[ep.name] = ep.value
             self._extra = extra
@@ -105,7 +112,7 @@ class Registry:
         return isinstance(name, str) and name in self.targets()
 
     # a read-mostly mapping: ``tuple(REG)``, ``REG[name]`` (the loaded object), ``REG[name] = obj`` (add)
-    def __iter__(self):
+    def __iter__(self) -> Iterator[str]:
         return iter(self.names())
 
     def __len__(self) -> int:
@@ -120,12 +127,22 @@ class Registry:
     def __delitem__(self, name: str) -> None:
         self.remove(name)
 
+    def get(self, name: str, default: Any = None) -> Any:
+        """The target string of ``name``, or ``default`` (the dict method ``monkeypatch.setitem`` uses)."""
+        return self.targets().get(name, default)
+
+    def pop(self, name: str, default: Any = None) -> Any:
+        """Remove a run-time ``name`` (built-ins stay) and return its target string, or ``default``."""
+        found = self._plugins().get(name, default)
+        self.remove(name)
+        return found
+
     def target(self, name: str) -> str:
         """The target string of ``name``; ParameterError listing the choices for an unknown one."""
         try:
             return self.targets()[name]
         except KeyError:
-            raise ParameterError(f"{self.what}={name!r}: one of {', '.join(self.names())}") from None
+            raise ParameterError(f"unknown {self.what} {name!r}: one of {', '.join(self.names())}") from None
 
     def load(self, name: str) -> Any:
         """The object registered as ``name``, imported on first use; a plug-in that fails to import is a
@@ -134,6 +151,7 @@ class Registry:
             target = self.target(name)
             try:
                 self._loaded[name] = load_target(target)
-            except (ImportError, AttributeError) as e:
-                raise ParameterError(f"{self.what} {name!r} ({target}) cannot be loaded: {e}") from None
+            except Exception as e:  # whatever a plug-in raises on import: one line naming it, never a traceback
+                why = " ".join(f"{type(e).__name__}: {e}".split())
+                raise ParameterError(f"{self.what} {name!r}: cannot load {target} ({why})") from None
         return self._loaded[name]
