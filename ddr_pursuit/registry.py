@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import importlib
 import logging
-from collections.abc import Iterator
+from collections.abc import Iterable, Iterator
 from importlib import metadata
 from typing import Any
 
@@ -59,6 +59,7 @@ class Registry:
     def _plugins(self) -> dict[str, str]:
         if self._extra is None:
             extra: dict[str, str] = {}
+            found: Iterable[metadata.EntryPoint]
             try:
                 found = metadata.entry_points(group=self.group)
             except Exception:  # a broken distribution's metadata must not end a run

@@ -7,9 +7,11 @@ The rules that decide a game (captured, escaped, tracked, lost, timeout) are the
 from __future__ import annotations
 
 import math
+from typing import cast
 
 from .games import spec
 from .record import SimResult
+from .scenario import Scenario
 
 __all__ = ["summarize"]
 
@@ -28,13 +30,14 @@ def summarize(result: SimResult, baselines: dict | None = None, games: dict | No
     ``steps``; ``baselines``: name -> the same fields.
     """
     d = result.col("d")
+    sc = cast(Scenario, result.scenario)  # SimResult.scenario is annotated `object` (runtime/record.py)
     s = {
-        "scenario": result.scenario.name,
-        "game": result.scenario.game,
+        "scenario": sc.name,
+        "game": sc.game,
         "pursuer": result.pursuer,
         "evader": result.evader,
         "outcome": result.outcome,
-        "expected": result.scenario.expected or None,
+        "expected": sc.expected or None,
         "time": _fnum(result.time),
         "capture_time": _fnum(result.capture_time),
         "predicted_time_to_capture": _fnum(result.predicted_time),
@@ -48,7 +51,7 @@ def summarize(result: SimResult, baselines: dict | None = None, games: dict | No
         "seed": result.seed,
         "steps": int(len(d)),
     }
-    s.update(spec(result.scenario.game).summary_extra(result, games))
+    s.update(spec(sc.game).summary_extra(result, games))
     if baselines is not None:
         s["baselines"] = {k: {kk: vv for kk, vv in summarize(v).items() if kk not in ("modes", "baselines")}
                           for k, v in baselines.items()}

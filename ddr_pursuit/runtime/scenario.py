@@ -13,7 +13,6 @@ from typing import Any
 
 from ddr_pursuit.controller.errors import ParameterError
 from ddr_pursuit.controller.params import CaptureParams, TrackParams
-
 from ddr_pursuit.registry import Registry
 
 __all__ = ["Scenario", "SCENARIO_SOURCES", "named", "track_start", "handoff", "from_arg"]
@@ -88,7 +87,7 @@ class Scenario:
     ref: str = ""
     note: str = ""
 
-    def with_(self, **changes) -> "Scenario":
+    def with_(self, **changes) -> Scenario:
         """A copy with some fields replaced (e.g. another evader or pursuer)."""
         from dataclasses import replace
         return replace(self, **changes)

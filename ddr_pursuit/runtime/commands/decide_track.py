@@ -8,7 +8,7 @@ from __future__ import annotations
 import json
 import math
 
-from ddr_pursuit.runtime.cli import COORD, LENGTH, SEED, SPEED, bounded, finite_float, json_safe
+from ddr_pursuit.runtime.cli import LENGTH, SPEED, finite_float, json_safe
 
 __all__ = ["add_track_arguments", "main_track", "add_band_arguments", "main_band"]
 

@@ -344,8 +344,8 @@ def main(args) -> int:
     sc = opts.scenario if isinstance(opts.scenario, str) else opts.scenario.name
     log.info("run: %s over %s (target %s, on capture %s)", sc, opts.transport, opts.target.source, opts.on_capture)
     from ddr_pursuit.runtime import games
-    from ddr_pursuit.runtime.scenario import named
     from ddr_pursuit.runtime.progress import bar
+    from ddr_pursuit.runtime.scenario import named
     with bar(1, "policy table", quiet=args.json) as pb:  # the table build, on a terminal's stderr only
         games.prepare(named(sc) if isinstance(opts.scenario, str) else opts.scenario, pb)
     try:

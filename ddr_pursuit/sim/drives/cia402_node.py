@@ -39,6 +39,7 @@ import canopen
 
 from ddr_pursuit.bridge.can import cia402_protocol as c
 from ddr_pursuit.bridge.can.bus import CanBus, send_ok
+from ddr_pursuit.controller.errors import ParameterError
 
 from .odrive_node import _next_due
 
@@ -83,7 +84,7 @@ def next_state(state: int, cw: int, prev_cw: int) -> int:
 class CiA402DriveEmulator:
     """One drive: state, targets and the watchdog. Thread-safe through ``lock``."""
 
-    def __init__(self, node: int, network: canopen.Network, lock: threading.Lock, *, counts_per_rev: int = 4096,
+    def __init__(self, node: int, network: canopen.Network, lock: threading.RLock, *, counts_per_rev: int = 4096,
                  rpdo_timeout_s: float | None = None, tpdo_period_s: float = 0.01, eds: str | None = None, drop=None,
                  stats=None, enforce_deadline: bool = True) -> None:
         self.node_id = int(node)
@@ -124,8 +125,9 @@ class CiA402DriveEmulator:
         self.inc_per_unit = 1.0                 # motor increments/s per device velocity unit
         node_ = canopen.LocalNode(self.node_id, eds or str(c.EDS_PATH))
         # canopen would start a wall-clock heartbeat task on writes to 0x1017 / boot: keep it on our time
-        node_.nmt.start_heartbeat = self._set_heartbeat
-        node_.nmt.stop_heartbeat = lambda: self._set_heartbeat(0)
+        # (setattr: replacing a library method on one instance is the point here, not a slip mypy should flag)
+        setattr(node_.nmt, "start_heartbeat", self._set_heartbeat)  # noqa: B010
+        setattr(node_.nmt, "stop_heartbeat", lambda: self._set_heartbeat(0))  # noqa: B010
         node_.add_read_callback(self._on_read)
         node_.add_write_callback(self._on_write)
         network.add_node(node_)
@@ -138,7 +140,10 @@ class CiA402DriveEmulator:
         self._tp2 = can.Message(arbitration_id=0x280 + self.node_id, data=bytearray(5), is_extended_id=False)
         self._hb = can.Message(arbitration_id=0x700 + self.node_id, data=bytearray(1), is_extended_id=False)
         with lock:
-            self.hb_period_ms = int(node_.object_dictionary[0x1017].default)
+            hb = node_.object_dictionary[0x1017]
+            if not isinstance(hb, canopen.objectdictionary.ODVariable):  # CiA 301: one UNSIGNED16
+                raise ParameterError(f"eds={eds!r}: 0x1017 (producer heartbeat time) is not a variable")
+            self.hb_period_ms = int(hb.default or 0)  # no default: heartbeat off, as CiA 301's 0
         if self.preset_deadline_ms is not None:  # a device whose deadline was set up before (not stock)
             node_.set_data(0x1400, 5, struct.pack("<H", self.preset_deadline_ms), check_writable=False)
         node_.nmt.state = "PRE-OPERATIONAL"   # boot: INITIALISING -> PRE-OPERATIONAL

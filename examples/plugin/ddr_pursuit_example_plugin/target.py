@@ -12,7 +12,7 @@ import math
 __all__ = ["CircleTarget", "circle_target"]
 
 
-def circle_target(opts, scenario, games) -> "CircleTarget":
+def circle_target(opts, scenario, games) -> CircleTarget:
     """The ``target.source = "circle"`` factory: a circle of radius 0.5 m around the evader's start,
     run at half the evader's speed bound ``ve_max`` [m/s]."""
     return CircleTarget(scenario.evader_xy, 0.5, 0.5 * scenario.params.ve_max)
