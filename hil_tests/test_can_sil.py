@@ -125,8 +125,12 @@ def test_error_frame_burst_halts(run_rig, virtual_bus_spec):
 
 
 def test_wall_clock_run_ends_and_reports(run_rig, can_bus_spec):
-    s, _ = run_rig("can", bus=can_bus_spec, drive="odrive", clock="wall", scenario="fig3.8", seconds=1.5)
-    assert s["clock"] == "wall" and s["outcome"] in ("tracked", "lost") and s["halt_reason"] is None
+    # a still target at the tracking distance: tracked whatever the wall clock's jitter does to the ticks
+    # (the game's own evader can push the distance past the band when a tick comes late)
+    s, _ = run_rig("can", bus=can_bus_spec, drive="odrive", clock="wall", scenario="fig3.8", evader="still",
+                   seconds=1.5)
+    assert s["clock"] == "wall" and s["outcome"] == "tracked" and s["halt_reason"] is None
+    assert s["time"] >= 1.5 and s["final_distance"] == pytest.approx(1.0, abs=0.05)
     assert s["bus"]["tx"] > 100 and s["bus"]["bus_load"] > 0.0
 
 

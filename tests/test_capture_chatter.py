@@ -48,21 +48,26 @@ def test_known_latency_sizes_the_band(dt):
     assert r.capture_time <= 1.15 * r.predicted_time
 
 
+#: capture time against the game's value [-] that no start phase reaches without chattering and every
+#: chattering run exceeds: lockstep runs of this bench (time / value) without / with the watchdog probe,
+#: which moves the start against the drives' 10 ms encoder grid: 100 Hz 1.016 / 1.015, 200 Hz 1.062 / 1.081
+#: (1 / 21 switches); before the hysteresis fix the 200 Hz bench chattered, 131 switches and 1.28 (8.38 s)
+CHATTER_FREE_TIME = 1.15
+
+
+@pytest.mark.parametrize("probe", [False, True], ids=["no-probe", "probe"])
 @pytest.mark.parametrize("hz", [100.0, 200.0])
-def test_can_bench_with_plant_encoders_captures(hz, run_rig):
+def test_can_bench_with_plant_encoders_captures(hz, probe, run_rig):
     def encoders(tr, session):
         tr.bench.plant_encoders = True  # odometry from the plant's 4096-tick encoders
 
-    # arming without the watchdog probe, as when these bounds were measured: the probe (~0.3 s) moves the
-    # game's start phase against the drive's 10 ms encoder grid, and at 200 Hz that alone gives 6.99 s (38
-    # switches) instead of 6.74 s (27) -- a phase sensitivity of the capture policy, reported, not hidden here
-    s, _ = run_rig("can", rate_hz=hz, bus=f"virtual:integ-chatter-{int(hz)}", at_tick=(1, encoders),
-                   allow_no_drive_stop=True)
+    # both start phases: the watchdog probe (~0.3 s) shifts the game's start against the encoder grid, a phase
+    # sensitivity of the capture policy (0.12 s at 200 Hz here) that the bound must cover, not be tuned to
+    s, _ = run_rig("can", rate_hz=hz, bus=f"virtual:integ-chatter-{int(hz)}-{probe}", at_tick=(1, encoders),
+                   allow_no_drive_stop=not probe)
     assert s["outcome"] == "captured"
     assert s["switches"] <= 40  # before the fix (this bench): 16 / 131 switches, 6.60 / 8.38 s
-    # 200 Hz: 6.957 s (1.062) since the table's boundary cells take the closed-form test (issue 12), which the
-    # robust law's exact-law handover now meets; 6.74 s before
-    assert s["time"] <= 1.07 * 6.5513
+    assert s["time"] <= CHATTER_FREE_TIME * s["predicted_time_to_capture"]
 
 
 P = CaptureParams(1.0, 0.5, 0.25, 0.5)

@@ -102,9 +102,11 @@ def test_summary_has_the_documented_fields():
     for k in ("scenario", "outcome", "time", "capture_time", "predicted_time_to_capture", "min_distance",
               "final_distance", "switches", "baselines"):
         assert k in s
-    assert s["outcome"] in ("captured", "escaped", "tracked", "lost", "timeout")
+    # a still evader 3 m dead ahead (heading +y), capture radius 1 m, vp 1 m/s: 2 m of straight driving, 2 s;
+    # the outcome is what the run did, whatever the (stand-in) game predicted
+    assert s["outcome"] == "captured" and s["capture_time"] == pytest.approx(2.0, abs=s["dt"])
+    assert s["predicted_outcome"] == "escaped" and s["predicted_time_to_capture"] is None
     assert s["baselines"]["pure-pursuit"]["outcome"] == "captured"
-    assert s["predicted_time_to_capture"] is None  # the stand-in game predicts escape
 
 
 def test_greedy_flees_the_predicted_pursuer_position():

@@ -115,11 +115,19 @@ def test_check_capture_command_json(capsys):
 
     from tools.cli import main  # the product CLI plus the workshop's check
 
-    rc = main(["check", "capture", "--vp", "1", "--ve", "0.5", "--b", "1", "--l", "1",
-               "--h", "0.25", "--refine", "2", "--json"])
+    argv = ["check", "capture", "--vp", "1", "--ve", "0.5", "--b", "1", "--l", "1", "--h", "0.25", "--refine", "2",
+            "--json"]
+    rc = main(argv)
     out = json.loads(capsys.readouterr().out)
-    assert rc in (0, 1)
     assert out["h"] == [0.25, 0.125] and "I" in out["regions"] and out["regions"]["all"]["n"] > 100
+    # even this coarse pair of grids agrees: 95.2 % of the 332 points within the error estimate, every
+    # capture/escape decision the same; exit 0 is that verdict
+    share = out["regions"]["all"]["share_beyond_error"]
+    assert rc == 0 and out["agree"] is True and 1.0 - share >= 0.9 and out["decision_agreement"] == 1.0
+    # asked for more agreement than those grids have (99 %), the same figures are a disagreement: exit 1
+    rc = main(argv + ["--agree", "0.99"])
+    out = json.loads(capsys.readouterr().out)
+    assert rc == 1 and out["agree"] is False and 1.0 - out["regions"]["all"]["share_beyond_error"] < 0.99
 
 
 @pytest.mark.parametrize("argv", [["--ve", "1.5"], ["--refine", "9"], ["--h", "-1"]])
