@@ -12,6 +12,7 @@ import itertools
 import os
 
 import pytest
+from needs import need
 
 LOOPBACK_XML = """<CycloneDDS xmlns="https://cdds.io/config">
   <Domain Id="any">
@@ -42,7 +43,7 @@ class Ros2Env:
 
 @pytest.fixture
 def ros2_env(tmp_path_factory, monkeypatch):
-    pytest.importorskip("cyclonedds")
+    need("cyclonedds")
     cfg = tmp_path_factory.getbasetemp() / "cyclone-loopback.xml"
     if not cfg.exists():
         cfg.write_text(LOOPBACK_XML)

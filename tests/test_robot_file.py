@@ -6,6 +6,7 @@ import os
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from needs import need
 
 from ddr_pursuit.runtime.cli import main as cli
 from ddr_pursuit.runtime.robotfile import SCHEMA, RobotFileError, load, loads
@@ -234,7 +235,7 @@ def test_run_config_carries_the_mavlink_and_ros2_keys():
     o = _options(["--config", os.path.join(ROOT, "examples", "ardupilot-rover.toml"), "--mavlink-peer",
                   "127.0.0.1:14555"])
     assert o.mavlink.peer == "127.0.0.1:14555"  # the flag; the file's mavlink.peer maps onto the same option
-    pytest.importorskip("cyclonedds")
+    need("cyclonedds")
     o = _options(["--config", os.path.join(ROOT, "examples", "ros2-base.toml"), "--ros2-domain", "9"])
     r = o.ros2
     assert o.transport == "ros2" and r.domain_id == 9  # the flag wins over domain_id = 7

@@ -10,9 +10,10 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from needs import need
 
-pytest.importorskip("cyclonedds")
-rosbags_typesys = pytest.importorskip("rosbags.typesys")
+need("cyclonedds")
+rosbags_typesys = need("rosbags.typesys")
 
 from ddr_pursuit.bridge.ros2 import types as T  # noqa: E402
 

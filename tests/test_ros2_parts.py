@@ -6,8 +6,9 @@ import time
 import pytest
 from hypothesis import given
 from hypothesis import strategies as st
+from needs import need
 
-pytest.importorskip("cyclonedds")
+need("cyclonedds")
 
 from ddr_pursuit.bridge.ros2 import types as T  # noqa: E402
 from ddr_pursuit.bridge.ros2.cmd_vel import CmdVelOutput, wheels_to_twist  # noqa: E402

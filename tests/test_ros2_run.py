@@ -14,8 +14,9 @@ import sys
 import time
 
 import pytest
+from needs import need
 
-pytest.importorskip("cyclonedds")
+need("cyclonedds")
 
 from ddr_pursuit.bridge.ros2 import types as T  # noqa: E402
 from ddr_pursuit.bridge.ros2.node import Ros2Node  # noqa: E402
