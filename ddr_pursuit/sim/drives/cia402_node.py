@@ -33,14 +33,16 @@ from __future__ import annotations
 import math
 import struct
 import threading
+from importlib import resources
 
 import can
 import canopen
 
-from ddr_pursuit.bridge.can import cia402_protocol as c
 from ddr_pursuit.bridge.can.bus import CanBus, send_ok
 from ddr_pursuit.controller.errors import ParameterError
 
+from . import cia402_states as st
+from .cia402_states import next_state
 from .odrive_node import _next_due
 
 __all__ = ["CiA402DriveEmulator", "CiA402Emulators", "EMCY_RPDO_TIMEOUT", "EMCY_COMM_ABORT", "EMCY_HEARTBEAT",
@@ -50,35 +52,11 @@ TWO_PI = 2.0 * math.pi
 EMCY_RPDO_TIMEOUT = 0x8250
 EMCY_COMM_ABORT = 0x8100
 EMCY_HEARTBEAT = 0x8130          # CiA 301: "life guard error or heartbeat error"
+_NODE_MAX = 127                  # CiA 301: node ids 1..127
+#: the drive's object dictionary: the EDS the project ships for its CiA 402 drives (a data file, read by canopen)
+EDS_PATH = resources.files("ddr_pursuit.bridge.can").joinpath("cia402_drive.eds")
 #: NMT state name (canopen's) -> heartbeat byte
 _NMT_CODE = {name: code for code, name in canopen.nmt.NMT_STATES.items()}
-_SW = {c.NOT_READY: 0x00, c.SWITCH_ON_DISABLED: 0x40, c.READY_TO_SWITCH_ON: 0x21, c.SWITCHED_ON: 0x23,
-       c.OPERATION_ENABLED: 0x27, c.QUICK_STOP_ACTIVE: 0x07, c.FAULT_REACTION_ACTIVE: 0x0F, c.FAULT: 0x08}
-
-
-def next_state(state: int, cw: int, prev_cw: int) -> int:
-    """Drive-side CiA 402 transition for controlword ``cw`` (``prev_cw`` for the fault-reset edge)."""
-    if state == c.FAULT:
-        return c.SWITCH_ON_DISABLED if (cw & 0x80 and not prev_cw & 0x80) else c.FAULT
-    if state in (c.NOT_READY, c.FAULT_REACTION_ACTIVE):
-        return state
-    if cw & 0x02 == 0:                      # disable voltage (x0xx)
-        return c.SWITCH_ON_DISABLED
-    if cw & 0x06 == 0x02:                   # quick stop (x01x)
-        return c.QUICK_STOP_ACTIVE if state == c.OPERATION_ENABLED else c.SWITCH_ON_DISABLED
-    if state == c.QUICK_STOP_ACTIVE:
-        return state                        # only disable voltage leaves quick stop here
-    if cw & 0x87 == 0x06:                   # shutdown (0xxx x110)
-        return c.READY_TO_SWITCH_ON
-    if cw & 0x8F == 0x07:                   # switch on / disable operation (0xxx 0111)
-        return c.SWITCHED_ON if state in (c.READY_TO_SWITCH_ON, c.OPERATION_ENABLED, c.SWITCHED_ON) else state
-    if cw & 0x8F == 0x0F:                   # enable operation (0xxx 1111)
-        if state == c.SWITCHED_ON or state == c.OPERATION_ENABLED:
-            return c.OPERATION_ENABLED
-        if state == c.READY_TO_SWITCH_ON:
-            return c.SWITCHED_ON            # 0x0F from READY: switch on first (transition 3)
-        return state
-    return state
 
 
 class CiA402DriveEmulator:
@@ -104,7 +82,7 @@ class CiA402DriveEmulator:
         self._aborted = False
         self.drop = drop
         self.stats = stats
-        self.state = c.SWITCH_ON_DISABLED
+        self.state = st.SWITCH_ON_DISABLED
         self.cw = 0
         self.mode = 0
         self.target = 0                 # [inc/s]
@@ -123,7 +101,7 @@ class CiA402DriveEmulator:
         self.hb_counts: dict[int, int] = {}     # producer id -> heartbeats received (Notifier thread)
         self._hb_seen: dict[int, tuple[int, int]] = {}   # producer id -> (count, bench time [ns]) seen
         self.inc_per_unit = 1.0                 # motor increments/s per device velocity unit
-        node_ = canopen.LocalNode(self.node_id, eds or str(c.EDS_PATH))
+        node_ = canopen.LocalNode(self.node_id, eds or str(EDS_PATH))
         # canopen would start a wall-clock heartbeat task on writes to 0x1017 / boot: keep it on our time
         # (setattr: replacing a library method on one instance is the point here, not a slip mypy should flag)
         setattr(node_.nmt, "start_heartbeat", self._set_heartbeat)  # noqa: B010
@@ -132,7 +110,7 @@ class CiA402DriveEmulator:
         node_.add_write_callback(self._on_write)
         network.add_node(node_)
         network.subscribe(0x200 + self.node_id, self._on_rpdo)
-        for pid in range(1, c.MAX_NODE + 1):   # every producer, from boot: a heartbeat right after the 0x1016
+        for pid in range(1, _NODE_MAX + 1):   # every producer, from boot: a heartbeat right after the 0x1016
             if pid != self.node_id:            # write must count even before the dictionary is re-read
                 network.subscribe(0x700 + pid, self._on_heartbeat)
         self.node = node_
@@ -204,7 +182,7 @@ class CiA402DriveEmulator:
 
     def _apply_cw(self, cw: int) -> None:
         new = next_state(self.state, cw, self.cw)
-        if new == c.SWITCH_ON_DISABLED and self.state == c.FAULT:
+        if new == st.SWITCH_ON_DISABLED and self.state == st.FAULT:
             self.error_code = 0
             self.emcy_pending.append(0)  # EMCY "error reset / no error"
         self.state = new
@@ -248,7 +226,7 @@ class CiA402DriveEmulator:
     def _on_read(self, index, subindex, od):
         with self.lock:
             if index == 0x6041:
-                return _SW[self.state]
+                return st.STATUSWORD[self.state]
             if index == 0x6061:
                 return self.mode
             if index == 0x606C:
@@ -270,8 +248,8 @@ class CiA402DriveEmulator:
             self._fault(code)
 
     def _fault(self, code: int) -> None:
-        if self.state != c.FAULT:
-            self.state = c.FAULT
+        if self.state != st.FAULT:
+            self.state = st.FAULT
             self.error_code = code
             self.target = 0
             self.emcy_pending.append(code)
@@ -283,7 +261,7 @@ class CiA402DriveEmulator:
             self._fault(code)
         elif opt in (2, 3):
             self.emcy_pending.append(code)
-            self.state = c.SWITCH_ON_DISABLED if opt == 2 else c.QUICK_STOP_ACTIVE
+            self.state = st.SWITCH_ON_DISABLED if opt == 2 else st.QUICK_STOP_ACTIVE
             self.target = 0
         # 0 (or a manufacturer code): no action -- the motor keeps its last target
 
@@ -291,14 +269,14 @@ class CiA402DriveEmulator:
         with self.lock:
             if self._dirty:
                 self._remap()
-            if self.state == c.OPERATION_ENABLED and self.node.nmt.state != "OPERATIONAL" and not self._aborted:
+            if self.state == st.OPERATION_ENABLED and self.node.nmt.state != "OPERATIONAL" and not self._aborted:
                 self._aborted = True   # PDOs stopped under a running motor
                 self._abort(EMCY_COMM_ABORT)
             if self.rpdo_count != self._rpdo_seen:
                 self._rpdo_seen = self.rpdo_count
                 self.last_rpdo_ns = now_ns
                 self._aborted = False
-            elif self.state == c.OPERATION_ENABLED and self.rpdo_timeout_ns and self.enforce_deadline and \
+            elif self.state == st.OPERATION_ENABLED and self.rpdo_timeout_ns and self.enforce_deadline and \
                     not self._aborted and \
                     now_ns - self.last_rpdo_ns > self.rpdo_timeout_ns:
                 self._aborted = True
@@ -312,7 +290,7 @@ class CiA402DriveEmulator:
             seen = self._hb_seen.get(pid)
             if count and (seen is None or seen[0] != count):
                 self._hb_seen[pid] = (count, now_ns)      # monitoring starts with the first heartbeat
-            elif seen is not None and self.state == c.OPERATION_ENABLED and not self._aborted and \
+            elif seen is not None and self.state == st.OPERATION_ENABLED and not self._aborted and \
                     now_ns - seen[1] > ms * 1_000_000:
                 self._aborted = True
                 self._abort(EMCY_HEARTBEAT)
@@ -320,7 +298,7 @@ class CiA402DriveEmulator:
     @property
     def velocity_command(self) -> float:
         """Wheel speed the motor is driven at [inc/s] (0 unless OPERATION ENABLED in mode 3)."""
-        if self.state == c.OPERATION_ENABLED and self.mode == c.MODE_PROFILE_VELOCITY:
+        if self.state == st.OPERATION_ENABLED and self.mode == st.PROFILED_VELOCITY:
             return self.target * self.inc_per_unit
         return 0.0
 
@@ -342,7 +320,7 @@ class CiA402DriveEmulator:
                 out.append(self._hb)
                 self.next_hb_ns = _next_due(self.next_hb_ns, self.hb_period_ms * 1_000_000, now_ns)
             if nmt.state == "OPERATIONAL" and now_ns >= self.next_tpdo_ns:
-                vals = {0x6041: _SW[self.state], 0x606C: self._vel_units(vel_inc_s), 0x6064: pos_inc, 0x6061: self.mode}
+                vals = {0x6041: st.STATUSWORD[self.state], 0x606C: self._vel_units(vel_inc_s), 0x6064: pos_inc, 0x6061: self.mode}
                 for msg, mapping in ((self._tp1, self.tpdo_maps[0]), (self._tp2, self.tpdo_maps[1])):
                     if mapping:
                         msg.data = bytearray(_pack(mapping, vals))

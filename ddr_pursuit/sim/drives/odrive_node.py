@@ -12,6 +12,10 @@ Set_Axis_State feed it, expiry in closed loop latches WATCHDOG_TIMER_EXPIRED
 and expiry latches 0x800. :class:`ODriveEmulators` puts
 several axes on one bus and is what :class:`sim.drives.bench.DriveBench` drives.
 Time is the ``now_ns`` [ns] given by the caller.
+
+The emulator takes nothing from the bridge's protocol module: its ids, layouts and numbers are ODrive's
+(:mod:`.odrive_wire`, from ODrive's enums and DBC) and cantools encodes and decodes its frames, so the
+CAN SIL checks the bridge's own packing against an independent one.
 """
 from __future__ import annotations
 
@@ -19,12 +23,15 @@ import math
 
 import can
 
-from ddr_pursuit.bridge.can import odrive_protocol as p
 from ddr_pursuit.bridge.can.bus import CanBus, send_ok
+
+from . import odrive_wire as w
 
 __all__ = ["ODriveAxisEmulator", "ODriveEmulators", "ODrive05Emulators"]
 
 TWO_PI = 2.0 * math.pi
+_VERSION_FIELDS = ("Protocol_Version", "Hw_Version_Major", "Hw_Version_Minor", "Hw_Version_Variant",
+                   "Fw_Version_Major", "Fw_Version_Minor", "Fw_Version_Revision", "Fw_Version_Unreleased")
 
 
 def _next_due(due: int, period: int, now_ns: int) -> int:
@@ -55,29 +62,33 @@ class ODriveAxisEmulator:
         self.node = int(node)
         self.firmware = tuple(int(v) for v in firmware)
         self.legacy = self.firmware[:2] < (0, 6)
-        self.wd_error = p.WATCHDOG_TIMER_EXPIRED_05 if self.legacy else p.WATCHDOG_TIMER_EXPIRED
+        self.wd_error = w.AXIS_ERROR_WATCHDOG_TIMER_EXPIRED if self.legacy else w.ODRIVE_ERROR_WATCHDOG_TIMER_EXPIRED
+        self.estop_error = w.AXIS_ERROR_ESTOP_REQUESTED if self.legacy else w.ODRIVE_ERROR_ESTOP_REQUESTED
         self.wd_ns = int(watchdog_timeout_s * 1e9)
         self.hb_ns = int(heartbeat_period_s * 1e9)
         self.enc_ns = int(encoder_period_s * 1e9)
         self.vel_limit = float(vel_limit)
-        self.state = p.AXIS_IDLE
+        self.state = w.AXIS_IDLE
         self.error = 0
-        self.control_mode = p.CONTROL_VELOCITY
-        self.input_mode = p.INPUT_PASSTHROUGH
+        self.control_mode = w.VELOCITY_CONTROL
+        self.input_mode = w.INPUT_PASSTHROUGH
         self.input_vel = 0.0          # [rev/s]
         self.last_feed_ns = 0
         self.next_hb_ns = 0
         self.next_enc_ns = 0
         self.commands = 0             # frames acted on
         self.ignored = 0              # frames for this node it did not understand
-        self._hb = can.Message(arbitration_id=p.arb_id(node, p.HEARTBEAT), data=bytearray(8), is_extended_id=False)
-        self._enc = can.Message(arbitration_id=p.arb_id(node, p.GET_ENCODER_ESTIMATES), data=bytearray(8),
-                                is_extended_id=False)
+        hb, enc = w.CMD["Heartbeat"], w.CMD["Get_Encoder_Estimates"]
+        self._hb_msg, self._enc_msg = w.message(hb, self.legacy), w.message(enc, self.legacy)
+        self._hb = can.Message(arbitration_id=w.frame_id(node, hb), data=bytearray(8), is_extended_id=False)
+        self._enc = can.Message(arbitration_id=w.frame_id(node, enc), data=bytearray(8), is_extended_id=False)
+        self._hb_sig = {s.name: 0 for s in self._hb_msg.signals}  # refilled in place each heartbeat
+        self._enc_sig = {"Pos_Estimate": 0.0, "Vel_Estimate": 0.0}
 
     @property
     def velocity_command(self) -> float:
         """What the motor is told to turn at now [rev/s]: 0 unless closed loop."""
-        if self.state != p.AXIS_CLOSED_LOOP:
+        if self.state != w.AXIS_CLOSED_LOOP_CONTROL:
             return 0.0
         v = self.input_vel
         return self.vel_limit if v > self.vel_limit else (-self.vel_limit if v < -self.vel_limit else v)
@@ -85,55 +96,58 @@ class ODriveAxisEmulator:
     def inject_error(self, bits: int) -> None:
         """Latch ``bits`` in the axis error and disarm, as a real fault would."""
         self.error |= int(bits)
-        self.state = p.AXIS_IDLE
+        self.state = w.AXIS_IDLE
         self.input_vel = 0.0
 
     def handle(self, msg: can.Message, now_ns: int) -> can.Message | None:
         """Act on one frame addressed to this node; returns the reply to send, if any."""
-        cmd = msg.arbitration_id & 0x1F
+        cmd = w.command_of(msg.arbitration_id)
         data = msg.data
         if self.legacy:
             self.last_feed_ns = now_ns  # 0.5.x: do_command() feeds the watchdog first, for any frame
-        if cmd == p.GET_VERSION and not msg.is_remote_frame and len(data) == 0:
-            if self.legacy:
-                self.ignored += 1  # 0.5.x: the CANopen NMT slot, ignored
-                return None
-            self.commands += 1
-            reply = bytes((2, 3, 6, 0) + self.firmware + (0,))
+        want = w.min_length(cmd, self.legacy)  # None: a command this firmware line does not speak
+        if cmd == w.CMD["Get_Version"] and want is not None and not msg.is_remote_frame and len(data) == 0:
+            self.commands += 1  # the request is DLC 0; the reply is the 8-byte message
+            reply = w.message(cmd, False).encode(dict(zip(_VERSION_FIELDS, (2, 3, 6, 0) + self.firmware + (0,))))
             return can.Message(arbitration_id=msg.arbitration_id, data=reply, is_extended_id=False)
-        want = 4 if cmd == p.SET_AXIS_STATE else p.DLC.get(cmd)  # the firmware reads only bits 0..31
-        if msg.is_remote_frame or want is None or len(data) < want or cmd == p.GET_VERSION:
+        if msg.is_remote_frame or want is None or len(data) < want or cmd == w.CMD["Get_Version"]:
             self.ignored += 1
             return None
         self.commands += 1
-        if cmd == p.SET_INPUT_VEL:
-            v, _ = p.FLOAT2_FMT.unpack_from(data, 0)
-            if math.isfinite(v):
-                self.input_vel = v
-                self.last_feed_ns = now_ns
-        elif cmd == p.SET_AXIS_STATE:
-            (req,) = p.U32_FMT.unpack_from(data, 0)
-            self.last_feed_ns = now_ns
-            if req == p.AXIS_CLOSED_LOOP:
-                if self.error == 0:  # a latched error refuses closed loop, as on the real drive
-                    self.state = p.AXIS_CLOSED_LOOP
-                    self.input_vel = 0.0
-            elif req == p.AXIS_IDLE:
-                self.state = p.AXIS_IDLE
-        elif cmd == p.SET_CONTROLLER_MODE:
-            self.control_mode, self.input_mode = p.U32X2_FMT.unpack_from(data, 0)
-        elif cmd == p.CLEAR_ERRORS:
-            self.error = 0
-        elif cmd == p.ESTOP:
-            self.inject_error(p.ESTOP_REQUESTED)
-        else:
+        if not self._act(cmd, w.decode(cmd, self.legacy, bytes(data)), now_ns):
             self.commands -= 1
             self.ignored += 1  # our own cyclic ids sent by someone else
         return None
 
+    def _act(self, cmd: int, sig: dict[str, float], now_ns: int) -> bool:
+        """Carry out one decoded command; False for one an axis does not act on (its own cyclic ids)."""
+        if cmd == w.CMD["Set_Input_Vel"]:
+            v = sig["Input_Vel"]
+            if math.isfinite(v):
+                self.input_vel = v
+                self.last_feed_ns = now_ns
+        elif cmd == w.CMD["Set_Axis_State"]:
+            req = sig["Axis_Requested_State"]
+            self.last_feed_ns = now_ns
+            if req == w.AXIS_CLOSED_LOOP_CONTROL:
+                if self.error == 0:  # a latched error refuses closed loop, as on the real drive
+                    self.state = w.AXIS_CLOSED_LOOP_CONTROL
+                    self.input_vel = 0.0
+            elif req == w.AXIS_IDLE:
+                self.state = w.AXIS_IDLE
+        elif cmd == w.CMD["Set_Controller_Mode"]:
+            self.control_mode, self.input_mode = int(sig["Control_Mode"]), int(sig["Input_Mode"])
+        elif cmd == w.CMD["Clear_Errors"]:
+            self.error = 0
+        elif cmd == w.CMD["Estop"]:
+            self.inject_error(self.estop_error)
+        else:
+            return False
+        return True
+
     def update(self, now_ns: int) -> None:
         """Run the watchdog at ``now_ns`` [ns] (0.5.x: in every state; 0.6: in closed loop)."""
-        if (self.wd_ns and (self.legacy or self.state == p.AXIS_CLOSED_LOOP)
+        if (self.wd_ns and (self.legacy or self.state == w.AXIS_CLOSED_LOOP_CONTROL)
                 and now_ns - self.last_feed_ns > self.wd_ns and not self.error & self.wd_error):
             self.inject_error(self.wd_error)
 
@@ -141,11 +155,15 @@ class ODriveAxisEmulator:
         """Heartbeat / encoder frames due at ``now_ns`` [ns], for wheel ``pos`` [rev], ``vel`` [rev/s]."""
         out = []
         if now_ns >= self.next_hb_ns:
-            p.HEARTBEAT_FMT.pack_into(self._hb.data, 0, self.error & 0xFFFFFFFF, self.state, 0, 0)
+            hb = self._hb_sig
+            hb["Axis_Error"], hb["Axis_State"] = self.error & 0xFFFFFFFF, self.state
+            self._hb.data[:] = self._hb_msg.encode(hb)
             out.append(self._hb)
             self.next_hb_ns = _next_due(self.next_hb_ns, self.hb_ns, now_ns)
         if now_ns >= self.next_enc_ns:
-            p.FLOAT2_FMT.pack_into(self._enc.data, 0, pos_rev, vel_rev_s)
+            enc = self._enc_sig
+            enc["Pos_Estimate"], enc["Vel_Estimate"] = pos_rev, vel_rev_s
+            self._enc.data[:] = self._enc_msg.encode(enc, strict=False)  # a non-finite estimate goes out as is
             out.append(self._enc)
             self.next_enc_ns = _next_due(self.next_enc_ns, self.enc_ns, now_ns)
         return out
@@ -170,7 +188,7 @@ class ODriveEmulators:
     @staticmethod
     def filters(nodes) -> list[tuple[int, int]]:
         """Drive-side receive filters: every command id of each node."""
-        return [p.node_filter(int(n)) for n in nodes]
+        return [(w.frame_id(int(n), 0), 0x7E0) for n in nodes]  # the node's 6 id bits, any command
 
     def poll(self, now_ns: int) -> int:
         """Take in every waiting frame [-]."""
@@ -180,7 +198,7 @@ class ODriveEmulators:
             n += 1
             if msg.is_error_frame or msg.is_extended_id:
                 continue
-            ax = by_node.get(msg.arbitration_id >> 5)
+            ax = by_node.get(w.node_of(msg.arbitration_id))
             if ax is None:
                 continue
             if drop is not None and drop():
