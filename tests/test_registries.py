@@ -143,3 +143,16 @@ def test_a_name_clash_keeps_the_built_in_and_is_reported(plugin_dir, broken_dir)
     assert clash in r.stderr  # said on stderr once, when the entry points were read
     h = _py([broken_dir, plugin_dir], "run", "--help")
     assert h.returncode == 0 and h.stderr.count("ignored: the name is taken") == 1
+
+
+def test_a_robot_file_may_name_the_plug_in_drive_and_target(plugin_dir, tmp_path):
+    text = (ROOT / "examples" / "odrive-can.toml").read_text()
+    assert 'drive = "odrive"' in text and 'source = "udp"' in text
+    robot = tmp_path / "plugged.toml"
+    robot.write_text(text.replace('drive = "odrive"', 'drive = "example-odrive"')
+                     .replace('source = "udp"', 'source = "circle"'))
+    r = _py([plugin_dir], "config", "check", str(robot))
+    assert r.returncode == 0, r.stderr
+    assert "valid" in r.stdout and "target from circle" in r.stdout
+    bare = _py([tmp_path], "config", "check", str(robot))  # the same file without the plug-in: one line, exit 2
+    assert bare.returncode == 2 and bare.stderr.count("\n") == 1 and "'circle'" in bare.stderr
