@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import json
 
-from ddr_pursuit.runtime.cli import COORD, LENGTH, SEED, SPEED, bounded, finite_float, json_safe
+from ddr_pursuit.runtime.cli import COORD, LENGTH, SEED, SPEED, json_safe
 
 __all__ = ["add_arguments", "main"]
 
