@@ -128,22 +128,12 @@ class Registry:
     def __delitem__(self, name: str) -> None:
         self.remove(name)
 
-    def get(self, name: str, default: Any = None) -> Any:
-        """The target string of ``name``, or ``default`` (the dict method ``monkeypatch.setitem`` uses)."""
-        return self.targets().get(name, default)
-
-    def pop(self, name: str, default: Any = None) -> Any:
-        """Remove a run-time ``name`` (built-ins stay) and return its target string, or ``default``."""
-        found = self._plugins().get(name, default)
-        self.remove(name)
-        return found
-
     def target(self, name: str) -> str:
         """The target string of ``name``; ParameterError listing the choices for an unknown one."""
         try:
             return self.targets()[name]
         except KeyError:
-            raise ParameterError(f"unknown {self.what} {name!r}: one of {', '.join(self.names())}") from None
+            raise ParameterError(f"{self.what}={name!r}: one of {', '.join(self.names())}") from None
 
     def load(self, name: str) -> Any:
         """The object registered as ``name``, imported on first use; a plug-in that fails to import is a
@@ -153,6 +143,6 @@ class Registry:
             try:
                 self._loaded[name] = load_target(target)
             except Exception as e:  # whatever a plug-in raises on import: one line naming it, never a traceback
-                why = " ".join(f"{type(e).__name__}: {e}".split())
-                raise ParameterError(f"{self.what} {name!r}: cannot load {target} ({why})") from None
+                why = " ".join(f"{type(e).__name__}: {e}".split())  # one line, whatever the message holds
+                raise ParameterError(f"{self.what} {name!r} ({target}) cannot be loaded: {why}") from None
         return self._loaded[name]

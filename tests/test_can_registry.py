@@ -19,7 +19,7 @@ def test_registry_by_name():
     assert drive_class("odrive") is ODriveDrive and drive_class("cia402") is CiA402Drive
     assert issubclass(ODriveDrive, WheelDrive) and issubclass(CiA402Drive, WheelDrive)
     assert emulator_class("odrive") is ODriveEmulators
-    with pytest.raises(ParameterError, match="unknown drive"):
+    with pytest.raises(ParameterError, match="unknown profile"):
         drive_class("canopen-ds301")
     with pytest.raises(ParameterError):
         emulator_class("nosuch")
