@@ -19,21 +19,28 @@ def test_registry_by_name():
     assert drive_class("odrive") is ODriveDrive and drive_class("cia402") is CiA402Drive
     assert issubclass(ODriveDrive, WheelDrive) and issubclass(CiA402Drive, WheelDrive)
     assert emulator_class("odrive") is ODriveEmulators
-    with pytest.raises(ParameterError, match="unknown profile"):
+    with pytest.raises(ParameterError, match="drive='canopen-ds301': one of odrive, odrive05, cia402"):
         drive_class("canopen-ds301")
     with pytest.raises(ParameterError):
         emulator_class("nosuch")
 
 
-def test_register_a_profile_lazily(monkeypatch):
-    monkeypatch.setitem(DRIVES, "x", "ddr_pursuit.bridge.can.odrive:ODriveDrive")
-    assert drive_class("x") is ODriveDrive
+def test_register_a_profile_lazily():
+    register_drive("x", "ddr_pursuit.bridge.can.odrive:ODriveDrive")
     register_drive("broken", "no.such.module:Thing")
+    register_drive("not-a-drive", "ddr_pursuit.bridge.can.odrive:math")
     try:
-        with pytest.raises(ParameterError, match="cannot load"):
+        assert drive_class("x") is ODriveDrive and "x" in DRIVES.names()
+        with pytest.raises(ParameterError, match="cannot be loaded"):
             drive_class("broken")
+        with pytest.raises(ParameterError, match="is not a WheelDrive subclass"):
+            drive_class("not-a-drive")
+        with pytest.raises(ParameterError, match="registered already"):
+            register_drive("odrive", "ddr_pursuit.bridge.can.odrive:ODriveDrive")
     finally:
-        DRIVES.pop("broken")
+        for name in ("x", "broken", "not-a-drive"):
+            DRIVES.remove(name)
+    assert "x" not in DRIVES
     with pytest.raises(ParameterError):
         register_drive("bad", "no-colon")
 
