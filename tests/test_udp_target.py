@@ -62,23 +62,34 @@ def test_both_forms_round_trip():
     assert decode(encode(5.0, x=1.0, y=-2.0, frame="map")) == (5.0, "map", 1.0, -2.0, False)
 
 
-@pytest.mark.parametrize("obj, words", [
-    ({"v": 2, "t": 1, "frame": "odom", "x": 0, "y": 0}, "v=2"),
-    ({"v": True, "t": 1, "frame": "odom", "x": 0, "y": 0}, "v=True"),
-    ({"v": 1, "frame": "odom", "x": 0, "y": 0}, "t=None"),
-    ({"v": 1, "t": "now", "frame": "odom", "x": 0, "y": 0}, "t='now'"),
-    ({"v": 1, "t": 1, "x": 0, "y": 0}, "frame=None"),
-    ({"v": 1, "t": 1, "frame": "odom", "x": 0}, "y=None"),
-    ({"v": 1, "t": 1, "frame": "base_link", "range": -1, "bearing": 0}, "range=-1.0"),
-    ({"v": 1, "t": 1, "frame": "odom", "range": 1, "bearing": 0}, "are in 'base_link'"),
-    ({"v": 1, "t": 1, "frame": "base_link", "range": 1, "bearing": 0, "x": 0, "y": 0}, "either"),
-    ({"v": 1, "t": 1, "frame": "odom"}, "either"),
-    ([1, 2], "not a JSON object"),
+@pytest.mark.parametrize("obj, reason, words", [
+    ({"v": 2, "t": 1, "frame": "odom", "x": 0, "y": 0}, "bad_version", "v=2"),
+    ({"v": True, "t": 1, "frame": "odom", "x": 0, "y": 0}, "bad_version", "v=True"),
+    ({"v": 1, "frame": "odom", "x": 0, "y": 0}, "missing_field", "t: missing"),
+    ({"v": 1, "t": "now", "frame": "odom", "x": 0, "y": 0}, "bad_type", "t='now'"),
+    ({"v": 1, "t": None, "frame": "odom", "x": 0, "y": 0}, "bad_type", "t=None"),
+    ({"v": 1, "t": 1, "x": 0, "y": 0}, "missing_field", "frame: missing"),
+    ({"v": 1, "t": 1, "frame": "", "x": 0, "y": 0}, "bad_type", "frame=''"),
+    ({"v": 1, "t": 1, "frame": "odom\n", "x": 0, "y": 0}, "bad_type", "frame="),
+    ({"v": 1, "t": 1, "frame": "odom", "x": 0}, "missing_field", "y: missing"),
+    ({"v": 1, "t": 1, "frame": "base_link", "range": -1, "bearing": 0}, "out_of_range", "range=-1"),
+    ({"v": 1, "t": 1, "frame": "base_link", "range": 1, "bearing": 7}, "out_of_range", "bearing=7"),
+    ({"v": 1, "t": 1, "frame": "odom", "x": 1e6, "y": 0}, "out_of_range", "x=1000000.0"),
+    ({"v": 1, "t": 1, "frame": "odom", "x": 10**400, "y": 0}, "out_of_range", "x=1111"[:2]),
+    ({"v": 1, "t": 10**400, "frame": "odom", "x": 0, "y": 0}, "non_finite", "too large"),
+    ({"v": 1, "t": 1, "frame": "odom", "range": 1, "bearing": 0}, "wrong_frame", "are in 'base_link'"),
+    ({"v": 1, "t": 1, "frame": "base_link", "range": 1, "bearing": 0, "x": 0, "y": 0}, "bad_form", "either"),
+    ({"v": 1, "t": 1, "frame": "odom"}, "missing_field", "either"),
+    ({"v": 1, "t": 1, "frame": "odom", "x": 0, "y": 0, "rnage": 2}, "unknown_field", "'rnage'"),
+    ({"v": 1, "t": 1, "frame": "odom", "x": 0, "y": 0, "seq": -1}, "out_of_range", "seq=-1"),
+    ({"v": 1, "t": 1, "frame": "odom", "x": 0, "y": 0, "seq": 1.5}, "bad_type", "seq=1.5"),
+    ({"v": 1, "t": 1, "frame": "odom", "x": 0, "y": 0, "tag": 5}, "bad_type", "tag=5"),
+    ([1, 2], "not_json", "not an object"),
 ])
-def test_malformed_datagrams_name_the_field(obj, words):
+def test_malformed_datagrams_name_the_field_and_the_reason(obj, reason, words):
     with pytest.raises(DatagramError) as e:
         decode(json.dumps(obj).encode())
-    assert words in str(e.value)
+    assert words in str(e.value) and e.value.reason == reason, (e.value.reason, str(e.value))
 
 
 @pytest.mark.parametrize("data", [b"", b"\xff\xfe", b"{", b"NaN", b'{"v": 1, "t": NaN}', b"x" * (MAX_BYTES + 1),

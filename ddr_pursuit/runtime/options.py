@@ -43,8 +43,12 @@ class TargetOptions:
     """Where the target comes from on transports without their own (CAN, plant): ``source`` a name in
     ``ddr_pursuit.runtime.targets.TARGETS`` (``sim`` the scenario's evader, ``udp`` datagrams); udp: listen on
     ``host``:``port``, a target older than ``timeout_s`` [s] is stale, the gate allows ``gate_margin`` x
-    the evader's top speed [-] plus ``gate_slack_m`` [m], x/y datagrams must name ``world_frame``.
-    mavlink: listen on ``mavlink_url`` for system ``mavlink_sysid``'s position, placed about the origin
+    the evader's top speed [-] plus ``gate_slack_m`` [m], x/y datagrams must name ``world_frame``, only from
+    the addresses of ``udp_allow`` (comma-separated IPv4 addresses/networks; default this machine only),
+    signed with the key in ``udp_key_file`` when one is named ("" none; the path only: the key is never
+    kept in the options, the record or a log).
+    mavlink: listen on ``mavlink_url`` for system ``mavlink_sysid``'s position (from ``mavlink_allow``'s
+    addresses on a UDP link; signed with ``mavlink_key_file``'s key when one is named), placed about the origin
     ``origin_lat``/``origin_lon`` [deg] (0, 0: system ``origin_sysid``'s GPS_GLOBAL_ORIGIN) with the world
     frame's +x pointing ``origin_heading_deg`` [deg clockwise from north]. python: ``feed`` a
     :class:`bridge.target.feed.TargetFeed` (only from Python: ``ddr_pursuit.runtime.background``)."""
@@ -56,8 +60,12 @@ class TargetOptions:
     gate_margin: float = 1.5
     gate_slack_m: float = 0.1
     world_frame: str = "odom"
+    udp_allow: str = "127.0.0.0/8"
+    udp_key_file: str = ""
     mavlink_url: str = "udpin:127.0.0.1:14560"
     mavlink_sysid: int = 2
+    mavlink_allow: str = "127.0.0.0/8"
+    mavlink_key_file: str = ""
     origin_lat: float = 0.0
     origin_lon: float = 0.0
     origin_sysid: int = 1

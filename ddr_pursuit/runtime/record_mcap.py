@@ -357,6 +357,9 @@ class RunTap:
             else:
                 line += " load=-"
             self._status_t, self._status_bits = t, bits
+        inputs = getattr(self, "inputs", None)  # runtime.targets.input_status: refusals by reason
+        if inputs is not None:
+            line += inputs()
         return line
 
     # -- the end ----------------------------------------------------------------------------

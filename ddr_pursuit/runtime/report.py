@@ -78,8 +78,7 @@ def _extra(s: dict) -> list[str]:
     lines = []
     t = s.get("target")
     if isinstance(t, dict):
-        lines.append(f"  target udp: {t['received']} datagrams, {t['accepted']} accepted, {t['stale']} stale, "
-                     f"{t['jumps']} jumps, {t['malformed']} malformed, {t['wrong_frame']} in another frame")
+        lines.append(_target_line(t))
     rec = s.get("record")
     if rec:
         lines.append(f"  record {rec['path']}: {rec['ticks']} ticks, {rec['dropped']} dropped"
@@ -90,6 +89,15 @@ def _extra(s: dict) -> list[str]:
         lines.append(f"  continuous ({c['on_capture']}): {c['captures']} captures" + (f" at {times} s" if times else "")
                      + f", resumed {c['resumed']} times, held {c['held_ticks']} ticks")
     return lines
+
+
+def _target_line(t: dict) -> str:
+    """The target source's line: what came, what was taken, and every refusal by reason."""
+    came = (f"{t['received']} datagrams" if "received" in t else f"{t['msgs_in']} messages" if "msgs_in" in t
+            else f"{t.get('put', 0)} puts")
+    rej = t.get("rejected") or {}
+    why = ", ".join(f"{v} {k}" for k, v in rej.items()) if rej else "none"
+    return f"  target: {came}, {t.get('accepted', 0)} accepted; refused: {why}"
 
 
 def print_summary(s: dict, as_json: bool, plot: str | None = None) -> None:

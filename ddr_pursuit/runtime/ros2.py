@@ -96,8 +96,10 @@ class Ros2Transport(Transport):
             self.child = self._start_sil()
 
     def _status_extra(self) -> dict:
+        from ddr_pursuit.bridge.target.reasons import words
         c = self.source.counters()
-        return {"target_jumps": c["target_jumps"], "wrong_frame": c["wrong_frame"], "stale_ticks": self.stale_ticks}
+        return {"target_jumps": c["target_jumps"], "wrong_frame": c["wrong_frame"], "stale_ticks": self.stale_ticks,
+                "target_refused": words(c["rejected"]) or "none", "odometry_refused": words(c["odometry_rejected"]) or "none"}
 
     def ready(self, now_ns: int) -> bool:
         return self.source.fresh(now_ns)

@@ -223,6 +223,8 @@ def _tap_and_transport(opts: RunOptions, mod, scenario, games, controller, secon
         raise
     bus = getattr(transport, "bus", None)
     tap.bus = bus if hasattr(bus, "stats") else None  # the status line's load figure
+    from .targets import input_status
+    tap.inputs = input_status(transport)  # the status line's target refusals by reason (None: nothing to say)
     return tap, transport
 
 

@@ -18,7 +18,7 @@ from __future__ import annotations
 from ddr_pursuit.controller.errors import ParameterError
 from ddr_pursuit.registry import Registry
 
-__all__ = ["TARGETS", "make_target", "open_target", "target_report", "close_target"]
+__all__ = ["TARGETS", "make_target", "open_target", "target_report", "close_target", "input_status"]
 
 
 def _gate_kw(opts, scenario) -> dict:
@@ -27,12 +27,24 @@ def _gate_kw(opts, scenario) -> dict:
     return dict(ve_max=prm.ve_max, timeout_s=t.timeout_s, gate_margin=t.gate_margin, slack_m=t.gate_slack_m)
 
 
+def _key(what: str, path: str):
+    """The 32-byte key in ``path`` ("" none); ParameterError naming the key (never its bytes)."""
+    if not path:
+        return None
+    from ddr_pursuit.bridge.target.auth import load_key
+    try:
+        return load_key(path)
+    except ParameterError as e:
+        raise ParameterError(f"{what}: {e}") from None
+
+
 def _udp(opts, scenario, games):
     from ddr_pursuit.bridge.target.udp import UdpTargetSource
     t, prm = opts.target, scenario.params
+    key = _key("target udp", t.udp_key_file)
     try:
         return UdpTargetSource(t.host, t.port, vp_max=prm.vp_max, omega_max=prm.vp_max / prm.b,
-                               world_frame=t.world_frame, **_gate_kw(opts, scenario))
+                               world_frame=t.world_frame, allow=t.udp_allow, key=key, **_gate_kw(opts, scenario))
     except OSError as e:
         raise ParameterError(f"target udp {t.host}:{t.port}: cannot listen: {e.strerror or e}") from None
 
@@ -52,10 +64,11 @@ def _mavlink(opts, scenario, games):
     from ddr_pursuit.bridge.target.mavlink import MavlinkTargetSource
     t = opts.target
     origin = (t.origin_lat, t.origin_lon)
+    key = _key("target mavlink", t.mavlink_key_file)
     try:
         return MavlinkTargetSource(t.mavlink_url, target_sysid=t.mavlink_sysid, origin=origin,
                                    origin_sysid=t.origin_sysid, heading_deg=t.origin_heading_deg,
-                                   **_gate_kw(opts, scenario))
+                                   allow=t.mavlink_allow, key=key, **_gate_kw(opts, scenario))
     except OSError as e:
         raise ParameterError(f"target mavlink {t.mavlink_url}: cannot listen: {e.strerror or e}") from None
     except ParameterError as e:  # the link's own words name --mavlink: say which URL this is
@@ -89,6 +102,27 @@ def target_report(source) -> dict:
     """The source's counters for the run summary (``{}`` for a simulated evader)."""
     counters = getattr(source, "counters", None)
     return {"target": counters()} if counters is not None else {}
+
+
+def input_status(transport):
+    """For the status line: a callable giving `` target ok=12 refused=3 (stale=2 not_json=1)`` of the
+    transport's real target source (its ``evader``, or a ROS 2 transport's ``source``), or None (a
+    simulated evader refuses nothing). Reads counters only: safe from the tap's writer thread."""
+    for name in ("evader", "source"):
+        src = getattr(transport, name, None)
+        if getattr(src, "rejections", None) is not None:
+            return lambda: _status_words(src)
+    return None
+
+
+def _status_words(src) -> str:
+    from ddr_pursuit.bridge.target.reasons import words
+    rejected = getattr(src, "rejected", None)
+    counts = rejected() if callable(rejected) else src.rejections.as_dict()
+    gate = getattr(src, "gate", None)
+    ok = getattr(getattr(gate, "jump", gate), "accepted", "-")
+    text = words(counts)
+    return f" target ok={ok} refused={sum(counts.values())}" + (f" ({text})" if text else "")
 
 
 def close_target(source) -> None:

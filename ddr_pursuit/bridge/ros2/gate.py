@@ -25,11 +25,12 @@ class JumpGate:
     When nothing was accepted for ``reset_s`` [s] (the input has gone stale and
     the robot stopped) the next finite sample is accepted as a new reference
     (:attr:`reacquired`): a target that really moved while unseen is picked up
-    again after one stop, never followed through a jump.
+    again after one stop, never followed through a jump. After a refusal,
+    :attr:`last_reason` names it: ``non_finite``, ``reordered`` or ``jump``.
     """
 
     __slots__ = ("speed", "robot_speed", "spin", "slack", "reset_ns", "x", "y", "t_ns", "accepted", "jumps",
-                 "nonfinite", "reordered", "reacquired")
+                 "nonfinite", "reordered", "reacquired", "last_reason")
 
     def __init__(self, speed: float, *, robot_speed: float = 0.0, spin: float = 0.0, slack: float = 0.05,
                  reset_s: float = 0.5) -> None:
@@ -42,6 +43,7 @@ class JumpGate:
         self.x = self.y = math.nan
         self.t_ns: int | None = None
         self.accepted = self.jumps = self.nonfinite = self.reordered = self.reacquired = 0
+        self.last_reason = ""
 
     def check(self, x: float, y: float, t_ns: int, robot_range: float | None = None) -> bool:
         """True (and the new reference) if the sample is plausible; False and a counter otherwise.
@@ -50,12 +52,14 @@ class JumpGate:
         """
         if not (math.isfinite(x) and math.isfinite(y)):
             self.nonfinite += 1
+            self.last_reason = "non_finite"
             return False
         last = self.t_ns
         if last is not None:
             dt_ns = t_ns - last
             if dt_ns <= 0:
                 self.reordered += 1  # a duplicate or an older sample must not refresh the stamp
+                self.last_reason = "reordered"
                 return False
             if dt_ns <= self.reset_ns:
                 reach = self.speed
@@ -63,6 +67,7 @@ class JumpGate:
                     reach += self.robot_speed + self.spin * robot_range
                 if math.hypot(x - self.x, y - self.y) > reach * dt_ns * 1e-9 + self.slack:
                     self.jumps += 1
+                    self.last_reason = "jump"
                     return False
             else:
                 self.reacquired += 1

@@ -5,17 +5,30 @@ epoch, ``use_sim_time`` off); the loop runs on ``time.monotonic_ns``. One
 offset, measured at configure time (``time.time_ns() - time.monotonic_ns()``),
 maps one onto the other. A stamp of zero (ROS's "no stamp") or a stamp that is
 not a valid ``Time`` maps to the receive time: such a sample is as fresh as its
-arrival. A stamp in the future or too far in the past is kept as it is: the
-controller's input timeout then treats the sample as stale, as it must (a
-clock mismatch between the machines is a fault, not something to hide).
+arrival. A stamp more than the input timeout in the future or in the past is
+refused where the sample is admitted (:func:`age_reason`: ``future_stamp``,
+``stale``), never taken as the newest: one sample stamped a day ahead would
+otherwise make every later genuine one "older" and lock the robot out (a clock
+mismatch between the machines is a fault, reported, not something to hide).
 """
 from __future__ import annotations
 
 import time
 
-__all__ = ["StampClock", "NS_PER_S"]
+__all__ = ["StampClock", "NS_PER_S", "age_reason"]
 
 NS_PER_S = 1_000_000_000
+
+
+def age_reason(stamp_ns: int, now_ns: int, tolerance_ns: int) -> str | None:
+    """None if loop time ``stamp_ns`` [ns] is within ``tolerance_ns`` [ns] of ``now_ns`` either way, else
+    ``stale`` (older) or ``future_stamp`` (ahead). Integer arithmetic: no stamp overflows it."""
+    age = now_ns - stamp_ns
+    if age > tolerance_ns:
+        return "stale"
+    if age < -tolerance_ns:
+        return "future_stamp"
+    return None
 
 
 class StampClock:

@@ -12,21 +12,26 @@ alone). A sample in any other frame is rejected and counted: there is no tf
 here to look a transform up in.
 
 Stamps are the header's, on the loop clock (:class:`bridge.ros2.stamp.StampClock`);
-the controller's input timeout turns an old target into a stop. Every
+a target or pose stamped more than ``timeout_s`` ahead of now (``future_stamp``)
+or behind it (``stale``) is refused (:func:`bridge.ros2.stamp.age_reason`), so a
+sample stamped a day ahead cannot make every later genuine one "reordered". Every
 target passes :class:`bridge.ros2.gate.JumpGate` (in the frame it is put in, with the
-robot's own motion allowed for when it was measured in the robot's frame).
+robot's own motion allowed for when it was measured in the robot's frame). Every
+refusal is counted by reason (:class:`bridge.target.reasons.Rejections`: targets in
+``rejected``, odometry in ``odometry_rejected``), the first few logged at debug.
 Nothing here raises on any received sample.
 """
 from __future__ import annotations
 
 import math
 
+from ddr_pursuit.bridge.target.reasons import Rejections
 from ddr_pursuit.controller.errors import ParameterError
 
 from .gate import JumpGate
 from .node import Ros2Node
 from .qos import check_frame, check_topic
-from .stamp import StampClock
+from .stamp import StampClock, age_reason
 from .types import Odometry, PointStamped, PoseStamped
 
 __all__ = ["TargetSource", "TARGET_TYPES", "yaw_of"]
@@ -90,6 +95,8 @@ class TargetSource:
         self.counts = {"targets_in": 0, "odometry_in": 0, "wrong_frame": 0, "odometry_wrong_frame": 0,
                        "odometry_nonfinite": 0, "publisher_gone": 0,
                        "malformed": 0}
+        self.rejections = Rejections("ros2 target")
+        self.odom_rejections = Rejections("ros2 odometry")
         self._pose_put = self._ev_put = None
 
     def bind(self, controller) -> None:
@@ -111,6 +118,8 @@ class TargetSource:
             return reader.take(_TAKE)
         except Exception:  # a sample that does not deserialize (a peer with another type of the same name)
             self.counts["malformed"] += 1
+            rej = self.rejections if reader is self._target else self.odom_rejections
+            rej.add("undecodable", "a sample that does not deserialize")
             return []
 
     def _valid(self, s) -> bool:
@@ -124,18 +133,26 @@ class TargetSource:
         if not self._valid(s):
             return
         self.counts["odometry_in"] += 1
+        rej = self.odom_rejections
         if s.header.frame_id != self.world_frame:
             self.counts["odometry_wrong_frame"] += 1
+            rej.add("wrong_frame", lambda: f"frame_id {s.header.frame_id!r}: odometry is in {self.world_frame!r}")
             return
         p = s.pose.pose
         x, y, th = p.position.x, p.position.y, yaw_of(p.orientation)
         if not (math.isfinite(x) and math.isfinite(y) and math.isfinite(th)):
             self.counts["odometry_nonfinite"] += 1
+            rej.add("non_finite", lambda: f"x {x!r}, y {y!r}, yaw {th!r}")
             return
         st = s.header.stamp
         t = self.clock.to_loop(st.sec, st.nanosec, now_ns)
+        why = age_reason(t, now_ns, self.timeout_ns)
+        if why is not None:
+            rej.add(why, lambda: f"stamp {st.sec}.{st.nanosec:09d}: {(now_ns - t) * 1e-9:.6g} s old")
+            return
         if self.pose_ns is not None and t <= self.pose_ns:
-            return  # not newer than the pose we have
+            rej.add("reordered", "not newer than the pose we have")
+            return
         self.pose, self.pose_ns = (x, y, th), t
         self._pose_put(x, y, th, t)
 
@@ -157,8 +174,15 @@ class TargetSource:
                 x, y = xp + c * p.x - sn * p.y, yp + sn * p.x + c * p.y  # NaN until the first pose: gated
         elif frame != self.world_frame or self._odom is None:
             self.counts["wrong_frame"] += 1
+            self.rejections.add("wrong_frame", lambda: f"frame_id {frame!r}: targets are in {self.base_frame!r}"
+                                + ("" if self._odom is None else f" or {self.world_frame!r}"))
+            return
+        why = age_reason(t, now_ns, self.timeout_ns)
+        if why is not None:
+            self.rejections.add(why, lambda: f"stamp {st.sec}.{st.nanosec:09d}: {(now_ns - t) * 1e-9:.6g} s old")
             return
         if not self.gate.check(x, y, t, robot_range):
+            self.rejections.add(self.gate.last_reason, lambda: f"at x {x!r} m, y {y!r} m")
             return
         self.target_ns = t
         if self._odom is None:
@@ -178,7 +202,10 @@ class TargetSource:
         return p is not None and abs(now_ns - p) <= tmo
 
     def counters(self) -> dict:
-        """Received and rejected samples [-] (with the gate's counters, prefixed ``target_``)."""
+        """Received and rejected samples [-] (with the gate's counters, prefixed ``target_``), and every
+        refusal by reason: ``rejected`` (targets), ``odometry_rejected``."""
         out = dict(self.counts)
         out.update({f"target_{k}": v for k, v in self.gate.counters().items()})
+        out["rejected"] = self.rejections.as_dict()
+        out["odometry_rejected"] = self.odom_rejections.as_dict()
         return out

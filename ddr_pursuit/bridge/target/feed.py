@@ -116,7 +116,8 @@ class PythonTargetSource:
             raise TypeError(f"feed={feed!r}: must be a bridge.target.feed.TargetFeed")
         self.feed = feed
         self.gate = TargetGate(ve_max=ve_max, vp_max=vp_max, omega_max=omega_max, timeout_s=timeout_s,
-                               gate_margin=gate_margin, slack_m=slack_m)
+                               gate_margin=gate_margin, slack_m=slack_m, surface="target python")
+        self.rejections = self.gate.rejections
         self._seen = feed.slot  # what was put before the run is not this run's target
         self._puts0 = feed.puts
         self.taken = 0          # new samples the loop read [-]
@@ -148,7 +149,8 @@ class PythonTargetSource:
         """A real target decides for itself (the simulated evader's hook)."""
 
     def counters(self) -> dict:
-        """Puts [-]: put, taken, overwritten (replaced before the loop saw them), and the admission's."""
+        """Puts [-]: put, taken, overwritten (replaced before the loop saw them), the admission's, and
+        ``rejected``: its refusals by reason."""
         puts = self.feed.puts - self._puts0
         return {"put": puts, "taken": self.taken, "overwritten": max(0, puts - self.taken),
-                **self.gate.counters()}
+                **self.gate.counters(), "rejected": self.rejections.as_dict()}

@@ -20,6 +20,16 @@ Each new position is stamped with its receive time and admitted through the
 shared timeout and jump gate (:class:`bridge.target.gate.TargetGate`); a
 silent sender makes the controller's evader input stale (the robot stops).
 Nothing here raises on received bytes.
+
+Who may send: MAVLink 2 without signing has no authentication at all, so by
+default this source takes positions only from the system id ``target_sysid``
+(which anyone can claim) and, on a listening UDP link, only from the source
+addresses of ``allow`` (:class:`bridge.target.auth.AllowList`, default this
+machine only: a link on 0.0.0.0 needs the tracker's address said). With
+``key`` (a 32-byte MAVLink 2 signing key, not all zeros) every position and
+origin must be signed with it; unsigned, wrongly signed and replayed ones are
+refused by the link's signing policy (:mod:`bridge.mavlink.signing`). Every
+refusal is counted by reason in ``counters()["rejected"]``.
 """
 from __future__ import annotations
 
@@ -27,7 +37,9 @@ import math
 
 from ddr_pursuit.bridge.mavlink.inputs import NEVER, InputState
 from ddr_pursuit.bridge.mavlink.link import MavlinkLink, check_id
+from ddr_pursuit.bridge.target.auth import LOOPBACK, AllowList
 from ddr_pursuit.bridge.target.gate import TargetGate
+from ddr_pursuit.bridge.target.reasons import Rejections
 from ddr_pursuit.controller.errors import ParameterError
 
 __all__ = ["MavlinkTargetSource", "world_from_enu", "check_origin"]
@@ -59,12 +71,15 @@ class MavlinkTargetSource:
 
     ``origin`` (lat, lon) [deg] or None (from ``origin_sysid``'s GPS_GLOBAL_ORIGIN); ``heading_deg`` [deg];
     ``ve_max`` [m/s], ``timeout_s`` [s], ``gate_margin`` [-], ``slack_m`` [m] as
-    :class:`bridge.target.gate.TargetGate`. ParameterError for a bad URL, id or origin, or a port in use.
+    :class:`bridge.target.gate.TargetGate`; ``allow`` the senders' addresses on a listening UDP link
+    (:func:`bridge.target.auth.parse_allow`); ``key`` a 32-byte signing key (None: unsigned accepted).
+    ParameterError for a bad URL, id, origin, allow-list or key, or a port in use.
     """
 
     def __init__(self, url: str, *, target_sysid: int = 2, origin: tuple[float, float] | None = None,
                  origin_sysid: int = 1, heading_deg: float = EAST_DEG, ve_max: float, timeout_s: float = 0.5,
-                 gate_margin: float = 1.5, slack_m: float = 0.1) -> None:
+                 gate_margin: float = 1.5, slack_m: float = 0.1, allow: str = LOOPBACK,
+                 key: bytes | None = None) -> None:
         target_sysid = check_id("target_sysid", target_sysid, 1)
         origin_sysid = check_id("origin_sysid", origin_sysid, 1)
         if target_sysid == origin_sysid:
@@ -72,12 +87,19 @@ class MavlinkTargetSource:
         if not (isinstance(heading_deg, (int, float)) and math.isfinite(heading_deg)):
             raise ParameterError(f"heading_deg={heading_deg!r}: must be a finite number")
         fixed = check_origin(*origin) if origin is not None else None
-        self.gate = TargetGate(ve_max=ve_max, timeout_s=timeout_s, gate_margin=gate_margin, slack_m=slack_m)
+        self.allow = AllowList(allow)
+        if key is not None and (len(key) != 32 or not any(key)):
+            raise ParameterError("target mavlink key: must be 32 bytes, not all zero (all zeros is no secret)")
+        self.rejections = Rejections("target mavlink")
+        self.gate = TargetGate(ve_max=ve_max, timeout_s=timeout_s, gate_margin=gate_margin, slack_m=slack_m,
+                               rejections=self.rejections)
         self.heading_deg = float(heading_deg)
-        self.link = MavlinkLink(url)  # listening and never sending: no peer is ever confirmed
+        # listening and never sending: no peer is ever confirmed; with a key, unsigned inputs are refused
+        self.link = MavlinkLink(url, key=key, require_signed_inputs=True)
+        self.signed = key is not None
         # a fixed origin: no system is "own" (id 0 never sends), so no message can move it
         self.inputs = InputState(0 if fixed else origin_sysid, target_sysid, self.link.stats, parser=self.link.mav,
-                                 policy=self.link.policy, evader_local=False)
+                                 policy=self.link.policy, evader_local=False, require_signed_inputs=self.signed)
         if fixed:
             self.inputs.lat0, self.inputs.lon0 = fixed
         self.origin_from = "robot file" if fixed else f"system {origin_sysid}"
@@ -100,7 +122,13 @@ class MavlinkTargetSource:
         """Drain the link; a new target position, if admitted, into ``box`` stamped ``now_ns`` [ns]."""
         inp, link = self.inputs, self.link
         fixed = self._fixed
+        check = link.listening and not self.allow.everyone
         for chunk in link.read_chunks():
+            if check:
+                addr = getattr(link, "_rx_addr", None)  # the source of the datagram just read
+                if not self.allow.allows(addr[0] if addr else None):
+                    self.rejections.add("source_not_allowed", lambda: f"from {addr!r}, allowed {self.allow.text!r}")
+                    continue
             inp.feed(chunk, now_ns, link.datagram)
             if fixed is not None:  # a sender with system id 0 must not move a robot-file origin
                 inp.lat0, inp.lon0 = fixed
@@ -123,7 +151,22 @@ class MavlinkTargetSource:
         st = self.link.stats
         return {"msgs_in": st.msgs_in, "bad_data": st.bad_data, "crc_errors": st.crc_errors,
                 "stale_dropped": st.stale_dropped, "replays_dropped": st.replays_dropped,
-                "origin": self.origin_from if self.inputs.lat0 is not None else "none yet", **self.gate.counters()}
+                "origin": self.origin_from if self.inputs.lat0 is not None else "none yet", **self.gate.counters(),
+                "rejected": self.rejected(), "signed": self.signed, "allow": self.allow.text}
+
+    def rejected(self) -> dict:
+        """Every refusal by reason [-]: the source's and the gate's, and the link's (garbage, checksums,
+        unsigned or wrongly signed, duplicates and replays), in the words of :data:`bridge.target.reasons.REASONS`."""
+        st, pol = self.link.stats, self.link.policy
+        out = dict(self.rejections.as_dict())
+        link = {"bad_crc": st.crc_errors, "undecodable": st.bad_data - st.crc_errors,
+                "reordered": st.stale_dropped + st.replays_dropped + (pol.replays if pol else 0),
+                "unsigned": getattr(st, "unsigned_inputs_ignored", 0) + (pol.rejected_inputs if pol else 0),
+                "bad_tag": pol.bad_signatures if pol else 0}
+        for k, v in link.items():
+            if v > 0:
+                out[k] = out.get(k, 0) + v
+        return dict(sorted(out.items(), key=lambda kv: (-kv[1], kv[0])))
 
     def close(self) -> None:
         """Close the link (idempotent)."""

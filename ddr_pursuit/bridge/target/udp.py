@@ -10,28 +10,39 @@ seconds of the sender's ``time.time()`` (the same machine, or NTP-synchronised);
 either ``range`` [m] and ``bearing`` [rad] in the robot's frame ``base_link``
 (x ahead, y left, bearing counter-clockwise from ahead: REP 103), or ``x``, ``y``
 [m] in the named world frame (the robot's odometry frame). An optional ``seq``
-integer is ignored (for the sender's own logs).
+integer is ignored (for the sender's own logs); ``tag`` is the HMAC of a signed
+datagram (:mod:`bridge.target.auth`). No other field is taken.
 
-Every datagram is checked before use (:func:`decode`: version, fields, finite
-numbers, a non-negative range); a stamp older than the timeout or from the
-future is stale; a position that moved faster than the evader can move is a jump
-(the admission every source shares, :class:`bridge.target.gate.TargetGate`: in the
-world frame; a range/bearing datagram placed there with the robot's pose also
-gets the robot's own speed and turn rate x the range, for the timing mismatch of
-pose and target); each rejection is counted by kind. Nothing here raises on
-a received datagram.
+One place checks a datagram (:meth:`UdpTargetSource.admit`), in this order: the
+sender's address against the allow-list (default: this machine only), the size,
+the tag when a key is configured, every field (:func:`decode`: version, no
+unknown field, types, finite numbers, a range in [0, 100 km], a bearing within
++-2 pi, coordinates within +-100 km, however large the JSON integer), the frame;
+then the admission every source shares (:class:`bridge.target.gate.TargetGate`:
+the age against the timeout both ways, in float seconds before it becomes a
+stamp, the jump gate in the world frame; a range/bearing datagram placed there
+with the robot's pose also gets the robot's own speed and turn rate x the
+range, for the timing mismatch of pose and target). Every refusal is counted by
+reason (:class:`bridge.target.reasons.Rejections`), the first few logged at
+debug. Nothing here raises on a received datagram.
 """
 from __future__ import annotations
 
 import json
+import logging
 import math
 import socket
 import time
 
-from ddr_pursuit.bridge.target.gate import TargetGate
+from ddr_pursuit.bridge.target.auth import LOOPBACK, AllowList, sign, verify
+from ddr_pursuit.bridge.target.gate import FIELD_M, MAX_BEARING, TargetGate
+from ddr_pursuit.bridge.target.reasons import Rejections
+from ddr_pursuit.controller.errors import ParameterError
 
-__all__ = ["VERSION", "MAX_BYTES", "BASE_FRAME", "DatagramError", "Target", "decode", "encode", "UdpTargetSource",
-           "send_target"]
+log = logging.getLogger("ddr_pursuit.inputs")
+
+__all__ = ["VERSION", "MAX_BYTES", "BASE_FRAME", "FIELDS", "DatagramError", "Target", "decode", "encode",
+           "UdpTargetSource", "send_target", "check_host"]
 
 VERSION = 1
 #: largest datagram taken [bytes] (a target is about 80)
@@ -43,7 +54,12 @@ _DRAIN = 64
 
 
 class DatagramError(ValueError):
-    """A datagram that is not a target of this format; the message names the field and the rule."""
+    """A datagram that is not a target of this format; ``reason`` (a :data:`bridge.target.reasons.REASONS`
+    key) says what kind, the message names the field and the rule."""
+
+    def __init__(self, reason: str, message: str) -> None:
+        super().__init__(message)
+        self.reason = reason
 
 
 class Target(tuple):
@@ -55,45 +71,103 @@ class Target(tuple):
         return super().__new__(cls, (t, frame, a, b, polar))
 
 
-def _number(obj: dict, name: str) -> float:
-    v = obj.get(name)
-    if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
-        raise DatagramError(f"{name}={v!r}: must be a finite number")
-    return float(v)
+#: the fields a datagram may have (anything else is refused: a typo must not pass as "no such field")
+FIELDS = frozenset(("v", "t", "frame", "range", "bearing", "x", "y", "seq", "tag"))
+#: the longest frame name taken [characters] (ROS frame ids are short)
+_FRAME_MAX = 64
+_SEQ_MAX = 2**63
+
+
+def _number(obj: dict, name: str, lo: float | None = None, hi: float | None = None) -> float:
+    """``obj[name]`` as a finite float within [lo, hi]; DatagramError (missing_field, bad_type, non_finite,
+    out_of_range) otherwise. JSON integers have no size limit: compared before any float conversion."""
+    if name not in obj:
+        raise DatagramError("missing_field", f"{name}: missing")
+    v = obj[name]
+    if isinstance(v, bool) or not isinstance(v, (int, float)):
+        raise DatagramError("bad_type", f"{name}={_short(v)}: must be a finite number")
+    if lo is not None and not lo <= v <= hi:  # exact for ints of any size; False for NaN
+        if isinstance(v, float) and not math.isfinite(v):
+            raise DatagramError("non_finite", f"{name}={v!r}: must be a finite number")
+        raise DatagramError("out_of_range", f"{name}={_short(v)}: must be in [{lo:g}, {hi:g}]")
+    try:
+        f = float(v)
+    except OverflowError:
+        raise DatagramError("non_finite", f"{name}={_short(v)}: too large for a number") from None
+    if not math.isfinite(f):
+        raise DatagramError("non_finite", f"{name}={f!r}: must be a finite number")
+    return f
+
+
+def _short(v) -> str:
+    """``repr(v)``, cut to 40 characters (a 400-digit integer in a debug line is noise)."""
+    r = repr(v)
+    return r if len(r) <= 40 else f"{r[:37]}..."
+
+
+def _parse(data: bytes) -> dict:
+    """The datagram's JSON object; DatagramError (too_big, not_json) otherwise."""
+    if len(data) > MAX_BYTES:
+        raise DatagramError("too_big", f"{len(data)} bytes: at most {MAX_BYTES}")
+    try:
+        obj = json.loads(data.decode("utf-8"))
+    except (UnicodeDecodeError, ValueError, RecursionError):
+        raise DatagramError("not_json", "not a UTF-8 JSON object") from None
+    if not isinstance(obj, dict):
+        raise DatagramError("not_json", f"a JSON {type(obj).__name__}, not an object")
+    return obj
+
+
+def _check_members(obj: dict) -> None:
+    """Version, known fields, ``seq`` and ``tag``; DatagramError otherwise."""
+    v = obj.get("v")
+    if isinstance(v, bool) or not isinstance(v, int) or v != VERSION:
+        raise DatagramError("bad_version", f"v={_short(v)}: must be {VERSION}")
+    unknown = [k for k in obj if k not in FIELDS]
+    if unknown:
+        raise DatagramError("unknown_field", f"{_short(unknown[0])}: not a field (known: {', '.join(sorted(FIELDS))})")
+    seq = obj.get("seq", 0)
+    if isinstance(seq, bool) or not isinstance(seq, int):
+        raise DatagramError("bad_type", f"seq={_short(seq)}: must be an integer")
+    if not 0 <= seq < _SEQ_MAX:
+        raise DatagramError("out_of_range", f"seq={_short(seq)}: must be in [0, 2**63)")
+    if not isinstance(obj.get("tag", ""), str):
+        raise DatagramError("bad_type", f"tag={_short(obj['tag'])}: must be a string")
 
 
 def decode(data: bytes) -> Target:
-    """One datagram -> :class:`Target`; DatagramError (a ValueError) for anything else."""
-    if len(data) > MAX_BYTES:
-        raise DatagramError(f"{len(data)} bytes: at most {MAX_BYTES}")
-    try:
-        obj = json.loads(data.decode("utf-8"))
-    except (UnicodeDecodeError, ValueError):
-        raise DatagramError("not a UTF-8 JSON object") from None
-    if not isinstance(obj, dict):
-        raise DatagramError("not a JSON object")
-    if obj.get("v") != VERSION or isinstance(obj.get("v"), bool):
-        raise DatagramError(f"v={obj.get('v')!r}: must be {VERSION}")
+    """One datagram -> :class:`Target`; DatagramError (a ValueError, with its ``reason``) for anything else.
+
+    Checks every field: the version, no unknown field, ``t`` a finite number, ``frame`` a name, exactly one
+    position form, ``range`` in [0, FIELD_M] [m], ``bearing`` within +-MAX_BEARING [rad], ``x``/``y`` within
+    +-FIELD_M [m], ``seq`` an integer in [0, 2**63), ``tag`` a string (verified before, by the source)."""
+    obj = _parse(data)
+    _check_members(obj)
     t = _number(obj, "t")
     frame = obj.get("frame")
-    if not isinstance(frame, str) or not frame:
-        raise DatagramError(f"frame={frame!r}: must be a frame name")
+    if frame is None:
+        raise DatagramError("missing_field", "frame: missing")
+    if not isinstance(frame, str) or not 0 < len(frame) <= _FRAME_MAX or not frame.isprintable():
+        raise DatagramError("bad_type", f"frame={_short(frame)}: must be a frame name (1 to {_FRAME_MAX} characters)")
     polar = "range" in obj or "bearing" in obj
-    if polar == ("x" in obj or "y" in obj):
-        raise DatagramError("give either range and bearing, or x and y")
+    world = "x" in obj or "y" in obj
+    if polar and world:
+        raise DatagramError("bad_form", "give either range and bearing, or x and y")
+    if not (polar or world):
+        raise DatagramError("missing_field", "give either range and bearing, or x and y")
     if polar:
         if frame != BASE_FRAME:
-            raise DatagramError(f"frame={frame!r}: range/bearing are in {BASE_FRAME!r}")
-        rng = _number(obj, "range")
-        if rng < 0.0:
-            raise DatagramError(f"range={rng!r}: must be >= 0")
-        return Target(t, frame, rng, _number(obj, "bearing"), True)
-    return Target(t, frame, _number(obj, "x"), _number(obj, "y"), False)
+            raise DatagramError("wrong_frame", f"frame={frame!r}: range/bearing are in {BASE_FRAME!r}")
+        rng = _number(obj, "range", 0.0, FIELD_M)
+        return Target(t, frame, rng, _number(obj, "bearing", -MAX_BEARING, MAX_BEARING), True)
+    return Target(t, frame, _number(obj, "x", -FIELD_M, FIELD_M), _number(obj, "y", -FIELD_M, FIELD_M), False)
 
 
 def encode(t: float, *, range_m: float | None = None, bearing: float | None = None, x: float | None = None,
-           y: float | None = None, frame: str | None = None, seq: int | None = None) -> bytes:
-    """A datagram: range/bearing [m, rad] in the robot frame, or x/y [m] in ``frame`` seen at ``t`` [s]."""
+           y: float | None = None, frame: str | None = None, seq: int | None = None,
+           key: bytes | None = None) -> bytes:
+    """A datagram: range/bearing [m, rad] in the robot frame, or x/y [m] in ``frame`` seen at ``t`` [s];
+    with ``key`` (32 bytes) signed (:func:`bridge.target.auth.sign`)."""
     obj: dict = {"v": VERSION, "t": float(t)}
     if range_m is not None:
         obj.update(frame=BASE_FRAME, range=float(range_m), bearing=float(bearing))
@@ -101,7 +175,8 @@ def encode(t: float, *, range_m: float | None = None, bearing: float | None = No
         obj.update(frame=frame or "odom", x=float(x), y=float(y))
     if seq is not None:
         obj["seq"] = int(seq)
-    return json.dumps(obj, separators=(",", ":")).encode()
+    data = json.dumps(obj, separators=(",", ":")).encode()
+    return sign(key, data) if key is not None else data
 
 
 def send_target(sock: socket.socket, address, **fields) -> None:
@@ -110,21 +185,38 @@ def send_target(sock: socket.socket, address, **fields) -> None:
     sock.sendto(encode(**fields), address)
 
 
+def check_host(host) -> str:
+    """The address to listen on; ParameterError for ``""`` (which would mean every interface, silently)."""
+    if not isinstance(host, str) or not host.strip() or "\x00" in host:
+        raise ParameterError(f"target udp host {host!r}: name an address (127.0.0.1: this machine only; "
+                             f"0.0.0.0: every interface, said explicitly)")
+    return host
+
+
 class UdpTargetSource:
     """Target positions from datagrams on ``host``:``port`` into the controller's evader box.
 
     ``ve_max`` [m/s], ``vp_max`` [m/s], ``omega_max`` [rad/s], ``timeout_s`` [s], ``gate_margin`` [-]
     and ``slack_m`` [m] are the shared admission's (:class:`bridge.target.gate.TargetGate`: timeout,
-    placement, jump gate); x/y datagrams must name ``world_frame``. ``wall`` [s] and ``mono_ns``
-    [ns] are the clocks (injected by tests). The robot's pose for range/bearing datagrams is the
-    controller's (bound by :meth:`bind`). OSError if the port cannot be bound.
+    range, placement, jump gate); x/y datagrams must name ``world_frame``. ``allow`` the senders'
+    allow-list (:func:`bridge.target.auth.parse_allow`; default this machine only); ``key`` 32 bytes:
+    every datagram must carry its HMAC tag (None: no tag needed). ``wall`` [s] and ``mono_ns`` [ns] are
+    the clocks (injected by tests). The robot's pose for range/bearing datagrams is the controller's
+    (bound by :meth:`bind`). ParameterError for a bad host, allow-list or key; OSError if the port
+    cannot be bound.
     """
 
     def __init__(self, host: str, port: int, *, ve_max: float, vp_max: float = 0.0, omega_max: float = 0.0,
                  timeout_s: float = 0.5, gate_margin: float = 1.5, slack_m: float = 0.1, world_frame: str = "odom",
-                 wall=time.time, mono_ns=time.monotonic_ns) -> None:
+                 allow: str = LOOPBACK, key: bytes | None = None, wall=time.time, mono_ns=time.monotonic_ns) -> None:
+        host = check_host(host)
+        self.allow = AllowList(allow)
+        if key is not None and (len(key) != 32 or not any(key)):
+            raise ParameterError("target udp key: must be 32 bytes, not all zero")
+        self.key = key
+        self.rejections = Rejections("target udp")
         self.gate = TargetGate(ve_max=ve_max, vp_max=vp_max, omega_max=omega_max, timeout_s=timeout_s,
-                               gate_margin=gate_margin, slack_m=slack_m)
+                               gate_margin=gate_margin, slack_m=slack_m, rejections=self.rejections)
         self.world_frame = str(world_frame)
         self.wall, self.mono_ns = wall, mono_ns
         self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
@@ -135,6 +227,9 @@ class UdpTargetSource:
             self.sock.close()
             raise
         self.address = self.sock.getsockname()
+        if self.address[0] != "127.0.0.1" and not self.address[0].startswith("127.") and self.allow.loopback_only:
+            log.warning("target udp: listening on %s but the allow-list is %r: datagrams from other machines "
+                        "are refused (set target.udp_allow to let them in)", self.address[0], self.allow.text)
         self.last_ns: int | None = None
         self.x = self.y = math.nan
         self.received = self.malformed = self.wrong_frame = 0
@@ -150,29 +245,49 @@ class UdpTargetSource:
 
     def poll(self, now_ns: int):
         """Take the waiting datagrams; the newest accepted as (x [m], y [m], stamp [ns, ``now_ns``'s clock]) or None."""
-        gate, got = self.gate, False
+        got = False
         for _ in range(_DRAIN):
             try:
-                data = self.sock.recv(MAX_BYTES + 1)
+                data, addr = self.sock.recvfrom(MAX_BYTES + 1)
             except OSError:  # BlockingIOError: nothing waits; anything else: nothing to read now
                 break
             self.received += 1
-            try:
-                t, frame, a, b, polar = decode(data)
-            except DatagramError:
-                self.malformed += 1
-                continue
-            if not polar and frame != self.world_frame:
-                self.wrong_frame += 1
-                continue
-            # the sender's wall-clock stamp -> the loop's clock through the age it has now
-            stamp_ns = now_ns - int(round((self.wall() - t) * 1e9))
-            if gate.admit(now_ns, stamp_ns, a, b, polar):
+            if self.admit(data, addr, now_ns):
                 got = True
         if not got:
             return None
+        gate = self.gate
         self.x, self.y, self.last_ns = gate.x, gate.y, gate.stamp_ns
         return gate.x, gate.y, gate.stamp_ns
+
+    def admit(self, data: bytes, addr, now_ns: int) -> bool:
+        """The one check of a datagram ``data`` from ``addr`` (host, port) received at ``now_ns`` [ns]: True if
+        accepted (then in ``gate.x``, ``gate.y``, ``gate.stamp_ns``); else counted by reason. Never raises."""
+        rej = self.rejections
+        if not self.allow.allows(addr[0] if isinstance(addr, tuple) and addr else None):
+            rej.add("source_not_allowed", lambda: f"from {addr!r}, allowed {self.allow.text!r}")
+            return False
+        if len(data) > MAX_BYTES:
+            self.malformed += 1
+            rej.add("too_big", lambda: f"{len(data)} bytes from {addr!r}: at most {MAX_BYTES}")
+            return False
+        if self.key is not None:
+            why = verify(self.key, data)
+            if why is not None:
+                rej.add(why, lambda: f"from {addr!r}: " + ("no tag" if why == "unsigned" else "the tag does not match"))
+                return False
+        try:
+            t, frame, a, b, polar = decode(data)
+        except DatagramError as e:
+            self.malformed += 1
+            rej.add(e.reason, lambda: f"from {addr!r}: {e}")
+            return False
+        if not polar and frame != self.world_frame:
+            self.wrong_frame += 1
+            rej.add("wrong_frame", lambda: f"frame={frame!r}: x/y datagrams are in {self.world_frame!r}")
+            return False
+        # the sender's wall-clock stamp -> its age now [s], checked before it becomes a stamp on the loop's clock
+        return self.gate.admit_age(now_ns, self.wall() - t, a, b, polar)
 
     def publish(self, box, now_ns: int) -> None:
         """Put the newest accepted target (stamped with its own time) into ``box``."""
@@ -183,9 +298,11 @@ class UdpTargetSource:
         """A real target decides for itself (the simulated evader's hook)."""
 
     def counters(self) -> dict:
-        """Datagrams [-]: received, malformed, wrong_frame, and the admission's (accepted, stale, no_pose, jumps ...)."""
+        """Datagrams [-]: received, malformed, wrong_frame, the admission's (accepted, stale, no_pose, jumps ...)
+        and ``rejected``: every refusal by reason (:data:`bridge.target.reasons.REASONS`)."""
         return {"received": self.received, "malformed": self.malformed, "wrong_frame": self.wrong_frame,
-                **self.gate.counters()}
+                **self.gate.counters(), "rejected": self.rejections.as_dict(),
+                "authenticated": self.key is not None, "allow": self.allow.text}
 
     def close(self) -> None:
         """Close the socket (idempotent)."""

@@ -67,6 +67,8 @@ def run_fields(rf: RobotFile) -> dict:
                                 timeout_s=v["target.timeout"], gate_margin=v["target.gate_margin"],
                                 gate_slack_m=max(0.1, 3.0 * v["robot.sensing_noise"]),
                                 world_frame=v["target.world_frame"], mavlink_url=v["target.mavlink_url"],
+                                udp_allow=v["target.udp_allow"], udp_key_file=v["target.udp_key_file"],
+                                mavlink_allow=v["target.mavlink_allow"], mavlink_key_file=v["target.mavlink_key_file"],
                                 mavlink_sysid=v["target.mavlink_sysid"], origin_lat=v["target.origin_lat"],
                                 origin_lon=v["target.origin_lon"], origin_sysid=v["target.origin_sysid"],
                                 origin_heading_deg=v["target.origin_heading"]),

@@ -141,8 +141,14 @@ SCHEMA: tuple[Key, ...] = (
        "behind).", "m", -1e4, 1e4),
     _k("target", "start_left", float, 2.0, "sim: the simulated evader's start, to the robot's left (negative: "
        "right).", "m", -1e4, 1e4),
-    _k("target", "udp_host", str, "127.0.0.1", "udp: address to listen on (0.0.0.0 for every interface)."),
+    _k("target", "udp_host", str, "127.0.0.1", "udp: address to listen on (127.0.0.1: this machine only; 0.0.0.0: "
+       "every interface, an explicit choice; empty is refused)."),
     _k("target", "udp_port", int, 47800, "udp: port to listen on.", "-", 1, 65535),
+    _k("target", "udp_allow", str, "127.0.0.0/8", "udp: the sender addresses taken, comma-separated IPv4 addresses "
+       "or networks (192.168.1.20, 10.0.0.0/24; 0.0.0.0/0: anyone); datagrams from others are refused and "
+       "counted (source_not_allowed)."),
+    _k("target", "udp_key_file", str, "", "udp: file holding a 32-byte shared key (64 hex digits or 32 raw bytes, "
+       "chmod 600); every datagram must then carry its HMAC-SHA256 tag (docs/targets.md; empty: no tag)."),
     _k("target", "timeout", float, 0.5, "udp, mavlink, python: a target older than this stops the robot.", "s", 0.0, 60.0,
        lo_open=True),
     _k("target", "gate_margin", float, 1.5, "udp, mavlink, python: the plausibility gate allows jumps up to this many times the "
@@ -153,6 +159,10 @@ SCHEMA: tuple[Key, ...] = (
        "arrive on (udpin:HOST:PORT listens; a serial device /dev/ttyX,BAUD works too)."),
     _k("target", "mavlink_sysid", int, 2, "mavlink: system id of the vehicle or tracker sending GLOBAL_POSITION_INT "
        "or FOLLOW_TARGET.", "-", 1, 255),
+    _k("target", "mavlink_allow", str, "127.0.0.0/8", "mavlink: on a UDP link, the sender addresses taken "
+       "(as udp_allow); datagrams from others are refused and counted."),
+    _k("target", "mavlink_key_file", str, "", "mavlink: MAVLink 2 signing key file (as mavlink.signing_key_file); "
+       "unsigned or wrongly signed positions are then refused (empty: unsigned accepted, docs/security.md)."),
     _k("target", "origin_lat", float, 0.0, "mavlink: latitude of the robot's world-frame origin (where it powered "
        "on); 0 with origin_lon 0: take GPS_GLOBAL_ORIGIN from system origin_sysid.", "deg", -90.0, 90.0),
     _k("target", "origin_lon", float, 0.0, "mavlink: longitude of the robot's world-frame origin.", "deg", -180.0,
