@@ -65,7 +65,7 @@ def test_a_hostile_datagram_is_a_counted_refusal_not_an_exception(src, data, rea
 def test_a_far_future_datagram_does_not_lock_out_the_genuine_ones(src):
     """One datagram stamped a day ahead: refused, so it never becomes the reference later ones must beat."""
     assert not src.admit(encode(WALL + 86400.0, x=0.0, y=0.0), LOCAL, NOW)
-    oks = [src.admit(encode(WALL, x=0.01 * i, y=0.0), LOCAL, NOW + i * 10_000_000) for i in range(1, 6)]
+    oks = [src.admit(encode(WALL + 0.01 * i, x=0.01 * i, y=0.0), LOCAL, NOW + i * 10_000_000) for i in range(1, 6)]
     assert all(oks) and src.counters()["rejected"] == {"future_stamp": 1}
 
 

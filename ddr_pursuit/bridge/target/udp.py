@@ -233,6 +233,7 @@ class UdpTargetSource:
         self.last_ns: int | None = None
         self.x = self.y = math.nan
         self.received = self.malformed = self.wrong_frame = 0
+        self._last_t = -math.inf  # the sender's stamp [s] of the last accepted datagram
 
     def bind(self, pose) -> None:
         """``pose()`` -> (x [m], y [m], theta [rad]) of the robot, NaN when unknown."""
@@ -287,7 +288,15 @@ class UdpTargetSource:
             rej.add("wrong_frame", lambda: f"frame={frame!r}: x/y datagrams are in {self.world_frame!r}")
             return False
         # the sender's wall-clock stamp -> its age now [s], checked before it becomes a stamp on the loop's clock
-        return self.gate.admit_age(now_ns, self.wall() - t, a, b, polar)
+        age_s = self.wall() - t
+        if t <= self._last_t and abs(age_s) <= self.gate.timeout_s:  # a fresh stamp that did not advance
+            self.gate.jump.reordered += 1
+            rej.add("reordered", lambda: f"t={t!r} s: not after the last accepted t={self._last_t!r} s (a replay?)")
+            return False
+        if not self.gate.admit_age(now_ns, age_s, a, b, polar):
+            return False
+        self._last_t = t  # within the timeout of now: a stamp far ahead can never become the bar
+        return True
 
     def publish(self, box, now_ns: int) -> None:
         """Put the newest accepted target (stamped with its own time) into ``box``."""
