@@ -159,10 +159,12 @@ class MavlinkTargetSource:
         unsigned or wrongly signed, duplicates and replays), in the words of :data:`bridge.target.reasons.REASONS`."""
         st, pol = self.link.stats, self.link.policy
         out = dict(self.rejections.as_dict())
+        bad_sig, replays = (pol.bad_signatures, pol.replays) if pol else (0, 0)
+        # the policy refuses a wrongly signed or replayed input too (rejected_inputs): counted once, by its reason
+        unsigned = max(0, pol.rejected_inputs - bad_sig - replays) if pol else 0
         link = {"bad_crc": st.crc_errors, "undecodable": st.bad_data - st.crc_errors,
-                "reordered": st.stale_dropped + st.replays_dropped + (pol.replays if pol else 0),
-                "unsigned": getattr(st, "unsigned_inputs_ignored", 0) + (pol.rejected_inputs if pol else 0),
-                "bad_tag": pol.bad_signatures if pol else 0}
+                "reordered": st.stale_dropped + st.replays_dropped + replays,
+                "unsigned": getattr(st, "unsigned_inputs_ignored", 0) + unsigned, "bad_tag": bad_sig}
         for k, v in link.items():
             if v > 0:
                 out[k] = out.get(k, 0) + v
