@@ -212,3 +212,15 @@ def test_the_perception_example_signs_with_a_key_file_and_drives_a_run(tmp_path)
     t = out.summary["target"]
     assert t["accepted"] > 20 and t["authenticated"] and "unsigned" not in t["rejected"], t
     assert out.summary["outcome"] == "captured", out.summary
+
+
+def test_the_robot_file_keys_reach_the_run_options():
+    from ddr_pursuit.runtime.robotfile.load import loads
+    from ddr_pursuit.runtime.robotfile.run_defaults import run_fields
+    rf = loads('[target]\nsource = "udp"\nudp_host = "0.0.0.0"\nudp_allow = "192.168.1.0/24"\n'
+               'udp_key_file = "/etc/ddr/target.key"\nmavlink_allow = "10.0.0.7"\nmavlink_key_file = "/etc/ddr/m.key"\n')
+    t = run_fields(rf)["target"]
+    assert (t.host, t.udp_allow, t.udp_key_file) == ("0.0.0.0", "192.168.1.0/24", "/etc/ddr/target.key")
+    assert (t.mavlink_allow, t.mavlink_key_file) == ("10.0.0.7", "/etc/ddr/m.key")
+    d = run_fields(loads('[target]\nsource = "udp"\n'))["target"]
+    assert (d.udp_allow, d.udp_key_file, d.mavlink_allow) == ("127.0.0.0/8", "", "127.0.0.0/8")

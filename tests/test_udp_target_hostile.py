@@ -188,6 +188,9 @@ def test_a_run_under_hostile_datagrams_ends_as_the_game_does_and_reports_every_r
     assert s["exit_status"] == 0 and s["outcome"] == "captured", s  # not "exception OverflowError"
     rej = s["target"]["rejected"]
     assert {"future_stamp", "stale", "out_of_range", "not_json"} <= set(rej) and s["target"]["accepted"] > 20, rej
+    from ddr_pursuit.runtime.report import text
+    line = next(ln for ln in text(s).splitlines() if ln.startswith("  target:"))
+    assert f"{rej['future_stamp']} future_stamp" in line and f"{rej['not_json']} not_json" in line, line
     lines = [r.getMessage() for r in caplog.records if r.name == "ddr_pursuit.status"]
     assert lines and all(" target ok=" in ln and " refused=" in ln for ln in lines), lines
     assert any("future_stamp=" in ln for ln in lines), lines
