@@ -123,5 +123,5 @@ def test_an_all_zero_key_file_is_one_line_naming_the_source(tmp_path):
 
 
 def test_a_bad_allow_list_is_a_parameter_error():
-    with pytest.raises(ParameterError, match="allow-list"):
+    with pytest.raises(ParameterError, match="target.mavlink_allow = .the tracker.: .the tracker. is not an IPv4"):
         _src(allow="the tracker")

@@ -141,9 +141,11 @@ def test_the_allow_list_agrees_with_ipaddress_on_any_network(addr, base, bits):
 
 
 @pytest.mark.parametrize("text", ["", " ", "localhost", "127.0.0.1/33", "1.2.3", "::1", "127.0.0.1,,", None, 5])
-def test_a_bad_allow_list_names_the_item(text):
-    with pytest.raises(ParameterError, match="allow-list"):
-        parse_allow(text)
+def test_a_bad_allow_list_names_the_key_and_the_item(text):
+    with pytest.raises(ParameterError, match="^target.udp_allow = "):
+        parse_allow(text, "target.udp_allow")
+    with pytest.raises(ParameterError, match="^target.udp_allow = "):
+        UdpTargetSource("127.0.0.1", 0, ve_max=1.0, allow=text)
 
 
 def test_a_datagram_from_an_address_not_allowed_is_refused_before_it_is_read():

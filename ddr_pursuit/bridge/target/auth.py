@@ -40,10 +40,11 @@ TAG_SUFFIX_LEN = len(_PREFIX) + _HEX_LEN + 2
 _LOWER_HEX = frozenset(b"0123456789abcdef")
 
 
-def parse_allow(text: str) -> tuple[tuple[int, int], ...]:
-    """``"127.0.0.0/8, 192.168.1.20"`` -> ((network, mask) as 32-bit ints, ...); ParameterError naming the bad item."""
+def parse_allow(text: str, name: str = "allow-list") -> tuple[tuple[int, int], ...]:
+    """``"127.0.0.0/8, 192.168.1.20"`` -> ((network, mask) as 32-bit ints, ...); ParameterError naming ``name``
+    (the robot-file key) and the bad item."""
     if not isinstance(text, str) or not text.strip():
-        raise ParameterError(f"allow-list {text!r}: give IPv4 addresses or networks, comma-separated "
+        raise ParameterError(f"{name} = {text!r}: give IPv4 addresses or networks, comma-separated "
                              f"({LOOPBACK!r}: this machine only; '0.0.0.0/0': anyone)")
     nets = []
     for item in text.split(","):
@@ -51,19 +52,20 @@ def parse_allow(text: str) -> tuple[tuple[int, int], ...]:
         try:
             net = ipaddress.IPv4Network(item, strict=False)
         except ValueError:
-            raise ParameterError(f"allow-list {text!r}: {item!r} is not an IPv4 address or network "
+            raise ParameterError(f"{name} = {text!r}: {item!r} is not an IPv4 address or network "
                                  f"(e.g. 192.168.1.20 or 192.168.1.0/24)") from None
         nets.append((int(net.network_address), int(net.netmask)))
     return tuple(nets)
 
 
 class AllowList:
-    """The source addresses a listening socket takes datagrams from (``text`` as :func:`parse_allow`)."""
+    """The source addresses a listening socket takes datagrams from (``text`` as :func:`parse_allow`; ``name``
+    the robot-file key its errors name)."""
 
     __slots__ = ("text", "nets", "everyone", "loopback_only")
 
-    def __init__(self, text: str = LOOPBACK) -> None:
-        self.nets = parse_allow(text)
+    def __init__(self, text: str = LOOPBACK, name: str = "allow-list") -> None:
+        self.nets = parse_allow(text, name)
         self.text = text
         self.everyone = any(mask == 0 for _, mask in self.nets)
         lo = (int(ipaddress.IPv4Address("127.0.0.0")), int(ipaddress.IPv4Address("255.0.0.0")))

@@ -87,7 +87,7 @@ class MavlinkTargetSource:
         if not (isinstance(heading_deg, (int, float)) and math.isfinite(heading_deg)):
             raise ParameterError(f"heading_deg={heading_deg!r}: must be a finite number")
         fixed = check_origin(*origin) if origin is not None else None
-        self.allow = AllowList(allow)
+        self.allow = AllowList(allow, "target.mavlink_allow")
         if key is not None and (len(key) != 32 or not any(key)):
             raise ParameterError("target mavlink key: must be 32 bytes, not all zero (all zeros is no secret)")
         self.rejections = Rejections("target mavlink")

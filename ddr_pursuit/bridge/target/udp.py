@@ -210,7 +210,7 @@ class UdpTargetSource:
                  timeout_s: float = 0.5, gate_margin: float = 1.5, slack_m: float = 0.1, world_frame: str = "odom",
                  allow: str = LOOPBACK, key: bytes | None = None, wall=time.time, mono_ns=time.monotonic_ns) -> None:
         host = check_host(host)
-        self.allow = AllowList(allow)
+        self.allow = AllowList(allow, "target.udp_allow")
         if key is not None and (len(key) != 32 or not any(key)):
             raise ParameterError("target udp key: must be 32 bytes, not all zero")
         self.key = key
