@@ -100,8 +100,10 @@ def test_targets_in_cmd_vel_out_and_a_zero_twist_on_sigterm(ros2_env):
     assert moving and all(abs(v) <= 1.0 and abs(w) <= 4.0 for v, w in moving)  # capture-default: vp 1, b 0.25
     kv = {k.key: k.value for k in side.statuses[-1].status[0].values}
     assert kv["mode"] == "capture" and kv["reason"] in ("ok", "stale") and float(kv["distance"]) > 3.0
+    assert kv["target_refused"] and kv["odometry_refused"]  # refusals by reason ("none": none yet)
     assert s["end"] == "signal SIGTERM" and s["transport"] == "ros2"
     assert s["inputs"]["target_accepted"] > 0 and s["inputs"]["target_jumps"] == 0
+    assert isinstance(s["inputs"]["rejected"], dict) and isinstance(s["inputs"]["odometry_rejected"], dict)
     assert s["outputs"]["zero_twists_out"] >= 1 and s["outputs"]["statuses_out"] >= 2
 
 

@@ -125,3 +125,13 @@ def test_an_all_zero_key_file_is_one_line_naming_the_source(tmp_path):
 def test_a_bad_allow_list_is_a_parameter_error():
     with pytest.raises(ParameterError, match="target.mavlink_allow = .the tracker.: .the tracker. is not an IPv4"):
         _src(allow="the tracker")
+
+
+def test_every_interface_with_a_loopback_allow_list_says_so(caplog):
+    import logging
+    caplog.set_level(logging.WARNING, logger="ddr_pursuit.inputs")
+    MavlinkTargetSource("udpin:0.0.0.0:0", target_sysid=2, origin=(LAT0, LON0), ve_max=1.0).close()
+    assert any("mavlink_allow" in r.getMessage() for r in caplog.records)
+    caplog.clear()
+    _src().close()
+    assert not caplog.records

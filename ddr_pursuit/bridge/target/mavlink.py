@@ -33,6 +33,7 @@ refusal is counted by reason in ``counters()["rejected"]``.
 """
 from __future__ import annotations
 
+import logging
 import math
 
 from ddr_pursuit.bridge.mavlink.inputs import NEVER, InputState
@@ -41,6 +42,8 @@ from ddr_pursuit.bridge.target.auth import LOOPBACK, AllowList
 from ddr_pursuit.bridge.target.gate import TargetGate
 from ddr_pursuit.bridge.target.reasons import Rejections
 from ddr_pursuit.controller.errors import ParameterError
+
+log = logging.getLogger("ddr_pursuit.inputs")
 
 __all__ = ["MavlinkTargetSource", "world_from_enu", "check_origin"]
 
@@ -97,6 +100,10 @@ class MavlinkTargetSource:
         # listening and never sending: no peer is ever confirmed; with a key, unsigned inputs are refused
         self.link = MavlinkLink(url, key=key, require_signed_inputs=True)
         self.signed = key is not None
+        host = url.split(":")[1] if self.link.listening and url.count(":") == 2 else "127.0.0.1"
+        if not host.startswith("127.") and self.allow.loopback_only:
+            log.warning("target mavlink: listening on %s but the allow-list is %r: datagrams from other machines "
+                        "are refused (set target.mavlink_allow to let them in)", host, self.allow.text)
         # a fixed origin: no system is "own" (id 0 never sends), so no message can move it
         self.inputs = InputState(0 if fixed else origin_sysid, target_sysid, self.link.stats, parser=self.link.mav,
                                  policy=self.link.policy, evader_local=False, require_signed_inputs=self.signed)
