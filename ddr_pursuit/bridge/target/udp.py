@@ -123,15 +123,16 @@ def _check_members(obj: dict) -> None:
     v = obj.get("v")
     if isinstance(v, bool) or not isinstance(v, int) or v != VERSION:
         raise DatagramError("bad_version", f"v={_short(v)}: must be {VERSION}")
-    unknown = [k for k in obj if k not in FIELDS]
-    if unknown:
-        raise DatagramError("unknown_field", f"{_short(unknown[0])}: not a field (known: {', '.join(sorted(FIELDS))})")
-    seq = obj.get("seq", 0)
-    if isinstance(seq, bool) or not isinstance(seq, int):
-        raise DatagramError("bad_type", f"seq={_short(seq)}: must be an integer")
-    if not 0 <= seq < _SEQ_MAX:
-        raise DatagramError("out_of_range", f"seq={_short(seq)}: must be in [0, 2**63)")
-    if not isinstance(obj.get("tag", ""), str):
+    if not FIELDS.issuperset(obj):
+        unknown = next(k for k in obj if k not in FIELDS)
+        raise DatagramError("unknown_field", f"{_short(unknown)}: not a field (known: {', '.join(sorted(FIELDS))})")
+    if "seq" in obj:
+        seq = obj["seq"]
+        if isinstance(seq, bool) or not isinstance(seq, int):
+            raise DatagramError("bad_type", f"seq={_short(seq)}: must be an integer")
+        if not 0 <= seq < _SEQ_MAX:
+            raise DatagramError("out_of_range", f"seq={_short(seq)}: must be in [0, 2**63)")
+    if "tag" in obj and not isinstance(obj["tag"], str):
         raise DatagramError("bad_type", f"tag={_short(obj['tag'])}: must be a string")
 
 
