@@ -65,3 +65,26 @@ def test_consecutive_accepted_samples_are_fresh_and_within_reach(steps):
             last = (stamp, x, y)
     c = g.counters()
     assert c["accepted"] + c["stale"] + c["jumps"] + c["reordered"] + c["nonfinite"] == len(steps)
+
+
+def test_a_stamp_of_any_size_is_refused_and_logged_without_an_overflow(caplog):
+    """A Python feed's stamp is any int: the refusal and its debug line must not convert it to a float."""
+    import logging
+    caplog.set_level(logging.DEBUG, logger="ddr_pursuit.inputs")
+    g = TargetGate(ve_max=1.0, timeout_s=0.5)
+    assert not g.admit(S, 10**400, 0.0, 0.0, False) and not g.admit(S, -(10**400), 0.0, 0.0, False)
+    assert not g.admit_age(S, math.inf, 0.0, 0.0, False) and not g.admit_age(S, math.nan, 0.0, 0.0, False)
+    assert not g.admit_age(S, -1e300, 0.0, 0.0, False)
+    assert g.rejections.as_dict() == {"stale": 3, "future_stamp": 2}
+    lines = [r.getMessage() for r in caplog.records if r.name == "ddr_pursuit.inputs"]
+    assert len(lines) == 5 and lines[0].endswith("refused (future_stamp): age -over 1e15 s, the timeout is 0.5 s"), lines
+
+
+def test_out_of_range_and_non_finite_samples_are_refused_by_reason():
+    g = TargetGate(ve_max=1.0, timeout_s=0.5)
+    g.bind(lambda: (0.0, 0.0, 0.0))
+    for a, b, polar in ((2e5, 0.0, False), (0.0, -2e5, False), (2e5, 0.0, True), (1.0, 7.0, True), (-1.0, 0.0, True),
+                        (math.nan, 0.0, True), (0.0, math.inf, False)):
+        assert not g.admit(S, S, a, b, polar)
+    assert g.rejections.as_dict() == {"out_of_range": 5, "non_finite": 2}
+    assert g.counters()["out_of_range"] == 5 and g.counters()["nonfinite"] == 2

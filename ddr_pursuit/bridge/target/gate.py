@@ -34,6 +34,13 @@ FIELD_M = 1e5
 MAX_BEARING = 2.0 * math.pi
 
 
+def _seconds(age) -> str:
+    """``age`` [s] (float) or [ns] (int, any size) as seconds in words, without a float overflow."""
+    if isinstance(age, int):
+        return f"{age / 1e9:.6g}" if abs(age) < 10**24 else ("-" if age < 0 else "") + "over 1e15"
+    return f"{age:.6g}"
+
+
 class TargetGate:
     """Timeout + range + placement + jump gate for one target source.
 
@@ -72,9 +79,9 @@ class TargetGate:
         plausible; then it is in ``x``, ``y`` [m] (world) and ``stamp_ns``. False: refused and counted."""
         age = now_ns - stamp_ns
         if age > self.timeout_ns:
-            return self._refuse_age("stale", age * 1e-9)
+            return self._refuse_age("stale", age)
         if age < -self.timeout_ns:
-            return self._refuse_age("future_stamp", age * 1e-9)
+            return self._refuse_age("future_stamp", age)
         return self._place(stamp_ns, a, b, polar)
 
     def admit_age(self, now_ns: int, age_s: float, a: float, b: float, polar: bool) -> bool:
@@ -86,9 +93,10 @@ class TargetGate:
             return self._refuse_age("future_stamp", age_s)
         return self._place(now_ns - int(round(age_s * 1e9)), a, b, polar)
 
-    def _refuse_age(self, reason: str, age_s: float) -> bool:
+    def _refuse_age(self, reason: str, age) -> bool:
+        """Count a refusal by age: ``age`` [s] a float, or [ns] an int of any size (a Python feed's stamp)."""
         self.stale += 1
-        self.rejections.add(reason, lambda: f"age {age_s:.6g} s, the timeout is {self.timeout_s:g} s")
+        self.rejections.add(reason, lambda: f"age {_seconds(age)} s, the timeout is {self.timeout_s:g} s")
         return False
 
     def _place(self, stamp_ns: int, a: float, b: float, polar: bool) -> bool:

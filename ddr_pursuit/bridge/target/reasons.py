@@ -66,7 +66,10 @@ class Rejections:
         counts[reason] = n + 1
         if (self.logged < self.log_first or n == 0) and log.isEnabledFor(logging.DEBUG):
             self.logged += 1
-            text = detail() if callable(detail) else detail
+            try:
+                text = detail() if callable(detail) else detail
+            except Exception as e:  # a debug line must never cost the run: say what failed instead
+                text = f"(detail not available: {type(e).__name__})"
             log.debug("%s: refused (%s)%s", self.surface, reason, f": {text}" if text else "")
 
     @property
