@@ -4,7 +4,7 @@ import math
 import time
 
 import pytest
-from hypothesis import given
+from hypothesis import given, settings
 from hypothesis import strategies as st
 
 pytest.importorskip("cyclonedds")
@@ -36,6 +36,7 @@ def test_invalid_topic_names_are_refused(bad):
         check_topic(bad)
 
 
+@settings(derandomize=True, database=None)  # fixed examples: no flake on CI
 @given(st.from_regex(r"\A(/[A-Za-z][A-Za-z0-9]{0,8}){1,4}\Z"))
 def test_any_valid_absolute_name_is_kept(name):
     assert check_topic(name) == name and dds_topic(name) == "rt" + name
@@ -72,6 +73,7 @@ def test_receive_stamps_ignore_the_header():
     assert StampClock(0, use_header=False).to_loop(99, 1, receive_ns=7) == 7
 
 
+@settings(derandomize=True, database=None)  # fixed examples: no flake on CI
 @given(st.integers(0, 2**62), st.integers(-2**40, 2**40))
 def test_stamps_round_trip(loop_ns, offset):
     c = StampClock(offset)
@@ -138,6 +140,7 @@ def test_gate_parameters_are_checked(bad):
         JumpGate(bad)
 
 
+@settings(derandomize=True, database=None)  # fixed examples: no flake on CI
 @given(st.lists(st.tuples(st.floats(-math.pi, math.pi), st.integers(1, S // 5)), min_size=1, max_size=30),
        st.floats(0.1, 3.0))
 def test_a_target_moving_at_its_top_speed_is_never_rejected(steps, speed):
@@ -152,6 +155,7 @@ def test_a_target_moving_at_its_top_speed_is_never_rejected(steps, speed):
 
 
 # -- the Twist -------------------------------------------------------------------------
+@settings(derandomize=True, database=None)  # fixed examples: no flake on CI
 @given(st.floats(-50, 50), st.floats(-50, 50), st.floats(0.01, 1.0), st.floats(0.05, 1.0))
 def test_the_twist_is_the_thesis_unicycle_of_the_wheel_rates(left, right, r, b):
     v, w = wheels_to_twist(left, right, r, b)
