@@ -104,6 +104,8 @@ def test_targets_in_cmd_vel_out_and_a_zero_twist_on_sigterm(ros2_env):
     assert s["end"] == "signal SIGTERM" and s["transport"] == "ros2"
     assert s["inputs"]["target_accepted"] > 0 and s["inputs"]["target_jumps"] == 0
     assert isinstance(s["inputs"]["rejected"], dict) and isinstance(s["inputs"]["odometry_rejected"], dict)
+    from ddr_pursuit.runtime.report import text
+    assert "\n  refused: target " in text(s) and "; odometry " in text(s)
     assert s["outputs"]["zero_twists_out"] >= 1 and s["outputs"]["statuses_out"] >= 2
 
 

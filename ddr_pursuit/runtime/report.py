@@ -55,6 +55,8 @@ def _ros2(s: dict) -> list[str]:
                  f"({i['odometry_wrong_frame']} in another frame); "
                  f"out: {s['cmd_vel']} {o['twists_out']} Twists ({o['zero_twists_out']} zero, {o['stale_ticks']} "
                  f"ticks stopped for stale input), {o['statuses_out']} statuses on {s['status_topic']}")
+    if "rejected" in i:
+        lines.append(f"  refused: target {_reasons(i['rejected'])}; odometry {_reasons(i['odometry_rejected'])}")
     sil = s.get("sil") or {}
     if "twists_in" in sil:
         lines.append(f"  sil robot: {sil['twists_in']} Twists in ({sil['zero_twists_in']} zero, last "
@@ -95,9 +97,12 @@ def _target_line(t: dict) -> str:
     """The target source's line: what came, what was taken, and every refusal by reason."""
     came = (f"{t['received']} datagrams" if "received" in t else f"{t['msgs_in']} messages" if "msgs_in" in t
             else f"{t.get('put', 0)} puts")
-    rej = t.get("rejected") or {}
-    why = ", ".join(f"{v} {k}" for k, v in rej.items()) if rej else "none"
-    return f"  target: {came}, {t.get('accepted', 0)} accepted; refused: {why}"
+    return f"  target: {came}, {t.get('accepted', 0)} accepted; refused: {_reasons(t.get('rejected'))}"
+
+
+def _reasons(rej) -> str:
+    """``456 not_json, 114 stale`` of a reason -> count dict, or ``none``."""
+    return ", ".join(f"{v} {k}" for k, v in rej.items()) if rej else "none"
 
 
 def print_summary(s: dict, as_json: bool, plot: str | None = None) -> None:
