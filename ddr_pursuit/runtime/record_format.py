@@ -1,7 +1,11 @@
 """The run record's format: channels, JSON schemas, the tick's fields and how a ring row becomes a message.
 
 Shared by the writer (:mod:`ddr_pursuit.runtime.record_mcap`) and the reader (:mod:`ddr_pursuit.runtime.record_read`);
-the layout with units is in docs/records.md. NaN (no valid value) and infinities are written as JSON null.
+the layout with units is in docs/records.md; the 3D view's channels (Foxglove's well-known schemas) are in
+:mod:`ddr_pursuit.runtime.record_foxglove`. A number with no valid value (NaN, an infinity) is left out of its
+message: the schemas declare plain ``"type": "number"`` and an object's every field with its type, the one
+JSON-schema form Foxglove's and Lichtblick's channel parser (``parseJsonSchema``) accepts (it refuses a list of
+types such as ``["number", "null"]`` and an ``object`` without ``properties``, and then loads no channel).
 """
 from __future__ import annotations
 
@@ -12,8 +16,8 @@ from dataclasses import fields, is_dataclass
 from ddr_pursuit.controller.policies import code_name
 from ddr_pursuit.controller.status import MODE_NAMES, REASON_NAMES
 
-__all__ = ["TICK_FIELDS", "EVENTS", "TOPICS", "PROFILE", "SCHEMAS", "finite", "jsonable", "tick_message", "tick_json",
-           "package_version"]
+__all__ = ["TICK_FIELDS", "EVENTS", "TOPICS", "PROFILE", "SCHEMAS", "finite", "jsonable", "prune", "tick_message",
+           "tick_json", "package_version"]
 
 #: the floats one tick copies into the ring, in ring order (units in docs/records.md)
 TICK_FIELDS = ("t", "xp", "yp", "thp", "xe", "ye", "ev_age", "cmd_l", "cmd_r", "sent_l", "sent_r", "mode", "code",
@@ -24,34 +28,57 @@ EVENTS = ("start", "arm", "capture", "resume", "halt", "signal", "end")
 PROFILE = ""
 TOPICS = {"config": "/ddr/config", "tick": "/ddr/tick", "event": "/ddr/event"}
 
-_NUM = {"type": ["number", "null"]}
-_XY = {"type": "object", "properties": {"x": _NUM, "y": _NUM}}
-_WHEELS = {"type": "object", "properties": {"left": _NUM, "right": _NUM}}
+_ABSENT = " (left out where there is no valid value)"
+
+
+def _num(description: str) -> dict:
+    return {"type": "number", "description": description + _ABSENT}
+
+
+def _obj(description: str, **props) -> dict:
+    return {"type": "object", "description": description, "properties": props}
+
+
+_WHEEL = "wheel speed [rad/s]"
 #: JSON schemas of the three channels (Foxglove and any JSON-schema tool read the fields and their meaning)
 SCHEMAS = {
     "config": {"title": "ddr_pursuit.Config", "type": "object", "properties": {
         "version": {"type": "string"}, "transport": {"type": "string"}, "scenario": {"type": "string"},
-        "rate_hz": {"type": "number"}, "lockstep": {"type": "boolean"},
-        "capture_distance_m": _NUM, "options": {"type": "object"},
-        "robot_file": {"type": ["string", "null"]}, "robot_file_text": {"type": ["string", "null"]}}},
+        "rate_hz": {"type": "number", "description": "control rate [Hz]"}, "lockstep": {"type": "boolean"},
+        "capture_distance_m": _num("the capture circle's radius [m] (absent: a game without capture)"),
+        # every run option, nested as the options are: free-form, so no fields are declared (a viewer shows
+        # the object as it is; declaring none is what lets Foxglove's parser accept it)
+        "options": {"type": "object", "description": "every run option (RunOptions, the scenario's parameters "
+                    "included; null: an option not set)", "properties": {}},
+        "robot_file": {"type": "string", "description": "the robot file's path (absent: none)"},
+        "robot_file_text": {"type": "string", "description": "the robot file's text, first MiB (absent: none)"}}},
     "tick": {"title": "ddr_pursuit.Tick", "type": "object", "properties": {
-        "t": {"type": "number", "description": "game time since the drives armed [s]"},
-        "pursuer": {"type": "object", "description": "pose the controller used [m, m, rad]",
-                    "properties": {"x": _NUM, "y": _NUM, "theta": _NUM}},
-        "evader": {"type": "object", "description": "evader estimate [m, m] and its age [s]",
-                   "properties": {"x": _NUM, "y": _NUM, "age": _NUM}},
-        "command": dict(_WHEELS, description="the controller's wheel command [rad/s]"),
-        "sent": dict(_WHEELS, description="the wheel command as sent (zeros while a gate held) [rad/s]"),
+        "t": _num("game time since the drives armed [s]"),
+        "pursuer": _obj("pose the controller used [m, m, rad]", x=_num("x [m]"), y=_num("y [m]"),
+                        theta=_num("heading [rad]")),
+        "evader": _obj("evader estimate [m, m] and its age [s]", x=_num("x [m]"), y=_num("y [m]"),
+                       age=_num("age of the evader input [s]")),
+        "command": _obj("the controller's wheel command [rad/s]", left=_num(_WHEEL), right=_num(_WHEEL)),
+        "sent": _obj("the wheel command as sent (zeros while a gate held) [rad/s]", left=_num(_WHEEL),
+                     right=_num(_WHEEL)),
         "mode": {"type": "string"}, "region": {"type": "string"},
         "reason": {"type": "string", "description": "why the command is what it is (ok, stale, ...)"},
-        "ttc": dict(_NUM, description="the policy's time to capture [s]"),
-        "distance": dict(_NUM, description="pursuer-evader distance as the controller saw it [m]"),
-        "truth": {"type": ["object", "null"], "description": "simulated ground truth [m, m, rad, m, m]",
-                  "properties": {"pursuer": {"type": "object"}, "evader": _XY}}}},
+        "ttc": _num("the policy's time to capture [s]"),
+        "distance": _num("pursuer-evader distance as the controller saw it [m]"),
+        "truth": _obj("simulated ground truth [m, m, rad, m, m] (absent on a real robot)",
+                      pursuer=_obj("true pursuer pose", x=_num("x [m]"), y=_num("y [m]"), theta=_num("heading [rad]")),
+                      evader=_obj("true evader position", x=_num("x [m]"), y=_num("y [m]")))}},
     "event": {"title": "ddr_pursuit.Event", "type": "object", "properties": {
-        "t": dict(_NUM, description="game time [s]"), "event": {"type": "string", "enum": list(EVENTS)},
-        "detail": {"type": "string"}, "value": _NUM}},
+        "t": _num("game time [s]"), "event": {"type": "string", "enum": list(EVENTS)},
+        "detail": {"type": "string"}, "value": _num("the event's number (a distance [m], a signal number)")}},
 }
+
+
+def prune(obj):
+    """``obj`` with every None member of its (nested) objects left out: how a record writes "no valid value"."""
+    if isinstance(obj, dict):
+        return {k: prune(v) for k, v in obj.items() if v is not None}
+    return obj
 
 
 def finite(v: float):
@@ -76,7 +103,7 @@ def jsonable(obj, depth: int = 0):
 
 
 def tick_message(row: list) -> dict:
-    """One ring row as the ``/ddr/tick`` JSON object (NaN -> null)."""
+    """One ring row as the ``/ddr/tick`` JSON object (a NaN or infinite number left out)."""
     r = dict(zip(TICK_FIELDS, row))
     m = int(r["mode"])
     mode = MODE_NAMES[m] if 0 <= m < len(MODE_NAMES) else "none"
@@ -86,22 +113,28 @@ def tick_message(row: list) -> dict:
     if r["true_xp"] == r["true_xp"]:
         truth = {"pursuer": {"x": finite(r["true_xp"]), "y": finite(r["true_yp"]), "theta": finite(r["true_thp"])},
                  "evader": {"x": finite(r["true_xe"]), "y": finite(r["true_ye"])}}
-    return {"t": finite(r["t"]), "pursuer": {"x": finite(r["xp"]), "y": finite(r["yp"]), "theta": finite(r["thp"])},
-            "evader": {"x": finite(r["xe"]), "y": finite(r["ye"]), "age": finite(r["ev_age"])},
-            "command": {"left": finite(r["cmd_l"]), "right": finite(r["cmd_r"])},
-            "sent": {"left": finite(r["sent_l"]), "right": finite(r["sent_r"])},
-            "mode": mode, "region": code_name(mode, int(r["code"])),
-            "reason": REASON_NAMES[reason] if 0 <= reason < len(REASON_NAMES) else str(reason),
-            "ttc": finite(r["ttc"]), "distance": finite(d), "truth": truth}
+    return prune({"t": finite(r["t"]),
+                  "pursuer": {"x": finite(r["xp"]), "y": finite(r["yp"]), "theta": finite(r["thp"])},
+                  "evader": {"x": finite(r["xe"]), "y": finite(r["ye"]), "age": finite(r["ev_age"])},
+                  "command": {"left": finite(r["cmd_l"]), "right": finite(r["cmd_r"])},
+                  "sent": {"left": finite(r["sent_l"]), "right": finite(r["sent_r"])},
+                  "mode": mode, "region": code_name(mode, int(r["code"])),
+                  "reason": REASON_NAMES[reason] if 0 <= reason < len(REASON_NAMES) else str(reason),
+                  "ttc": finite(r["ttc"]), "distance": finite(d), "truth": truth})
 
 
 _INF = (math.inf, -math.inf)
 _LABELS: dict = {}
 
 
-def _n(v: float) -> str:
-    """A float as JSON (``repr``, as ``json.dumps`` writes it; NaN and infinities as null)."""
-    return "null" if v != v or v in _INF else repr(v)
+def _n(key: str, v: float) -> str:
+    """``"key":v`` as JSON writes it (``repr`` of the float), or "" for NaN and infinities (left out)."""
+    return "" if v != v or v in _INF else f'"{key}":{v!r}'
+
+
+def _o(*members: str) -> str:
+    """A JSON object of the members that are there."""
+    return "{" + ",".join(m for m in members if m) + "}"
 
 
 def _labels(mode: float, code: float, reason: float) -> str:
@@ -120,12 +153,13 @@ def tick_json(row: list) -> bytes:
     """``json.dumps(tick_message(row))`` (compact), written directly: the writer's per-row cost."""
     (t, xp, yp, thp, xe, ye, age, cl, cr, sl, sr, mode, code, reason, ttc, txp, typ, tth, txe, tye) = row
     d = math.hypot(xe - xp, ye - yp)
-    truth = "null" if txp != txp else (f'{{"pursuer":{{"x":{_n(txp)},"y":{_n(typ)},"theta":{_n(tth)}}},'
-                                       f'"evader":{{"x":{_n(txe)},"y":{_n(tye)}}}}}')
-    return (f'{{"t":{_n(t)},"pursuer":{{"x":{_n(xp)},"y":{_n(yp)},"theta":{_n(thp)}}},'
-            f'"evader":{{"x":{_n(xe)},"y":{_n(ye)},"age":{_n(age)}}},'
-            f'"command":{{"left":{_n(cl)},"right":{_n(cr)}}},"sent":{{"left":{_n(sl)},"right":{_n(sr)}}},'
-            f'{_labels(mode, code, reason)},"ttc":{_n(ttc)},"distance":{_n(d)},"truth":{truth}}}').encode()
+    truth = "" if txp != txp else \
+        '"truth":' + _o('"pursuer":' + _o(_n("x", txp), _n("y", typ), _n("theta", tth)),
+                        '"evader":' + _o(_n("x", txe), _n("y", tye)))
+    return _o(_n("t", t), '"pursuer":' + _o(_n("x", xp), _n("y", yp), _n("theta", thp)),
+              '"evader":' + _o(_n("x", xe), _n("y", ye), _n("age", age)),
+              '"command":' + _o(_n("left", cl), _n("right", cr)), '"sent":' + _o(_n("left", sl), _n("right", sr)),
+              _labels(mode, code, reason), _n("ttc", ttc), _n("distance", d), truth).encode()
 
 
 def package_version() -> str:

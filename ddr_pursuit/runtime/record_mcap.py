@@ -14,12 +14,20 @@ Channels (message encoding ``json``, schema encoding ``jsonschema``; the layout
 with units is in docs/records.md): ``/ddr/config`` once at the start (the run's
 options and robot file), ``/ddr/tick`` every game tick, ``/ddr/event`` (start,
 arm, capture, resume, halt, signal, end). Log times are the wall clock at the
-start plus the game time, so Foxglove's timeline reads in game seconds.
+start plus the game time, so Foxglove's timeline reads in game seconds. The 3D
+view's ``/ddr/scene``, ``/ddr/tf``, ``/ddr/pose`` (Foxglove's well-known schemas,
+:mod:`ddr_pursuit.runtime.record_foxglove`) every 0.1 s of game time.
+
+Crash-safe and exclusive: every :data:`FLUSH_S` of wall time the writer ends the
+chunk in progress and fsyncs, so a SIGKILL or a power cut leaves a ``PATH.part``
+readable up to the last flush (``replay`` recovers it and says so); ``PATH.part``
+is created with O_EXCL and flock-ed, so a second run with the same path is refused.
 The format is :mod:`ddr_pursuit.runtime.record_format`; :func:`ddr_pursuit.runtime.record_read.read_record`
 reads it back.
 """
 from __future__ import annotations
 
+import errno
 import json
 import logging
 import math
@@ -28,10 +36,16 @@ import threading
 import time
 from array import array
 
+from . import record_foxglove as view
 from .record_format import EVENTS, PROFILE, SCHEMAS, TICK_FIELDS, TOPICS, finite, jsonable, package_version, \
-    tick_json, tick_message
+    prune, tick_json, tick_message
 
-__all__ = ["FloatRing", "RunTap", "DRAIN_S", "BATCH", "PAUSE_S", "JOIN_S"]
+try:
+    import fcntl
+except ImportError:  # not POSIX: O_EXCL alone keeps a second writer out
+    fcntl = None
+
+__all__ = ["FloatRing", "RunTap", "DRAIN_S", "BATCH", "PAUSE_S", "JOIN_S", "FLUSH_S"]
 
 log = logging.getLogger("ddr_pursuit.status")
 
@@ -43,6 +57,11 @@ DRAIN_S = 0.05
 BATCH, PAUSE_S = 16, 0.0002
 #: longest wait for the writer thread when the run ends [s] (it writes what the ring holds first)
 JOIN_S = 30.0
+#: wall time between two chunk flushes [s]: a crash (SIGKILL, power cut) loses at most about this much
+FLUSH_S = 1.0
+#: every channel: (name, topic, JSON schema); the run's own three, then the 3D view's (Foxglove's schemas)
+_CHANNELS = tuple((n, TOPICS[n], SCHEMAS[n]) for n in TOPICS) + \
+    tuple((n, view.TOPICS[n], view.SCHEMAS[n]) for n in view.TOPICS)
 
 
 class FloatRing:
@@ -87,14 +106,52 @@ class FloatRing:
         self.tail += n
 
 
+def _held(path: str) -> bool:
+    """True if a live process holds the writer's lock on ``path`` (a ``.part`` being written now)."""
+    if fcntl is None:
+        return True  # no way to tell: assume the careful answer
+    try:
+        fd = os.open(path, os.O_RDONLY)
+    except OSError:
+        return False
+    try:
+        fcntl.flock(fd, fcntl.LOCK_SH | fcntl.LOCK_NB)
+        return False
+    except OSError:
+        return True
+    finally:
+        os.close(fd)
+
+
+def _taken(path: str, tmp: str) -> OSError:
+    """The error for a second writer of ``path`` (its ``tmp`` exists): who has it, and what to do."""
+    if _held(tmp):
+        why = f"another run is writing it now ({tmp} is locked by that process)"
+    else:
+        why = (f"{tmp} is left from a run that did not end cleanly (`ddr-pursuit replay {tmp}` recovers it): "
+               "move it away or delete it to record here")
+    return FileExistsError(errno.EEXIST, why)
+
+
 class _Mcap:
-    """The MCAP file: header, three JSON-schema channels, chunked (zstd) messages, summary on finish."""
+    """The MCAP file: header, the JSON-schema channels, chunked (zstd) messages, summary on finish.
+
+    Exclusive: ``PATH.part`` is created with O_EXCL and locked (flock) for the whole run, so a second run
+    with the same path is refused at start (FileExistsError naming the reason) and never writes into this
+    one's file; a ``.part`` a crash left is never overwritten. :meth:`flush` ends the chunk in progress
+    and fsyncs: a reader can use every message up to the last flush (:func:`read_record` ``recover``)."""
 
     def __init__(self, path: str) -> None:
         from mcap.writer import CompressionType, Writer
         self.path = path
         self.tmp = f"{path}.part"
-        self.stream = open(self.tmp, "wb")
+        try:
+            fd = os.open(self.tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL | getattr(os, "O_CLOEXEC", 0), 0o644)
+        except FileExistsError:
+            raise _taken(path, self.tmp) from None
+        if fcntl is not None:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)  # ours alone: O_EXCL just created it
+        self.stream = os.fdopen(fd, "wb")
         comp = CompressionType.ZSTD
         try:
             import zstandard  # noqa: F401  (mcap's optional dependency)
@@ -103,11 +160,11 @@ class _Mcap:
         self.w = Writer(self.stream, chunk_size=256 * 1024, compression=comp)
         self.w.start(profile=PROFILE, library=f"ddr-pursuit {package_version()}")
         self.ch = {}
-        for name, topic in TOPICS.items():
-            sid = self.w.register_schema(name=SCHEMAS[name]["title"], encoding="jsonschema",
-                                         data=json.dumps(SCHEMAS[name]).encode())
+        for name, topic, schema in _CHANNELS:
+            sid = self.w.register_schema(name=schema["title"], encoding="jsonschema",
+                                         data=json.dumps(schema).encode())
             self.ch[name] = self.w.register_channel(topic=topic, message_encoding="json", schema_id=sid)
-        self.seq = {name: 0 for name in TOPICS}
+        self.seq = {name: 0 for name in self.ch}
 
     def add(self, name: str, log_ns: int, obj) -> None:
         """One message: ``obj`` a JSON-able dict, or bytes already encoded."""
@@ -116,17 +173,35 @@ class _Mcap:
         self.seq[name] += 1
 
     def flush(self) -> None:
+        """End the chunk in progress (with its message index), write it and fsync: what a crash keeps."""
         self.w.flush()
+        os.fsync(self.stream.fileno())
 
     def finish(self) -> None:
-        """Summary and footer, fsync, then the file takes its name (a reader never sees half a record)."""
+        """Summary and footer, fsync, then the file takes its name (a reader never sees half a record
+        under it); the lock goes with the close, after the rename."""
         try:
             self.w.finish()
             self.stream.flush()
             os.fsync(self.stream.fileno())
+            os.replace(self.tmp, self.path)
+            _fsync_dir(self.path)
         finally:
             self.stream.close()
-        os.replace(self.tmp, self.path)
+
+
+def _fsync_dir(path: str) -> None:
+    """Make a rename in ``path``'s folder durable (best effort: not every filesystem allows it)."""
+    try:
+        fd = os.open(os.path.dirname(os.path.abspath(path)), os.O_RDONLY)
+    except OSError:
+        return
+    try:
+        os.fsync(fd)
+    except OSError:
+        pass
+    finally:
+        os.close(fd)
 
 
 class RunTap:
@@ -183,6 +258,10 @@ class RunTap:
         self._status_wall = -math.inf
         self._status_t = math.nan
         self._status_bits = 0
+        self._view_t = -math.inf  # game time of the next 3D-view message [s]
+        self._viewed: list | None = None
+        self._flushed_wall = clock()
+        self.flushes = 0
 
     # -- producer (the loop's thread) -------------------------------------------------------
     def put(self, t: float, now_ns: int, sent_l: float, sent_r: float, truth) -> None:
@@ -259,7 +338,7 @@ class RunTap:
         if self.path:
             self._file = _Mcap(self.path)
             cfg = dict(self.config, capture_distance_m=finite(self.capture_m))
-            self._file.add("config", self._epoch_ns, jsonable(cfg))
+            self._file.add("config", self._epoch_ns, {k: v for k, v in jsonable(cfg).items() if v is not None})
             self._write_event(0.0, "start", "", math.nan)
         if thread:
             self._thread = threading.Thread(target=self._run, name="ddr-record", daemon=True)
@@ -300,17 +379,43 @@ class RunTap:
                 break
             if pause_s > 0:
                 time.sleep(pause_s)
+        self._maybe_flush()
         if status:
             self._maybe_status()
+
+    def _maybe_flush(self, force: bool = False) -> None:
+        """End the chunk and fsync once per :data:`FLUSH_S` of wall time (``force``: now), so a crash keeps
+        everything up to the last flush."""
+        if self._file is None or self.error:
+            return
+        wall = self.clock()
+        if not force and wall - self._flushed_wall < FLUSH_S:
+            return
+        self._flushed_wall = wall
+        try:
+            self._file.flush()
+            self.flushes += 1
+        except (OSError, ValueError) as e:
+            self._fail(e)
 
     def _write_tick(self, row: list) -> None:
         if self._file is None or self.error:
             return
         try:
-            self._file.add("tick", self._epoch_ns + int(row[0] * 1e9), tick_json(row))
+            log_ns = self._epoch_ns + int(row[0] * 1e9)
+            self._file.add("tick", log_ns, tick_json(row))
             self.written += 1
+            if row[0] >= self._view_t:
+                self._write_view(row, log_ns)
         except (OSError, ValueError) as e:
             self._fail(e)
+
+    def _write_view(self, row: list, log_ns: int) -> None:
+        """The 3D view's messages (scene, transform, pose) of one row, every VIEW_PERIOD_S of game time."""
+        cap = finite(self.capture_m)
+        for name, data in view.view_messages(tick_message(row), log_ns, cap):
+            self._file.add(name, log_ns, data)
+        self._view_t, self._viewed = row[0] + view.VIEW_PERIOD_S, row
 
     def _write_event(self, t: float, name: str, detail: str, value: float) -> None:
         if self._file is None or self.error:
@@ -318,7 +423,7 @@ class RunTap:
         t = finite(t)
         try:
             self._file.add("event", self._epoch_ns + int((t or 0.0) * 1e9),
-                           {"t": t, "event": name, "detail": detail, "value": finite(value)})
+                           prune({"t": t, "event": name, "detail": detail, "value": finite(value)}))
         except (OSError, ValueError) as e:
             self._fail(e)
 
@@ -376,6 +481,11 @@ class RunTap:
                 self._fail(TimeoutError(f"the writer did not finish within {JOIN_S:g} s"))
                 return
         self.drain(batch=1 << 30, status=False, pause_s=0.0)
+        if self._file is not None and not self.error and self._last is not None and self._last is not self._viewed:
+            try:  # the scene as the run left it
+                self._write_view(self._last, self._epoch_ns + int(self._last[0] * 1e9))
+            except (OSError, ValueError) as e:
+                self._fail(e)
         self._maybe_status(force=True)
         end = end if result is None else result.end
         status = status if result is None else result.status
