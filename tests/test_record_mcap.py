@@ -20,11 +20,14 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from ros2_rig import ros2_env  # noqa: F401,F811  (the ROS 2 run's unicast loopback DDS)
 
+from ddr_pursuit.runtime import record_foxglove
 from ddr_pursuit.runtime.record_format import EVENTS, SCHEMAS, TOPICS
 from ddr_pursuit.runtime.record_mcap import RunTap
 from ddr_pursuit.runtime.record_read import RecordError, read_record
 
 ROOT = Path(__file__).resolve().parents[1]
+#: every channel a record has: the run's own three and the 3D view's (Foxglove's well-known schemas)
+ALL_TOPICS = set(TOPICS.values()) | set(record_foxglove.TOPICS.values())
 MAGIC = b"\x89MCAP0\r\n"
 
 
@@ -110,7 +113,7 @@ def test_a_plant_run_is_recorded_tick_by_tick_and_both_readers_agree(tmp_path):
     assert rec.config["scenario"] == "capture-default" and rec.config["options"]["record"] == path
     raw = raw_read(Path(path).read_bytes())
     assert raw["footer"] and raw["profile"] == ""
-    assert {t for t, _, _ in raw["messages"]} == set(TOPICS.values())
+    assert {t for t, _, _ in raw["messages"]} == ALL_TOPICS
     ticks = [json.loads(d) for t, _, d in raw["messages"] if t == TOPICS["tick"]]
     assert ticks == rec.ticks
     assert all(enc == "json" for _, enc, _ in raw["channels"].values())
@@ -135,7 +138,7 @@ def test_every_message_conforms_to_the_json_schema_its_channel_declares(tmp_path
         schema = json.loads(raw["schemas"][sid][2])
         jsonschema.Draft202012Validator.check_schema(schema)
         by_topic[topic] = jsonschema.Draft202012Validator(schema)
-    assert set(by_topic) == set(TOPICS.values())
+    assert set(by_topic) == ALL_TOPICS
     for topic, _, data in raw["messages"]:
         by_topic[topic].validate(json.loads(data))
     ev = [json.loads(d)["event"] for t, _, d in raw["messages"] if t == TOPICS["event"]]

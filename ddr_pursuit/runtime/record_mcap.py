@@ -39,6 +39,7 @@ from array import array
 from . import record_foxglove as view
 from .record_format import EVENTS, PROFILE, SCHEMAS, TICK_FIELDS, TOPICS, finite, jsonable, package_version, \
     prune, tick_json, tick_message
+from .record_read import being_written
 
 try:
     import fcntl
@@ -106,26 +107,9 @@ class FloatRing:
         self.tail += n
 
 
-def _held(path: str) -> bool:
-    """True if a live process holds the writer's lock on ``path`` (a ``.part`` being written now)."""
-    if fcntl is None:
-        return True  # no way to tell: assume the careful answer
-    try:
-        fd = os.open(path, os.O_RDONLY)
-    except OSError:
-        return False
-    try:
-        fcntl.flock(fd, fcntl.LOCK_SH | fcntl.LOCK_NB)
-        return False
-    except OSError:
-        return True
-    finally:
-        os.close(fd)
-
-
 def _taken(path: str, tmp: str) -> OSError:
     """The error for a second writer of ``path`` (its ``tmp`` exists): who has it, and what to do."""
-    if _held(tmp):
+    if fcntl is None or being_written(tmp):
         why = f"another run is writing it now ({tmp} is locked by that process)"
     else:
         why = (f"{tmp} is left from a run that did not end cleanly (`ddr-pursuit replay {tmp}` recovers it): "

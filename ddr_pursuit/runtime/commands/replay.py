@@ -7,9 +7,13 @@ Examples::
     ddr-pursuit replay out/run.mcap --json               # the summary as one JSON line
 
 The record is read with the ``mcap`` package (every chunk's CRC checked); the
-channels and fields are described in docs/records.md.
-Exit status: 0 read (and drawn), 1 the plot could not be written, 2 bad input:
-a file that is not a complete record (not MCAP, truncated, broken) is one line.
+channels and fields are described in docs/records.md. A record that ends early
+(the ``PATH.mcap.part`` a SIGKILL or a power cut left) is read up to its last
+complete chunk and the summary says "recovered, incomplete" with what was kept.
+Exit status: 0 read (a recovered record too; a plot skipped because matplotlib
+is missing is one warning line, not a failure), 1 the plot could not be written,
+2 bad input: a file that is not a record (not MCAP, nothing recoverable, not ours)
+is one line.
 """
 from __future__ import annotations
 
@@ -34,17 +38,21 @@ def _stops(ticks: list) -> dict:
     by_reason: dict[str, int] = {}
     spans: list = []  # [t0, t1, reason, index of the span's last tick]
     for k, m in enumerate(ticks):
-        s = m["sent"]
-        if (s["left"] or 0.0) != 0.0 or (s["right"] or 0.0) != 0.0:
+        s = m.get("sent", {})
+        if (s.get("left") or 0.0) != 0.0 or (s.get("right") or 0.0) != 0.0:
             continue
         why = m["reason"] if m["reason"] != "ok" else "zero command"
         by_reason[why] = by_reason.get(why, 0) + 1
         if spans and spans[-1][2] == why and spans[-1][3] == k - 1:
-            spans[-1][1], spans[-1][3] = m["t"], k
+            spans[-1][1], spans[-1][3] = m.get("t"), k
         else:
-            spans.append([m["t"], m["t"], why, k])
+            spans.append([m.get("t"), m.get("t"), why, k])
     return {"ticks": sum(by_reason.values()), "by_reason": by_reason,
-            "spans": [[round(a, 6), round(b, 6), why] for a, b, why, _ in spans[:50]], "span_count": len(spans)}
+            "spans": [[_r(a), _r(b), why] for a, b, why, _ in spans[:50]], "span_count": len(spans)}
+
+
+def _r(v):
+    return None if v is None else round(v, 6)
 
 
 def _shares(ticks: list, key: str) -> dict:
@@ -57,13 +65,15 @@ def _shares(ticks: list, key: str) -> dict:
 
 
 def _max_abs(ticks: list, group: str, side: str) -> float | None:
-    vals = [abs(m[group][side]) for m in ticks if m[group][side] is not None]
+    vals = [abs(v) for m in ticks if (v := m.get(group, {}).get(side)) is not None]
     return max(vals) if vals else None
 
 
-def _outcome(events: list, end: dict) -> str:
+def _outcome(events: list, end: dict, complete: bool = True) -> str:
     if any(e["event"] == "capture" for e in events):
         return "captured"
+    if not end and not complete:
+        return "incomplete"
     why = str(end.get("end", ""))
     if why.startswith("signal"):
         return "interrupted"
@@ -76,16 +86,18 @@ def summarize(rec) -> dict:
     """The summary of a :class:`ddr_pursuit.runtime.record_read.Record` (times [s], wheel speeds [rad/s], shares [-])."""
     ticks = rec.ticks
     end = rec.end()
-    t0 = ticks[0]["t"] if ticks else 0.0
-    t1 = ticks[-1]["t"] if ticks else 0.0
-    d = [m["distance"] for m in ticks if m["distance"] is not None]
+    t0 = ticks[0].get("t", 0.0) if ticks else 0.0
+    t1 = ticks[-1].get("t", 0.0) if ticks else 0.0
+    d = [m["distance"] for m in ticks if m.get("distance") is not None]
     return {
         "record": rec.config.get("scenario"), "transport": rec.config.get("transport"),
         "rate_hz": rec.config.get("rate_hz"), "duration_s": round(t1 - t0, 6), "ticks": len(ticks),
-        "outcome": _outcome(rec.events, end), "end": end.get("end"), "exit_status": end.get("exit_status"),
-        "dropped": end.get("dropped", 0),
-        "captures": [round(e["t"], 6) for e in rec.events if e["event"] == "capture"],
-        "events": [[None if e["t"] is None else round(e["t"], 6), e["event"], e["detail"]] for e in rec.events
+        "record_state": "complete" if rec.recovered is None else "recovered, incomplete",
+        "recovered": rec.recovered,
+        "outcome": _outcome(rec.events, end, rec.recovered is None), "end": end.get("end"),
+        "exit_status": end.get("exit_status"), "dropped": end.get("dropped", 0),
+        "captures": [_r(e.get("t")) for e in rec.events if e["event"] == "capture"],
+        "events": [[_r(e.get("t")), e["event"], e.get("detail", "")] for e in rec.events
                    if e["event"] not in ("start", "end")][:50],
         "stops": _stops(ticks),
         "region_shares": _shares(ticks, "region"), "reason_shares": _shares(ticks, "reason"),
@@ -104,7 +116,8 @@ def text(s: dict) -> str:
     f = (lambda v, u="": "-" if v is None else f"{v:.3f}{u}")
     st = s["stops"]
     why = ", ".join(f"{k} {v}" for k, v in st["by_reason"].items()) or "none"
-    lines = [f"{s['record']} over {s['transport']}, {s['rate_hz']:g} Hz: {s['outcome']} [{s['end']}]",
+    rate = "-" if s["rate_hz"] is None else f"{s['rate_hz']:g}"
+    lines = [f"{s['record']} over {s['transport']}, {rate} Hz: {s['outcome']} [{s['end'] or '-'}]",
              f"  duration {f(s['duration_s'], ' s')}, {s['ticks']} ticks ({s['dropped']} dropped), captures "
              + (", ".join(f"{t:g}" for t in s["captures"][:10]) + " s" if s["captures"] else "-")
              + f", distance min {f(s['distance_m']['min'], ' m')} final {f(s['distance_m']['final'], ' m')}",
@@ -113,6 +126,10 @@ def text(s: dict) -> str:
              f"  reasons: {_pct(s['reason_shares'])}",
              f"  max wheel speed sent: left {f(s['max_wheel_rad_s']['left'], ' rad/s')}, right "
              f"{f(s['max_wheel_rad_s']['right'], ' rad/s')}"]
+    r = s.get("recovered")
+    if r:
+        lines.insert(1, f"  recovered, incomplete: {r['messages']} messages ({s['ticks']} ticks) from the first "
+                        f"{r['bytes_used']} of {r['bytes_total']} bytes; the rest: {r['why']}")
     return "\n".join(lines)
 
 
@@ -170,27 +187,46 @@ def plot_record(rec, path: str) -> None:
     save_png(fig, path, dpi=100)
 
 
-def main(args) -> int:
-    from ddr_pursuit.runtime.record_read import RecordError, read_record
-    from ddr_pursuit.runtime.report import PLOT_HINT, plotting_available
+#: the one line a plot skipped for want of matplotlib gets (the summary is the command's job: exit 0)
+PLOT_SKIPPED = "plot skipped: matplotlib is not installed (pip install 'ddr-pursuit[plot]')"
+
+
+def _plot(rec, path: str) -> tuple[int, str | None]:
+    """Draw ``rec`` to ``path``: (exit status, the one stderr line or None). A missing matplotlib skips
+    the optional plot (0 and a warning); a plot that cannot be written is a failure (1)."""
+    from ddr_pursuit.runtime.report import plotting_available
+    if not plotting_available():
+        return 0, PLOT_SKIPPED
     try:
-        rec = read_record(args.record)
+        plot_record(rec, path)
+    except OSError as e:
+        return 1, f"plot {path!r} not written: {e.strerror or e}"
+    return 0, None
+
+
+def main(args) -> int:
+    from ddr_pursuit.runtime.record_read import RecordError, being_written, read_record
+    try:
+        rec = read_record(args.record, recover=True)
     except RecordError as e:
         raise UsageError(f"{args.record}: {e}") from None
     s = summarize(rec)
-    if args.plot:
-        s["plot"] = args.plot
+    notes = []
+    if rec.recovered is not None:
+        live = being_written(args.record)
+        s["recovered"]["being_written"] = live
+        notes.append(f"{args.record}: recovered, incomplete: read up to its last complete chunk ("
+                     + ("still being written by a running process" if live else "the run did not end cleanly")
+                     + ")")
+    status, line = (0, None) if not args.plot else _plot(rec, args.plot)
+    written = bool(args.plot) and status == 0 and line is None
+    s["plot"] = args.plot if written else None
+    if args.plot and not written:
+        s["plot_skipped" if status == 0 else "plot_error"] = line
+        notes.append(line)
     sys.stdout.write((json.dumps(s, allow_nan=False) if args.json else text(s)
-                      + (f"\n  plot: {args.plot}" if args.plot else "")) + "\n")
+                      + (f"\n  plot: {args.plot}" if written else "")) + "\n")
     sys.stdout.flush()
-    if not args.plot:
-        return 0
-    if not plotting_available():
-        sys.stderr.write(f"ddr-pursuit replay: {PLOT_HINT}\n")
-        return 1
-    try:
-        plot_record(rec, args.plot)
-    except OSError as e:
-        sys.stderr.write(f"ddr-pursuit replay: plot {args.plot!r} not written: {e.strerror or e}\n")
-        return 1
-    return 0
+    for n in notes:
+        sys.stderr.write(f"ddr-pursuit replay: {n}\n")
+    return status
