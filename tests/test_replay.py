@@ -1,5 +1,7 @@
-"""``ddr-pursuit replay``: the summary and the picture of a run record; a bad or truncated file is one line and
-exit 2; the record decoder never fails any other way on damaged input (hypothesis)."""
+"""``ddr-pursuit replay``: the summary and the picture of a run record; a record that breaks off after whole
+chunks is recovered and says so; a bad file, or one with nothing recoverable, is one line and exit 2; the
+record decoder never fails any other way on damaged input, and never recovers more than was written
+(hypothesis)."""
 from __future__ import annotations
 
 import io
@@ -78,21 +80,40 @@ def test_replay_draws_the_four_panels(recorded, tmp_path, capsys):
     assert (w, h) == (1300, 800)
 
 
-def test_replay_plot_without_matplotlib_is_one_line_and_the_summary_still_printed(recorded, tmp_path, capsys,
-                                                                                 monkeypatch):
+def test_replay_plot_without_matplotlib_is_one_warning_and_exit_0(recorded, tmp_path, capsys, monkeypatch):
+    """The summary is the command's job; the optional plot skipped for want of matplotlib is one warning line
+    on stderr, said once, and the summary never claims a plot that was not written."""
     import ddr_pursuit.runtime.report as report
     monkeypatch.setattr(report, "plotting_available", lambda: False)
     _, path = recorded["track"]
+    png = tmp_path / "r.png"
+    assert cli(["replay", path, "--plot", str(png)]) == 0
+    cap = capsys.readouterr()
+    assert cap.out.startswith("fig3.8 over plant") and "plot" not in cap.out and not png.exists()
+    assert cap.err == "ddr-pursuit replay: plot skipped: matplotlib is not installed (pip install 'ddr-pursuit[plot]')\n"
+    assert cli(["replay", path, "--plot", str(png), "--json"]) == 0
+    cap = capsys.readouterr()
+    s = json.loads(cap.out)
+    assert s["plot"] is None and "matplotlib is not installed" in s["plot_skipped"] and cap.err.count("\n") == 1
+
+
+def test_a_plot_that_cannot_be_written_is_exit_1_and_not_announced(recorded, tmp_path, capsys, monkeypatch):
+    pytest.importorskip("matplotlib")
+    import ddr_pursuit.runtime.commands.replay as replay
+
+    def fail(rec, path):
+        raise PermissionError(13, "Permission denied")
+    monkeypatch.setattr(replay, "plot_record", fail)
+    _, path = recorded["track"]
     assert cli(["replay", path, "--plot", str(tmp_path / "r.png")]) == 1
     cap = capsys.readouterr()
-    assert cap.out.startswith("fig3.8 over plant") and cap.err.strip().count("\n") == 0
-    assert "matplotlib is not installed" in cap.err and not (tmp_path / "r.png").exists()
+    assert "plot:" not in cap.out and cap.err.count("\n") == 1 and "not written: Permission denied" in cap.err
 
 
 @pytest.mark.parametrize("damage, needle", [
-    (lambda b: b[: len(b) // 2], "truncated"),
-    (lambda b: b[:-1], "truncated"),
+    (lambda b: b[: len(b) // 2], "truncated"),  # inside the record's only chunk: nothing to recover
     (lambda b: b"", "truncated"),
+    (lambda b: b[:8], "truncated"),
     (lambda b: b"PK\x03\x04" + b[4:], "invalid magic"),
 ])
 def test_a_bad_or_truncated_file_is_one_line_and_exit_2(recorded, tmp_path, capsys, damage, needle):
@@ -103,6 +124,43 @@ def test_a_bad_or_truncated_file_is_one_line_and_exit_2(recorded, tmp_path, caps
     err = capsys.readouterr().err
     assert err.startswith("ddr-pursuit replay: error: ") and err.count("\n") == 1 and needle in err
     assert "Traceback" not in err
+
+
+def test_a_record_cut_after_its_chunks_is_recovered_and_says_so(recorded, tmp_path, capsys):
+    s, path = recorded["track"]
+    data = Path(path).read_bytes()
+    cut = tmp_path / "cut.mcap.part"
+    cut.write_bytes(data[:-1])  # the footer's last byte gone: every chunk is whole
+    assert cli(["replay", str(cut)]) == 0
+    cap = capsys.readouterr()
+    assert f"recovered, incomplete: {sum(read_record(path).channels.values())} messages ({s['ticks']} ticks)" \
+        in cap.out
+    assert cap.err.count("\n") == 1 and "did not end cleanly" in cap.err
+    assert cli(["replay", str(cut), "--json"]) == 0
+    r = json.loads(capsys.readouterr().out)
+    assert r["record_state"] == "recovered, incomplete" and r["outcome"] == "not captured"  # its end event is in
+    assert cli(["replay", path, "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["record_state"] == "complete"
+
+
+def test_a_record_still_being_written_is_read_as_far_as_flushed_and_says_so(tmp_path, capsys):
+    from ddr_pursuit.runtime.record_mcap import RunTap
+    from test_record_recovery import _Still
+    path = tmp_path / "live.mcap"
+    tap = RunTap(_Still(), path=str(path), config={"scenario": "live", "transport": "plant", "rate_hz": 100.0},
+                 status_period_s=0.0)
+    tap.start(thread=False)
+    try:
+        for k in range(30):
+            tap.put(k * 0.01, k * 10_000_000, 0.5, -0.5, None)
+        tap.drain()
+        tap._maybe_flush(force=True)
+        assert cli(["replay", f"{path}.part"]) == 0
+        cap = capsys.readouterr()
+        assert cap.out.startswith("live over plant, 100 Hz: incomplete [-]") and "(30 ticks)" in cap.out
+        assert "still being written by a running process" in cap.err
+    finally:
+        tap.close(end="time limit", status=0)
 
 
 def test_a_missing_file_and_a_foreign_mcap_are_exit_2(tmp_path, capsys):
@@ -163,3 +221,38 @@ def test_every_truncation_is_refused_as_truncated(small_record, cut):
     cut = cut % len(small_record)
     with pytest.raises(RecordError):
         read_record(io.BytesIO(small_record[:cut]))
+
+
+@pytest.fixture(scope="module")
+def chunky_record(tmp_path_factory):
+    """A record of many small chunks (one flush every 25 ticks), as a wall-clock run writes them."""
+    from ddr_pursuit.runtime.record_mcap import RunTap
+    from test_record_recovery import _Still
+    path = tmp_path_factory.mktemp("chunky") / "c.mcap"
+    tap = RunTap(_Still(), path=str(path), config={"scenario": "c"}, status_period_s=0.0)
+    tap.start(thread=False)
+    for k in range(200):
+        tap.put(k * 0.01, k * 10_000_000, 0.5, -0.5, None)
+        if k % 25 == 24:
+            tap.drain()
+            tap._maybe_flush(force=True)
+    tap.close(end="time limit", status=0)
+    return path.read_bytes(), read_record(path)
+
+
+@_SETTINGS
+@given(cut=st.integers(0, 1 << 20), garbage=st.one_of(st.just(b""), st.binary(min_size=1, max_size=64)))
+def test_a_recovering_read_keeps_a_prefix_of_what_was_written_and_nothing_else(chunky_record, cut, garbage):
+    """Cut anywhere (and whatever a power cut leaves after the cut): a RecordError, or a Record whose ticks
+    and events are a prefix of the full record's (nothing invented, nothing out of order)."""
+    data, full = chunky_record
+    cut = cut % (len(data) + 1)
+    try:
+        rec = read_record(io.BytesIO(data[:cut] + garbage), recover=True)
+    except RecordError as e:
+        assert "\n" not in str(e)
+        return
+    assert rec.ticks == full.ticks[:len(rec.ticks)] and rec.events == full.events[:len(rec.events)]
+    assert rec.config == full.config
+    if rec.recovered is not None:
+        assert rec.recovered["bytes_used"] <= rec.recovered["bytes_total"] == cut + len(garbage)
