@@ -417,3 +417,34 @@ def test_a_run_refused_after_the_record_opened_still_closes_it(tmp_path):
     rec = read_record(path)
     assert rec.ticks == [] and rec.end()["end"].startswith("exception ValueError: rearm_distance")
     assert not (tmp_path / "bad.mcap.part").exists()
+
+
+def test_the_status_line_and_the_view_say_nothing_of_an_evader_not_seen_yet():
+    """A tick before the first target input has no distance in the record (left out): the status line says
+    ``d=-m`` and the 3D view deletes the evader and its circle instead of drawing them at NaN."""
+    from ddr_pursuit.runtime.record_foxglove import view_messages
+    from ddr_pursuit.runtime.record_format import tick_message
+    c = _FakeController()
+    c.xe = c.ye = math.nan
+    tap = RunTap(c)
+    row = [0.5, 0.0, 0.0, 0.0, math.nan, math.nan, math.nan, 0.0, 0.0, 0.0, 0.0, 2, 0, 1, math.nan] + [math.nan] * 5
+    assert "d=-m" in tap.status_line(row) and "distance" not in tick_message(row)
+    msgs = dict(view_messages(tick_message(row), 500_000_000, 0.5))
+    scene = json.loads(msgs["scene"])
+    assert [e["id"] for e in scene["entities"]] == ["robot"]
+    assert [d["id"] for d in scene["deletions"]] == ["evader", "capture_circle"]
+    assert set(msgs) == {"scene", "tf", "pose"}
+
+
+def test_a_record_that_cannot_start_leaves_no_part_behind(tmp_path, monkeypatch):
+    """A failure between creating PATH.part and the first message removes it: a later run is not told a
+    crashed run left it."""
+    from ddr_pursuit.runtime import record_mcap
+
+    def broken(self, *a):
+        raise OSError(28, "No space left on device")
+    monkeypatch.setattr(record_mcap._Mcap, "_open", broken)
+    tap = RunTap(_FakeController(), path=str(tmp_path / "r.mcap"))
+    with pytest.raises(OSError, match="No space"):
+        tap.start(thread=False)
+    assert list(tmp_path.iterdir()) == []

@@ -133,9 +133,24 @@ class _Mcap:
             fd = os.open(self.tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL | getattr(os, "O_CLOEXEC", 0), 0o644)
         except FileExistsError:
             raise _taken(path, self.tmp) from None
-        if fcntl is not None:
-            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)  # ours alone: O_EXCL just created it
-        self.stream = os.fdopen(fd, "wb")
+        try:
+            if fcntl is not None:
+                try:
+                    fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)  # ours alone: O_EXCL just created it
+                except OSError:  # a filesystem without flock: O_EXCL alone keeps a second writer out
+                    pass
+            self.stream = os.fdopen(fd, "wb")
+            self._open(CompressionType, Writer)
+        except BaseException:
+            # nothing of a record yet: leave no .part that would look like a crashed run's
+            if hasattr(self, "stream"):
+                self.stream.close()
+            else:
+                os.close(fd)
+            os.unlink(self.tmp)
+            raise
+
+    def _open(self, CompressionType, Writer) -> None:
         comp = CompressionType.ZSTD
         try:
             import zstandard  # noqa: F401  (mcap's optional dependency)
@@ -434,7 +449,7 @@ class RunTap:
         """``status t=12.0s mode=capture region=II d=1.42m reason=ok load=4.5%`` of one ring row (one
         line, no ANSI; the load over the game time since the previous line, where there is a bus)."""
         m = tick_message(row)
-        d = m["distance"]
+        d = m.get("distance")  # absent: no evader yet
         line = (f"status t={row[0]:.1f}s mode={m['mode']} region={m['region']} "
                 f"d={'-' if d is None else f'{d:.2f}'}m reason={m['reason']}")
         stats = getattr(self.bus, "stats", None)
