@@ -150,9 +150,31 @@ def _labels(mode: float, code: float, reason: float) -> str:
 
 
 def tick_json(row: list) -> bytes:
-    """``json.dumps(tick_message(row))`` (compact), written directly: the writer's per-row cost."""
+    """``json.dumps(tick_message(row))`` (compact), written directly: the writer's per-row cost. The usual
+    row (every number finite but perhaps ``ttc`` and the truth) takes one f-string; a row with a gap takes
+    :func:`_tick_json_gaps`."""
     (t, xp, yp, thp, xe, ye, age, cl, cr, sl, sr, mode, code, reason, ttc, txp, typ, tth, txe, tye) = row
     d = math.hypot(xe - xp, ye - yp)
+    core = t + xp + yp + thp + xe + ye + age + cl + cr + sl + sr + d
+    if core - core != 0.0:  # a NaN or an infinity somewhere (or a sum that overflowed): the careful path
+        return _tick_json_gaps(row, d)
+    truth = ""
+    if txp == txp:
+        tt = txp + typ + tth + txe + tye
+        if tt - tt != 0.0:
+            return _tick_json_gaps(row, d)
+        truth = (f',"truth":{{"pursuer":{{"x":{txp!r},"y":{typ!r},"theta":{tth!r}}},'
+                 f'"evader":{{"x":{txe!r},"y":{tye!r}}}}}')
+    return (f'{{"t":{t!r},"pursuer":{{"x":{xp!r},"y":{yp!r},"theta":{thp!r}}},'
+            f'"evader":{{"x":{xe!r},"y":{ye!r},"age":{age!r}}},'
+            f'"command":{{"left":{cl!r},"right":{cr!r}}},"sent":{{"left":{sl!r},"right":{sr!r}}},'
+            f'{_labels(mode, code, reason)}{"," + _n("ttc", ttc) if ttc - ttc == 0.0 else ""},'
+            f'"distance":{d!r}{truth}}}').encode()
+
+
+def _tick_json_gaps(row: list, d: float) -> bytes:
+    """:func:`tick_json` of a row with a NaN or an infinity: each such number left out."""
+    (t, xp, yp, thp, xe, ye, age, cl, cr, sl, sr, mode, code, reason, ttc, txp, typ, tth, txe, tye) = row
     truth = "" if txp != txp else \
         '"truth":' + _o('"pursuer":' + _o(_n("x", txp), _n("y", typ), _n("theta", tth)),
                         '"evader":' + _o(_n("x", txe), _n("y", tye)))

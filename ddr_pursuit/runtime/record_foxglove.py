@@ -126,6 +126,19 @@ def _entity(stamp: dict, eid: str, **prims) -> dict:
 
 _CIRCLE = [(math.cos(2 * math.pi * k / CIRCLE_POINTS), math.sin(2 * math.pi * k / CIRCLE_POINTS))
            for k in range(CIRCLE_POINTS)]
+#: the circle's points relative to its centre are the same in every message: encoded once per radius
+_POINTS_KEY = "@ddr-circle-points@"  # a placeholder no label can hold (labels are numbers and names)
+_POINTS: dict = {}
+
+
+def _circle_json(radius: float) -> str:
+    text = _POINTS.get(radius)
+    if text is None:
+        text = json.dumps([{"x": radius * c, "y": radius * s, "z": 0.0} for c, s in _CIRCLE],
+                          separators=(",", ":"))
+        if len(_POINTS) < 16:
+            _POINTS[radius] = text
+    return text
 
 
 def _robot(stamp: dict, x: float, y: float, th: float, label: str) -> dict:
@@ -144,9 +157,9 @@ def _evader(stamp: dict, x: float, y: float, capture_m: float | None) -> list:
     out = [_entity(stamp, "evader", spheres=[{"pose": _pose(x, y, d / 2), "size": {"x": d, "y": d, "z": d},
                                               "color": _rgba(_RED)}])]
     if capture_m is not None and capture_m > 0:
-        pts = [{"x": capture_m * c, "y": capture_m * s, "z": 0.0} for c, s in _CIRCLE]
         out.append(_entity(stamp, "capture_circle", lines=[{
-            "type": 1, "pose": _pose(x, y, 0.01), "thickness": 0.03, "scale_invariant": False, "points": pts,
+            "type": 1, "pose": _pose(x, y, 0.01), "thickness": 0.03, "scale_invariant": False,
+            "points": _POINTS_KEY,
             "color": _rgba(_ORANGE), "colors": [], "indices": []}]))
     return out
 
@@ -182,4 +195,7 @@ def view_messages(tick: dict, log_ns: int, capture_m: float | None) -> list:
         out.append(("tf", {"timestamp": stamp, "parent_frame_id": FRAME, "child_frame_id": ROBOT_FRAME,
                            "translation": {"x": xp, "y": yp, "z": 0.0}, "rotation": _yaw(th)}))
         out.append(("pose", {"timestamp": stamp, "frame_id": FRAME, "pose": _pose(xp, yp, 0.0, th)}))
-    return [(k, json.dumps(v, allow_nan=False, separators=(",", ":")).encode()) for k, v in out]
+    enc = [(k, json.dumps(v, allow_nan=False, separators=(",", ":"))) for k, v in out]
+    if capture_m is not None and capture_m > 0:
+        enc[0] = ("scene", enc[0][1].replace(f'"{_POINTS_KEY}"', _circle_json(capture_m)))
+    return [(k, v.encode()) for k, v in enc]
