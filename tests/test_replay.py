@@ -256,3 +256,31 @@ def test_a_recovering_read_keeps_a_prefix_of_what_was_written_and_nothing_else(c
     assert rec.config == full.config
     if rec.recovered is not None:
         assert rec.recovered["bytes_used"] <= rec.recovered["bytes_total"] == cut + len(garbage)
+
+
+def test_a_record_of_the_format_before_with_nulls_still_replays(tmp_path, capsys):
+    """Records written before the schemas changed carry ``null`` for a number with no valid value (and
+    ``"truth": null``); the reader and replay take both forms."""
+    from mcap.writer import Writer
+    path = tmp_path / "old.mcap"
+    tick = {"t": 0.0, "pursuer": {"x": 0.0, "y": 0.0, "theta": 0.0}, "evader": {"x": None, "y": None, "age": None},
+            "command": {"left": 0.0, "right": 0.0}, "sent": {"left": 0.0, "right": 0.0}, "mode": "capture",
+            "region": "none", "reason": "no_input", "ttc": None, "distance": None, "truth": None}
+    with open(path, "wb") as f:
+        w = Writer(f)
+        w.start()
+        ids = {}
+        for topic in ("/ddr/config", "/ddr/tick", "/ddr/event"):
+            sid = w.register_schema(name=topic, encoding="jsonschema", data=b"{}")
+            ids[topic] = w.register_channel(topic=topic, message_encoding="json", schema_id=sid)
+        msgs = [("/ddr/config", {"scenario": "old", "transport": "can", "rate_hz": 100.0, "robot_file": None}),
+                ("/ddr/tick", tick), ("/ddr/tick", dict(tick, t=0.01)),
+                ("/ddr/event", {"t": 0.01, "event": "end", "detail": '{"end": "time limit", "exit_status": 0}',
+                                "value": None})]
+        for k, (topic, m) in enumerate(msgs):
+            w.add_message(ids[topic], log_time=k, publish_time=k, data=json.dumps(m).encode())
+        w.finish()
+    assert cli(["replay", str(path), "--json"]) == 0
+    s = json.loads(capsys.readouterr().out)
+    assert s["ticks"] == 2 and s["outcome"] == "not captured" and s["distance_m"] == {"min": None, "final": None}
+    assert s["stops"]["by_reason"] == {"no_input": 2} and s["record_state"] == "complete"

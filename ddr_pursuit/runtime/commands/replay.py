@@ -166,9 +166,10 @@ def plot_record(rec, path: str) -> None:
     a.plot(_series(ticks, "evader", "x"), _series(ticks, "evader", "y"), label="evader", color="tab:red")
     for e in rec.events:
         if e["event"] == "capture":
-            k = min(range(len(t)), key=lambda i: abs(t[i] - e["t"]), default=None)
-            if k is not None:
-                a.plot(ticks[k]["pursuer"]["x"], ticks[k]["pursuer"]["y"], "k*", ms=10)
+            k = min(range(len(t)), key=lambda i: abs(t[i] - e.get("t", math.nan)), default=None)
+            p = ticks[k].get("pursuer", {}) if k is not None else {}
+            if "x" in p and "y" in p:
+                a.plot(p["x"], p["y"], "k*", ms=10)
     a.set_aspect("equal", adjustable="datalim")
     a.set_title("paths [m] (* capture)", fontsize=9)
     a.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8)  # beside the data, never over it
