@@ -90,7 +90,8 @@ def test_replay_plot_without_matplotlib_is_one_warning_and_exit_0(recorded, tmp_
     assert cli(["replay", path, "--plot", str(png)]) == 0
     cap = capsys.readouterr()
     assert cap.out.startswith("fig3.8 over plant") and "plot" not in cap.out and not png.exists()
-    assert cap.err == "ddr-pursuit replay: plot skipped: matplotlib is not installed (pip install 'ddr-pursuit[plot]')\n"
+    assert cap.err == ("ddr-pursuit replay: plot skipped: matplotlib is not installed "
+                       "(pip install 'ddr-pursuit[plot]')\n")
     assert cli(["replay", path, "--plot", str(png), "--json"]) == 0
     cap = capsys.readouterr()
     s = json.loads(cap.out)
