@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import json
 import math
+import re
 
 __all__ = ["TOPICS", "SCHEMAS", "VIEW_PERIOD_S", "FRAME", "ROBOT_FRAME", "view_messages"]
 
@@ -99,39 +100,75 @@ SCHEMAS = {
 }
 
 
-def _stamp(log_ns: int) -> dict:
-    return {"sec": log_ns // 1_000_000_000, "nsec": log_ns % 1_000_000_000}
+# -- the messages: each drawn once as JSON objects with named holes, then filled in per message -------------
+# The builders below say what a message holds; they run once, with "@name@" in place of each number that
+# changes, and the JSON they give becomes a %-template (no "%" in it: colours, sizes and names only). A
+# message is then one string fill (tens of microseconds, not hundreds as json.dumps of the objects took).
 
-
-def _yaw(theta: float) -> dict:
-    """The unit quaternion of a rotation by ``theta`` [rad] about z."""
-    return {"x": 0.0, "y": 0.0, "z": math.sin(theta / 2.0), "w": math.cos(theta / 2.0)}
-
-
-def _pose(x: float, y: float, z: float, theta: float = 0.0) -> dict:
-    return {"position": {"x": x, "y": y, "z": z}, "orientation": _yaw(theta)}
+def _pose(x, y, z, qz=0.0, qw=1.0) -> dict:
+    """A pose at (x, y, z) [m] turned about z by the unit quaternion (0, 0, qz, qw)."""
+    return {"position": {"x": x, "y": y, "z": z}, "orientation": {"x": 0.0, "y": 0.0, "z": qz, "w": qw}}
 
 
 def _rgba(c) -> dict:
     return dict(zip("rgba", c))
 
 
-def _entity(stamp: dict, eid: str, **prims) -> dict:
-    e = {"timestamp": stamp, "frame_id": FRAME, "id": eid, "lifetime": {"sec": 0, "nsec": 0}, "frame_locked": False,
-         "metadata": []}
+_STAMP = {"sec": "@sec@", "nsec": "@nsec@"}
+
+
+def _entity(eid: str, **prims) -> dict:
+    e = {"timestamp": _STAMP, "frame_id": FRAME, "id": eid, "lifetime": {"sec": 0, "nsec": 0},
+         "frame_locked": False, "metadata": []}
     for k in ("arrows", "cubes", "spheres", "cylinders", "lines", "triangles", "texts", "models"):
         e[k] = prims.get(k, [])
     return e
 
 
+def _robot() -> dict:
+    lx, ly, lz = ROBOT_BOX
+    return _entity("robot",
+                   cubes=[{"pose": _pose("@x@", "@y@", lz / 2, "@qz@", "@qw@"), "size": {"x": lx, "y": ly, "z": lz},
+                           "color": _rgba(_BLUE)}],
+                   arrows=[{"pose": _pose("@x@", "@y@", lz + 0.02, "@qz@", "@qw@"), "shaft_length": lx * 0.8,
+                            "shaft_diameter": 0.03, "head_length": lx * 0.3, "head_diameter": 0.08,
+                            "color": _rgba(_WHITE)}],
+                   texts=[{"pose": _pose("@x@", "@y@", lz + 0.35), "billboard": True, "font_size": 14.0,
+                           "scale_invariant": True, "color": _rgba(_WHITE), "text": "@label@"}])
+
+
+def _evader() -> dict:
+    d = EVADER_DIAMETER
+    return _entity("evader", spheres=[{"pose": _pose("@x@", "@y@", d / 2), "size": {"x": d, "y": d, "z": d},
+                                       "color": _rgba(_RED)}])
+
+
+def _circle() -> dict:
+    return _entity("capture_circle", lines=[{
+        "type": 1, "pose": _pose("@x@", "@y@", 0.01), "thickness": 0.03, "scale_invariant": False,
+        "points": "@points@", "color": _rgba(_ORANGE), "colors": [], "indices": []}])
+
+
+def _template(obj: dict) -> str:
+    text = json.dumps(obj, separators=(",", ":"))
+    assert "%" not in text
+    return re.sub(r'"@(\w+)@"', r"%(\1)s", text)
+
+
+_T_ROBOT, _T_EVADER, _T_CIRCLE = _template(_robot()), _template(_evader()), _template(_circle())
+_T_DELETION = _template({"timestamp": _STAMP, "type": 0, "id": "@id@"})
+_T_TF = _template({"timestamp": _STAMP, "parent_frame_id": FRAME, "child_frame_id": ROBOT_FRAME,
+                   "translation": {"x": "@x@", "y": "@y@", "z": 0.0},
+                   "rotation": {"x": 0.0, "y": 0.0, "z": "@qz@", "w": "@qw@"}})
+_T_POSE = _template({"timestamp": _STAMP, "frame_id": FRAME, "pose": _pose("@x@", "@y@", 0.0, "@qz@", "@qw@")})
+
 _CIRCLE = [(math.cos(2 * math.pi * k / CIRCLE_POINTS), math.sin(2 * math.pi * k / CIRCLE_POINTS))
            for k in range(CIRCLE_POINTS)]
-#: the circle's points relative to its centre are the same in every message: encoded once per radius
-_POINTS_KEY = "@ddr-circle-points@"  # a placeholder no label can hold (labels are numbers and names)
 _POINTS: dict = {}
 
 
 def _circle_json(radius: float) -> str:
+    """The circle's points [m] relative to its centre: the same in every message, encoded once per radius."""
     text = _POINTS.get(radius)
     if text is None:
         text = json.dumps([{"x": radius * c, "y": radius * s, "z": 0.0} for c, s in _CIRCLE],
@@ -141,61 +178,38 @@ def _circle_json(radius: float) -> str:
     return text
 
 
-def _robot(stamp: dict, x: float, y: float, th: float, label: str) -> dict:
-    lx, ly, lz = ROBOT_BOX
-    return _entity(stamp, "robot",
-                   cubes=[{"pose": _pose(x, y, lz / 2, th), "size": {"x": lx, "y": ly, "z": lz},
-                           "color": _rgba(_BLUE)}],
-                   arrows=[{"pose": _pose(x, y, lz + 0.02, th), "shaft_length": lx * 0.8, "shaft_diameter": 0.03,
-                            "head_length": lx * 0.3, "head_diameter": 0.08, "color": _rgba(_WHITE)}],
-                   texts=[{"pose": _pose(x, y, lz + 0.35), "billboard": True, "font_size": 14.0,
-                           "scale_invariant": True, "color": _rgba(_WHITE), "text": label}])
-
-
-def _evader(stamp: dict, x: float, y: float, capture_m: float | None) -> list:
-    d = EVADER_DIAMETER
-    out = [_entity(stamp, "evader", spheres=[{"pose": _pose(x, y, d / 2), "size": {"x": d, "y": d, "z": d},
-                                              "color": _rgba(_RED)}])]
-    if capture_m is not None and capture_m > 0:
-        out.append(_entity(stamp, "capture_circle", lines=[{
-            "type": 1, "pose": _pose(x, y, 0.01), "thickness": 0.03, "scale_invariant": False,
-            "points": _POINTS_KEY,
-            "color": _rgba(_ORANGE), "colors": [], "indices": []}]))
-    return out
-
-
-def _ok(*v: float) -> bool:
-    return all(math.isfinite(x) for x in v)
+def _ok(*v) -> bool:
+    return all(isinstance(x, (int, float)) and math.isfinite(x) for x in v)
 
 
 def view_messages(tick: dict, log_ns: int, capture_m: float | None) -> list:
     """``[(channel, JSON bytes)]`` of one ``/ddr/tick`` message at ``log_ns`` [ns]: the scene, and the
     robot's transform and pose where the pose is known. ``capture_m`` the circle's radius [m] (None: none).
     What has no valid value is not drawn (and deleted from the scene, so no stale robot or evader stays)."""
-    stamp = _stamp(log_ns)
+    v = {"sec": str(log_ns // 1_000_000_000), "nsec": str(log_ns % 1_000_000_000)}
     p, e = tick.get("pursuer", {}), tick.get("evader", {})
-    xp, yp, th = p.get("x", math.nan), p.get("y", math.nan), p.get("theta", math.nan)
-    xe, ye = e.get("x", math.nan), e.get("y", math.nan)
+    xp, yp, th = p.get("x"), p.get("y"), p.get("theta")
+    xe, ye = e.get("x"), e.get("y")
     entities, gone = [], []
     robot = _ok(xp, yp, th)
     if robot:
         d = tick.get("distance")
         label = (f"t={tick.get('t', 0.0):.2f} s {tick.get('mode', '')}/{tick.get('region', '')}"
                  + ("" if d is None else f" d={d:.2f} m"))
-        entities.append(_robot(stamp, xp, yp, th, label))
+        # a turn by th about z: (0, 0, sin(th/2), cos(th/2))
+        r = dict(v, x=repr(float(xp)), y=repr(float(yp)), qz=repr(math.sin(th / 2.0)), qw=repr(math.cos(th / 2.0)))
+        entities.append(_T_ROBOT % dict(r, label=json.dumps(label)))
     else:
         gone.append("robot")
     if _ok(xe, ye):
-        entities += _evader(stamp, xe, ye, capture_m)
+        ev = dict(v, x=repr(float(xe)), y=repr(float(ye)))
+        entities.append(_T_EVADER % ev)
+        if capture_m is not None and capture_m > 0:
+            entities.append(_T_CIRCLE % dict(ev, points=_circle_json(capture_m)))
     else:
         gone += ["evader", "capture_circle"]
-    out = [("scene", {"deletions": [{"timestamp": stamp, "type": 0, "id": i} for i in gone],
-                      "entities": entities})]
+    dels = [_T_DELETION % dict(v, id=json.dumps(i)) for i in gone]
+    out = [("scene", f'{{"deletions":[{",".join(dels)}],"entities":[{",".join(entities)}]}}')]
     if robot:
-        out.append(("tf", {"timestamp": stamp, "parent_frame_id": FRAME, "child_frame_id": ROBOT_FRAME,
-                           "translation": {"x": xp, "y": yp, "z": 0.0}, "rotation": _yaw(th)}))
-        out.append(("pose", {"timestamp": stamp, "frame_id": FRAME, "pose": _pose(xp, yp, 0.0, th)}))
-    enc = [(k, json.dumps(v, allow_nan=False, separators=(",", ":"))) for k, v in out]
-    if capture_m is not None and capture_m > 0:
-        enc[0] = ("scene", enc[0][1].replace(f'"{_POINTS_KEY}"', _circle_json(capture_m)))
-    return [(k, v.encode()) for k, v in enc]
+        out += [("tf", _T_TF % r), ("pose", _T_POSE % r)]
+    return [(k, text.encode()) for k, text in out]
