@@ -350,9 +350,12 @@ def test_the_writers_direct_json_is_the_json_of_the_tick_message(row, mode, code
     (NaN and infinities as null, floats round-tripping), for any floats and any label indices."""
     from ddr_pursuit.runtime.record_format import tick_json as _tick_json, tick_message as _tick_message
     row[11], row[12], row[13] = float(mode), float(code), float(reason)
+    from ddr_pursuit.runtime.record_format import _tick_json_gaps
     data = _tick_json(row)
     assert json.loads(data) == _tick_message(row)
     assert data == json.dumps(_tick_message(row), allow_nan=False, separators=(",", ":")).encode()
+    # the usual row's one f-string and the careful path agree wherever both apply
+    assert _tick_json_gaps(row, math.hypot(row[4] - row[1], row[5] - row[2])) == data
 
 
 def test_a_full_disk_stops_the_record_with_one_line_and_the_run_goes_on(tmp_path, monkeypatch, caplog):
