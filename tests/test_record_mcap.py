@@ -20,11 +20,14 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from ros2_rig import ros2_env  # noqa: F401,F811  (the ROS 2 run's unicast loopback DDS)
 
+from ddr_pursuit.runtime import record_foxglove
 from ddr_pursuit.runtime.record_format import EVENTS, SCHEMAS, TOPICS
 from ddr_pursuit.runtime.record_mcap import RunTap
 from ddr_pursuit.runtime.record_read import RecordError, read_record
 
 ROOT = Path(__file__).resolve().parents[1]
+#: every channel a record has: the run's own three and the 3D view's (Foxglove's well-known schemas)
+ALL_TOPICS = set(TOPICS.values()) | set(record_foxglove.TOPICS.values())
 MAGIC = b"\x89MCAP0\r\n"
 
 
@@ -110,7 +113,7 @@ def test_a_plant_run_is_recorded_tick_by_tick_and_both_readers_agree(tmp_path):
     assert rec.config["scenario"] == "capture-default" and rec.config["options"]["record"] == path
     raw = raw_read(Path(path).read_bytes())
     assert raw["footer"] and raw["profile"] == ""
-    assert {t for t, _, _ in raw["messages"]} == set(TOPICS.values())
+    assert {t for t, _, _ in raw["messages"]} == ALL_TOPICS
     ticks = [json.loads(d) for t, _, d in raw["messages"] if t == TOPICS["tick"]]
     assert ticks == rec.ticks
     assert all(enc == "json" for _, enc, _ in raw["channels"].values())
@@ -135,7 +138,7 @@ def test_every_message_conforms_to_the_json_schema_its_channel_declares(tmp_path
         schema = json.loads(raw["schemas"][sid][2])
         jsonschema.Draft202012Validator.check_schema(schema)
         by_topic[topic] = jsonschema.Draft202012Validator(schema)
-    assert set(by_topic) == set(TOPICS.values())
+    assert set(by_topic) == ALL_TOPICS
     for topic, _, data in raw["messages"]:
         by_topic[topic].validate(json.loads(data))
     ev = [json.loads(d)["event"] for t, _, d in raw["messages"] if t == TOPICS["event"]]
@@ -347,9 +350,12 @@ def test_the_writers_direct_json_is_the_json_of_the_tick_message(row, mode, code
     (NaN and infinities as null, floats round-tripping), for any floats and any label indices."""
     from ddr_pursuit.runtime.record_format import tick_json as _tick_json, tick_message as _tick_message
     row[11], row[12], row[13] = float(mode), float(code), float(reason)
+    from ddr_pursuit.runtime.record_format import _tick_json_gaps
     data = _tick_json(row)
     assert json.loads(data) == _tick_message(row)
     assert data == json.dumps(_tick_message(row), allow_nan=False, separators=(",", ":")).encode()
+    # the usual row's one f-string and the careful path agree wherever both apply
+    assert _tick_json_gaps(row, math.hypot(row[4] - row[1], row[5] - row[2])) == data
 
 
 def test_a_full_disk_stops_the_record_with_one_line_and_the_run_goes_on(tmp_path, monkeypatch, caplog):
@@ -414,3 +420,34 @@ def test_a_run_refused_after_the_record_opened_still_closes_it(tmp_path):
     rec = read_record(path)
     assert rec.ticks == [] and rec.end()["end"].startswith("exception ValueError: rearm_distance")
     assert not (tmp_path / "bad.mcap.part").exists()
+
+
+def test_the_status_line_and_the_view_say_nothing_of_an_evader_not_seen_yet():
+    """A tick before the first target input has no distance in the record (left out): the status line says
+    ``d=-m`` and the 3D view deletes the evader and its circle instead of drawing them at NaN."""
+    from ddr_pursuit.runtime.record_foxglove import view_messages
+    from ddr_pursuit.runtime.record_format import tick_message
+    c = _FakeController()
+    c.xe = c.ye = math.nan
+    tap = RunTap(c)
+    row = [0.5, 0.0, 0.0, 0.0, math.nan, math.nan, math.nan, 0.0, 0.0, 0.0, 0.0, 2, 0, 1, math.nan] + [math.nan] * 5
+    assert "d=-m" in tap.status_line(row) and "distance" not in tick_message(row)
+    msgs = dict(view_messages(tick_message(row), 500_000_000, 0.5))
+    scene = json.loads(msgs["scene"])
+    assert [e["id"] for e in scene["entities"]] == ["robot"]
+    assert [d["id"] for d in scene["deletions"]] == ["evader", "capture_circle"]
+    assert set(msgs) == {"scene", "tf", "pose"}
+
+
+def test_a_record_that_cannot_start_leaves_no_part_behind(tmp_path, monkeypatch):
+    """A failure between creating PATH.part and the first message removes it: a later run is not told a
+    crashed run left it."""
+    from ddr_pursuit.runtime import record_mcap
+
+    def broken(self, *a):
+        raise OSError(28, "No space left on device")
+    monkeypatch.setattr(record_mcap._Mcap, "_open", broken)
+    tap = RunTap(_FakeController(), path=str(tmp_path / "r.mcap"))
+    with pytest.raises(OSError, match="No space"):
+        tap.start(thread=False)
+    assert list(tmp_path.iterdir()) == []
