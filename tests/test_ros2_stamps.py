@@ -6,8 +6,9 @@ import time
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from needs import need
 
-pytest.importorskip("cyclonedds")
+need("cyclonedds")
 
 from ddr_pursuit.bridge.ros2 import types as T  # noqa: E402
 from ddr_pursuit.bridge.ros2.gate import JumpGate  # noqa: E402
