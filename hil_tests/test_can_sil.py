@@ -130,7 +130,7 @@ def test_wall_clock_run_ends_and_reports(run_rig, can_bus_spec):
     s, _ = run_rig("can", bus=can_bus_spec, drive="odrive", clock="wall", scenario="fig3.8", evader="still",
                    seconds=1.5)
     assert s["clock"] == "wall" and s["outcome"] == "tracked" and s["halt_reason"] is None
-    assert s["time"] >= 1.5 and s["final_distance"] == pytest.approx(1.0, abs=0.05)
+    assert s["end"] == "time limit" and s["final_distance"] == pytest.approx(1.0, abs=0.05)
     assert s["bus"]["tx"] > 100 and s["bus"]["bus_load"] > 0.0
 
 
