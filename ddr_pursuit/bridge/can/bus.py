@@ -16,8 +16,8 @@ itself a ``can.BusABC``, so ``canopen.Network`` and ``can.Notifier`` accept it):
 """
 from __future__ import annotations
 
+from collections.abc import Iterable
 from dataclasses import dataclass
-from typing import Iterable
 
 import can
 

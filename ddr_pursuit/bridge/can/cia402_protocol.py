@@ -17,7 +17,6 @@ from __future__ import annotations
 import struct
 from pathlib import Path
 
-
 __all__ = [
     "EDS_PATH", "CW_SHUTDOWN", "CW_SWITCH_ON", "CW_ENABLE_OPERATION", "CW_DISABLE_VOLTAGE", "CW_QUICK_STOP",
     "CW_FAULT_RESET", "MODE_PROFILE_VELOCITY", "NMT_OPERATIONAL", "NMT_PRE_OPERATIONAL", "NMT_STOPPED",

@@ -8,7 +8,6 @@ the same code runs on wall-clock and on simulated time.
 """
 from __future__ import annotations
 
-import importlib
 import math
 from abc import ABC, abstractmethod
 

@@ -8,12 +8,12 @@ multicast, unicast peers); the domain id is ROS 2's ``ROS_DOMAIN_ID``.
 """
 from __future__ import annotations
 
+import os
+
 from cyclonedds.domain import DomainParticipant
 from cyclonedds.pub import DataWriter
 from cyclonedds.sub import DataReader
 from cyclonedds.topic import Topic
-
-import os
 
 from ddr_pursuit.controller.errors import DDRPursuitError, ParameterError
 
@@ -86,7 +86,7 @@ class Ros2Node:
         self._entities.clear()
         self._topics.clear()
 
-    def __enter__(self) -> "Ros2Node":
+    def __enter__(self) -> Ros2Node:
         return self
 
     def __exit__(self, *exc) -> None:

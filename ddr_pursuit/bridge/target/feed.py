@@ -88,12 +88,12 @@ class TargetFeed:
         ``stamp_ns`` [ns; default now]. FeedError if not a target."""
         self._put(range_m, bearing_rad, "polar", stamp_ns)
 
-    def __deepcopy__(self, memo) -> "TargetFeed":
+    def __deepcopy__(self, memo) -> TargetFeed:
         # a feed is a live hand-off between threads: a copy would never be fed (dataclasses.asdict of
         # run options deep-copies their fields), so every copy is the feed itself
         return self
 
-    def __copy__(self) -> "TargetFeed":
+    def __copy__(self) -> TargetFeed:
         return self  # the same reason
 
     def _put(self, a, b, frame: str, stamp_ns) -> None:
