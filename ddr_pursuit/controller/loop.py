@@ -39,10 +39,28 @@ from .configure import validate as _validate
 from .errors import LifecycleError, ParameterError
 from .estimator import AlphaBetaEstimator
 from .policies import CODE_CAPTURED, CODE_NONE
-from .status import (ACTIVE, COUNTER_NAMES, INACTIVE, MODE_BAND, MODE_CAPTURE, MODE_NAMES, MODE_TRACK,  # noqa: F401
-                     REASON_BAD_OUTPUT, REASON_CLOCK, REASON_ESTIMATING, REASON_EXCEPTION, REASON_INACTIVE,
-                     REASON_MODE_CHANGE, REASON_NAMES, REASON_NO_INPUT, REASON_OK, REASON_STALE, STATE_NAMES,
-                     UNCONFIGURED, ControllerStatus)
+from .status import (  # noqa: F401
+    ACTIVE,
+    COUNTER_NAMES,
+    INACTIVE,
+    MODE_BAND,
+    MODE_CAPTURE,
+    MODE_NAMES,
+    MODE_TRACK,
+    REASON_BAD_OUTPUT,
+    REASON_CLOCK,
+    REASON_ESTIMATING,
+    REASON_EXCEPTION,
+    REASON_INACTIVE,
+    REASON_MODE_CHANGE,
+    REASON_NAMES,
+    REASON_NO_INPUT,
+    REASON_OK,
+    REASON_STALE,
+    STATE_NAMES,
+    UNCONFIGURED,
+    ControllerStatus,
+)
 
 __all__ = [
     "LatestBox", "PursuitController", "ControllerStatus",
@@ -116,7 +134,7 @@ class PursuitController:
         self._reset_counters()
 
     # -- lifecycle ----------------------------------------------------------------------
-    def configure(self) -> "PursuitController":
+    def configure(self) -> PursuitController:
         """Validate, build games/tables, allocate buffers. UNCONFIGURED|INACTIVE -> INACTIVE."""
         if self.state == ACTIVE:
             raise LifecycleError("configure: deactivate first (the controller is active)")
@@ -150,7 +168,7 @@ class PursuitController:
         self._reset_inputs()
         return self
 
-    def activate(self, sink=None) -> "PursuitController":
+    def activate(self, sink=None) -> PursuitController:
         """Bind the output ``sink(left, right)`` [rad/s] (optional) and start from "no input". INACTIVE -> ACTIVE."""
         if self.state != INACTIVE:
             raise LifecycleError(f"activate: needs state inactive, is {STATE_NAMES[self.state]}")

@@ -21,7 +21,7 @@ from __future__ import annotations
 
 import gc
 import time
-from typing import Callable
+from collections.abc import Callable
 
 from .errors import LifecycleError, ParameterError
 from .perf import StagePerf

@@ -112,7 +112,7 @@ class Transport(ABC):
         """Transport figures for the run summary (counters, load, halt reason)."""
         return {}
 
-    def __enter__(self) -> "Transport":
+    def __enter__(self) -> Transport:
         return self
 
     def __exit__(self, *exc) -> None:

@@ -206,7 +206,7 @@ class CapturePolicyTable:
     @classmethod
     def build(cls, game, half_width: float | None = None, resolution: float | None = None, seed: int = 0,
               us_band: float | None = None, value_resolution: float | None = None,
-              value_half_width: float | None = None, progress=None) -> "CapturePolicyTable":
+              value_half_width: float | None = None, progress=None) -> CapturePolicyTable:
         """Tabulate ``game`` (a :class:`CaptureGame`) on ``[0, half_width]^2`` [m] with cells of ``resolution`` [m].
 
         Defaults: ``half_width = 1.1 R_I`` (see :func:`region1_radius`), ``resolution`` by
@@ -248,7 +248,7 @@ class CapturePolicyTable:
             progress(units, units)
         return cls(p, hw, h, cells, seed, band, values, hv)
 
-    def reseed(self, seed: int) -> "CapturePolicyTable":
+    def reseed(self, seed: int) -> CapturePolicyTable:
         """A copy sharing this table's cells and value grid, with its own dispersal-surface coin
         seeded by ``seed`` (one per run keeps runs independent and repeatable; no rebuild)."""
         t = CapturePolicyTable.__new__(CapturePolicyTable)
@@ -280,7 +280,7 @@ class CapturePolicyTable:
         write_table(path, self.params.key(), self.build_options, arrays)
 
     @classmethod
-    def load(cls, path, params: CaptureParams, seed: int = 0, **expected) -> "CapturePolicyTable":
+    def load(cls, path, params: CaptureParams, seed: int = 0, **expected) -> CapturePolicyTable:
         """Read a table saved by :meth:`save`. ``TableMismatchError`` unless it was built for
         ``params`` (and with the build options in ``expected``, see :meth:`check_options`);
         ``TableError`` for anything that is not an intact table of sane size."""
