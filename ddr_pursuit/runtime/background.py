@@ -48,7 +48,7 @@ class BackgroundRun:
         self.controller_status = None  # the controller's status (pose, mode) once open; read-only
         self._thread = threading.Thread(target=self._main, name="ddr-pursuit-run")
 
-    def start(self) -> "BackgroundRun":
+    def start(self) -> BackgroundRun:
         self._thread.start()
         return self
 
@@ -106,7 +106,7 @@ class BackgroundRun:
             raise self.error
         return self.outcome
 
-    def __enter__(self) -> "BackgroundRun":
+    def __enter__(self) -> BackgroundRun:
         self._signals = signals_raise().__enter__()  # main thread only (elsewhere it does nothing)
         return self
 

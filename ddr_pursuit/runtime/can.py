@@ -24,7 +24,6 @@ from ddr_pursuit.bridge.can.odometry import WheelOdometry
 from ddr_pursuit.bridge.can.supervisor import DriveSupervisor
 from ddr_pursuit.controller.errors import ParameterError
 from ddr_pursuit.controller.session import Transport
-
 from ddr_pursuit.registry import Registry
 
 from .options import CanOptions, WheelMap

@@ -65,7 +65,7 @@ class Bar:
         self._width = 0  # characters on the line now (to erase them)
         self._lock = threading.Lock()
 
-    def __enter__(self) -> "Bar":
+    def __enter__(self) -> Bar:
         return self
 
     def __exit__(self, *exc) -> None:

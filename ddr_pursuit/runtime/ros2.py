@@ -17,7 +17,6 @@ wall clock only (a ROS graph does not wait for us).
 """
 from __future__ import annotations
 
-import os
 import subprocess
 import sys
 import time
@@ -173,7 +172,7 @@ class Ros2Transport(Transport):
         return out
 
     # -- the SIL child --------------------------------------------------------------------
-    def _start_sil(self) -> "SilChild":
+    def _start_sil(self) -> SilChild:
         o = self.opts
         from .scenario import handoff
         scenario_arg, self._scenario_file = handoff(self.scenario)

@@ -14,13 +14,13 @@ from dataclasses import dataclass
 
 from ddr_pursuit.controller.errors import ParameterError
 from ddr_pursuit.controller.session import EXIT_FAILED, Session, Terminated, TransportError, exit_status, signals_raise
-from .games import build_controller, games_for, predict, spec
-from .record import Recorder, SimResult
-from .outcome import summarize
-from .scenario import named
 
 from . import transport_module
+from .games import build_controller, games_for, predict, spec
 from .options import RunOptions
+from .outcome import summarize
+from .record import Recorder, SimResult
+from .scenario import named
 
 __all__ = ["RunOutcome", "run_session", "MAX_RATE_HZ", "MAX_SECONDS"]
 
