@@ -10,9 +10,8 @@ clock, ``run --transport plant`` on either clock.
 """
 from __future__ import annotations
 
-from ddr_pursuit.sim.plant_transport import PlantTransport
-
 from ddr_pursuit.runtime.targets import close_target, make_target, open_target, target_report
+from ddr_pursuit.sim.plant_transport import PlantTransport
 
 __all__ = ["PlantTransport", "make", "open", "default_rate", "ready_seconds"]
 

@@ -13,7 +13,6 @@ world; transports with no evader of their own (CAN drives, the plant) publish it
 """
 from __future__ import annotations
 
-import math
 from collections import deque
 
 from ddr_pursuit.bridge.can.odometry import WheelOdometry
@@ -26,7 +25,7 @@ from .plant import DDRPlant, PlantConfig
 __all__ = ["PlantTransport", "SimulatedEvader", "Odometry"]
 
 
-def simulated_target(opts, scenario, games: dict) -> "SimulatedEvader":
+def simulated_target(opts, scenario, games: dict) -> SimulatedEvader:
     """The ``target.source = "sim"`` factory (:data:`ddr_pursuit.runtime.targets.TARGETS`): the scenario's evader."""
     return SimulatedEvader(scenario, games, opts.seed)
 

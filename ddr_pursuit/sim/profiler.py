@@ -26,8 +26,8 @@ from ddr_pursuit.controller.params import BandParams, CaptureParams, TrackParams
 from ddr_pursuit.controller.perf import StagePerf, percentile
 from ddr_pursuit.controller.rt import RtSettings
 from ddr_pursuit.controller.session import Session
-from ddr_pursuit.sim.evader import Evader
 from ddr_pursuit.runtime.progress import bar, timed
+from ddr_pursuit.sim.evader import Evader
 
 __all__ = ["CirclingEvader", "StepClock", "default_params", "profile", "measure_step", "measure_update", "plot",
            "register_extra_stats", "collect_extra_stats", "CanOptions"]

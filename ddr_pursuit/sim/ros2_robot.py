@@ -44,8 +44,8 @@ class SilRobot:
         from ddr_pursuit.bridge.ros2.node import Ros2Node
         from ddr_pursuit.bridge.ros2.target import TARGET_TYPES
         from ddr_pursuit.bridge.ros2.types import Odometry, Twist, TwistStamped
-
         from ddr_pursuit.runtime.games import games_for
+
         from .plant import DDRPlant, PlantConfig
         from .plant_transport import SimulatedEvader
         prm = scenario.params
@@ -100,7 +100,16 @@ class SilRobot:
 
     def publish(self) -> None:
         """Odometry and the target, stamped with the system clock (ROS time)."""
-        from ddr_pursuit.bridge.ros2.types import Header, Odometry, Point, PointStamped, Pose, PoseStamped, Quaternion, Time
+        from ddr_pursuit.bridge.ros2.types import (
+            Header,
+            Odometry,
+            Point,
+            PointStamped,
+            Pose,
+            PoseStamped,
+            Quaternion,
+            Time,
+        )
         sec, nsec = divmod(time.time_ns(), 1_000_000_000)
         xp, yp, th = self.plant.pose
         xe, ye = self.evader.xy

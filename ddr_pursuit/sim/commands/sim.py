@@ -15,10 +15,10 @@ import json
 import math
 import sys
 
+from ddr_pursuit.runtime.cli import COORD, LENGTH, SEED, SPEED, UsageError, bounded, json_safe, png_path
 from ddr_pursuit.runtime.games import cli_options, spec
 from ddr_pursuit.runtime.games import names as game_names
 from ddr_pursuit.sim.pursuers import pursuer_names
-from ddr_pursuit.runtime.cli import COORD, LENGTH, SEED, SPEED, UsageError, bounded, json_safe, png_path
 
 HELP = "run a SIL scenario (controller + simulated robot + evader), lockstep"
 
