@@ -5,7 +5,8 @@ import math
 import random
 
 import pytest
-from hypothesis import given, settings, strategies as st
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from ddr_pursuit.controller.band import ALIGN, HOLD, MOVE, PHASES, BandGame, BandStrategy
 from ddr_pursuit.controller.errors import ParameterError, StateError

@@ -15,8 +15,8 @@ from ddr_pursuit.runtime.bringup.checks import FAIL, PASS, SKIP, exit_status
 from ddr_pursuit.runtime.bringup.observers import OperatorObserver
 from ddr_pursuit.runtime.bringup.session import run_bringup
 from ddr_pursuit.runtime.cli import main
-from ddr_pursuit.runtime.robotfile import load
 from ddr_pursuit.runtime.options import WheelMap
+from ddr_pursuit.runtime.robotfile import load
 
 FILES = {"odrive": "examples/odrive-can.toml", "cia402": "examples/cia402-base.toml"}
 #: the one check (per wheel) each fault must fail, and the robot-file key or setup its hint names
@@ -268,11 +268,11 @@ def test_real_drive_path_on_the_wall_clock_against_emulators_in_their_own_thread
     import uuid
 
     from ddr_pursuit.bridge.can.bus import open_bus
+    from ddr_pursuit.runtime.robotfile import loads
     from ddr_pursuit.sim.drives import emulator_class
     from ddr_pursuit.sim.drives.bench import DriveBench
     from ddr_pursuit.sim.drives.gearing import MotorSidePlant
     from ddr_pursuit.sim.plant import DDRPlant, PlantConfig
-    from ddr_pursuit.runtime.robotfile import loads
     ch = f"virtual:bringup-wall-{uuid.uuid4().hex[:6]}"
     rf = loads(open(FILES["odrive"]).read().replace('"socketcan:can0"', f'"{ch}"'), "wall.toml")
     dbus = open_bus(ch, emulator_class("odrive").filters((0, 1)))

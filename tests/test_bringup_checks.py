@@ -5,7 +5,17 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from ddr_pursuit.runtime.bringup.checks import FAIL, PASS, SKIP, Check, exit_status, mean, ratio_error, settle_latency, table
+from ddr_pursuit.runtime.bringup.checks import (
+    FAIL,
+    PASS,
+    SKIP,
+    Check,
+    exit_status,
+    mean,
+    ratio_error,
+    settle_latency,
+    table,
+)
 
 finite = st.floats(-1e4, 1e4, allow_nan=False)
 

@@ -3,10 +3,9 @@ import uuid
 
 import can
 import pytest
-
-from ddr_pursuit.bridge.can.bus import BusSpecError, CanBus, open_bus, parse_bus_spec
-from ddr_pursuit.bridge.can.bus import CanSendError, send_ok
 from rigs import QueueBus, frame
+
+from ddr_pursuit.bridge.can.bus import BusSpecError, CanBus, CanSendError, open_bus, parse_bus_spec, send_ok
 from ddr_pursuit.bridge.can.odrive import ODriveDrive
 from ddr_pursuit.bridge.can.stats import BusStats, frame_bits, frame_bits_worst
 

@@ -2,10 +2,12 @@
 import struct
 
 import can
+from rigs import QueueBus, arm_odrive_by_hand, frame
+from rigs import odrive_encoder as encoder
+from rigs import odrive_heartbeat as heartbeat
 
 from ddr_pursuit.bridge.can import odrive_protocol as p
 from ddr_pursuit.bridge.can.bus import CAN_ERR_BUSOFF, CanBus
-from rigs import arm_odrive_by_hand, QueueBus, frame, odrive_encoder as encoder, odrive_heartbeat as heartbeat
 from ddr_pursuit.bridge.can.odrive import ODriveDrive
 from ddr_pursuit.bridge.can.supervisor import DriveSupervisor
 

@@ -9,14 +9,17 @@ import uuid
 
 import canopen
 import pytest
-from hypothesis import HealthCheck, given, settings, strategies as st
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+from rigs import QueueBus, arm_odrive_by_hand, frame
+from rigs import odrive_encoder as encoder
+from rigs import odrive_heartbeat as heartbeat
 
 from ddr_pursuit.bridge.can import cia402_protocol as c
 from ddr_pursuit.bridge.can import odrive_protocol as p
 from ddr_pursuit.bridge.can.bus import CanBus, open_bus
 from ddr_pursuit.bridge.can.canopen_log import CANOPEN_LOGGER, LogLimiter
 from ddr_pursuit.bridge.can.cia402 import CiA402Drive
-from rigs import arm_odrive_by_hand, QueueBus, frame, odrive_encoder as encoder, odrive_heartbeat as heartbeat
 from ddr_pursuit.bridge.can.odrive import ODriveDrive
 from ddr_pursuit.bridge.can.plausibility import POS_LIMIT_RAD, VEL_FACTOR, EncoderGate
 from ddr_pursuit.bridge.can.supervisor import DriveSupervisor

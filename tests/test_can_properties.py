@@ -2,11 +2,12 @@
 import math
 
 import can
-from hypothesis import HealthCheck, given, settings, strategies as st
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+from rigs import QueueBus
 
 from ddr_pursuit.bridge.can import odrive_protocol as p
 from ddr_pursuit.bridge.can.bus import CanBus
-from rigs import QueueBus
 from ddr_pursuit.bridge.can.odrive import ODriveDrive
 from ddr_pursuit.bridge.can.supervisor import DriveSupervisor
 from ddr_pursuit.sim.drives.odrive_node import ODriveAxisEmulator
@@ -72,8 +73,9 @@ def test_odrive_emulator_never_raises_and_stays_finite(batch):
 
 
 # -- CiA 402 -----------------------------------------------------------------------------
-import pytest  # noqa: E402
 import uuid  # noqa: E402
+
+import pytest  # noqa: E402
 
 from ddr_pursuit.bridge.can import cia402_protocol as c  # noqa: E402
 from ddr_pursuit.sim.drives.cia402_node import next_state  # noqa: E402

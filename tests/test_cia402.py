@@ -7,14 +7,14 @@ over one python-can virtual channel, on simulated time.
 import uuid
 
 import pytest
+from rigs import LockstepDrives
 
 from ddr_pursuit.bridge.can import cia402_protocol as c
 from ddr_pursuit.bridge.can.bus import open_bus
 from ddr_pursuit.bridge.can.cia402 import CiA402Drive
 from ddr_pursuit.bridge.can.drive import DriveSetupError
-from ddr_pursuit.runtime.can import lockstep_wait
 from ddr_pursuit.controller.errors import ParameterError
-from rigs import LockstepDrives
+from ddr_pursuit.runtime.can import lockstep_wait
 from ddr_pursuit.sim.drives.cia402_node import EMCY_COMM_ABORT, EMCY_RPDO_TIMEOUT, CiA402Emulators, next_state
 
 S = c  # short alias for the states

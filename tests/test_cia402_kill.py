@@ -22,14 +22,14 @@ import sys
 import time
 
 import pytest
+from test_cia402_setup import no_deadline_eds
+from udp_bus import UdpPairBus, free_port
 
 from ddr_pursuit.bridge.can import cia402_protocol as c
 from ddr_pursuit.bridge.can.bus import CanBus
 from ddr_pursuit.sim.drives.bench import DriveBench
 from ddr_pursuit.sim.drives.cia402_node import EMCY_HEARTBEAT, EMCY_RPDO_TIMEOUT, CiA402Emulators
 from ddr_pursuit.sim.plant import DDRPlant, PlantConfig
-from test_cia402_setup import no_deadline_eds
-from udp_bus import UdpPairBus, free_port
 
 _LOOP = """
 import sys, time

@@ -9,20 +9,20 @@ heartbeat consumer instead. SDO byte vectors quoted from the
 CiA 301 expedited-download format as printed in vendor manuals (sources in each test).
 """
 import struct
-import uuid
 import threading
+import uuid
 
 import canopen
 import pytest
+from rigs import LockstepDrives
 
 from ddr_pursuit.bridge.can import cia402_protocol as c
 from ddr_pursuit.bridge.can.bus import open_bus
 from ddr_pursuit.bridge.can.cia402 import CiA402Drive
 from ddr_pursuit.bridge.can.cia402_setup import RPDO1_MAP, TPDO1_MAP, TPDO2_MAP
 from ddr_pursuit.bridge.can.drive import DriveSetupError
-from rigs import LockstepDrives
-from ddr_pursuit.sim.drives.cia402_node import EMCY_HEARTBEAT, EMCY_RPDO_TIMEOUT, CiA402Emulators
 from ddr_pursuit.runtime.can import lockstep_wait
+from ddr_pursuit.sim.drives.cia402_node import EMCY_HEARTBEAT, EMCY_RPDO_TIMEOUT, CiA402Emulators
 
 S = c
 DT = 10_000_000

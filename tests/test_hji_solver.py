@@ -8,8 +8,7 @@ import pytest
 
 from ddr_pursuit.controller.errors import ParameterError
 from ddr_pursuit.controller.params import CaptureParams
-from tools.hji import (ddr_far_bounds, ddr_motions, distance_lower_bound, holonomic_motions,
-                       solve_min_time)
+from tools.hji import ddr_far_bounds, ddr_motions, distance_lower_bound, holonomic_motions, solve_min_time
 from tools.hji.refine import refine_capture, solve_capture
 
 VP, L = 1.0, 1.0

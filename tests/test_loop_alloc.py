@@ -14,12 +14,12 @@ import sys
 from array import array
 
 import pytest
+from rigs import SilHarness, StepClock, default_params
 
 from ddr_pursuit.controller.capture import CaptureGame, CapturePolicyTable
+from ddr_pursuit.controller.perf import StagePerf
 from ddr_pursuit.controller.policies import CODE_CAPTURED
 from ddr_pursuit.controller.rate import RateRunner
-from ddr_pursuit.controller.perf import StagePerf
-from rigs import SilHarness, StepClock, default_params
 
 N = 100_000
 PERIOD = 1_000_000  # [ns]

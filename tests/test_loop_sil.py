@@ -8,10 +8,10 @@ from __future__ import annotations
 import math
 
 import pytest
+from rigs import SilHarness, StepClock, default_params
 
 from ddr_pursuit.controller.capture import CaptureGame, CapturePolicyTable
 from ddr_pursuit.controller.loop import REASON_OK
-from rigs import SilHarness, StepClock, default_params
 
 PERIOD = 1_000_000  # [ns]
 

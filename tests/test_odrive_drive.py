@@ -5,10 +5,10 @@ Arm, run, watchdog expiry, axis fault, heartbeat loss, estop, recovery.
 import math
 
 import pytest
+from rigs import LockstepDrives
 
 from ddr_pursuit.bridge.can import odrive_protocol as p
 from ddr_pursuit.bridge.can.odrive import ODriveDrive
-from rigs import LockstepDrives
 from ddr_pursuit.sim.drives.odrive_node import ODriveEmulators
 
 

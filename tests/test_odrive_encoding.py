@@ -5,13 +5,14 @@ import struct
 import can
 import cantools
 import pytest
-from hypothesis import given, settings, strategies as st
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from rigs import arm_odrive_by_hand, odrive_heartbeat
 
 from ddr_pursuit.bridge.can import odrive_protocol as p
 from ddr_pursuit.bridge.can.bus import CanBus
 from ddr_pursuit.bridge.can.odrive import ODriveDrive
 from ddr_pursuit.bridge.can.odrive_dbc import DBC_PATH, dbc_text
-from rigs import arm_odrive_by_hand, odrive_heartbeat
 
 DB = cantools.database.load_file(str(DBC_PATH))
 

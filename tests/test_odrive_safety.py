@@ -11,13 +11,14 @@ import signal
 import subprocess
 import sys
 import time
+
 import pytest
+from rigs import LockstepDrives
 
 from ddr_pursuit.bridge.can import odrive_protocol as p
 from ddr_pursuit.bridge.can.drive import drive_class, drive_names
 from ddr_pursuit.bridge.can.odrive import ODriveDrive
 from ddr_pursuit.bridge.can.odrive05 import ODrive05Drive
-from rigs import LockstepDrives
 from ddr_pursuit.sim.drives import emulator_class
 from ddr_pursuit.sim.drives.bench import DriveBench
 from ddr_pursuit.sim.drives.odrive_node import ODrive05Emulators, ODriveEmulators
@@ -139,8 +140,9 @@ def _killed_loop(watchdog_s):
 
     Returns (emulators, plant) 1 s after the kill.
     """
-    from ddr_pursuit.bridge.can.bus import CanBus
     from udp_bus import UdpPairBus, free_port
+
+    from ddr_pursuit.bridge.can.bus import CanBus
     nodes = tuple(random.sample(range(2, 63), 2))
     port, loop_port = free_port(), free_port()
     dbus = CanBus(UdpPairBus(port, loop_port), ODriveEmulators.filters(nodes))  # unicast on 127.0.0.1 only

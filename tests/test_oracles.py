@@ -13,10 +13,9 @@ from canopen.profiles import p402
 
 from ddr_pursuit.bridge.can import cia402_protocol as c
 from ddr_pursuit.bridge.can import odrive_protocol as p
-from ddr_pursuit.bridge.can.odrive05 import ODrive05Drive
 from ddr_pursuit.bridge.can.odrive import ODriveDrive
+from ddr_pursuit.bridge.can.odrive05 import ODrive05Drive
 from ddr_pursuit.sim.drives.cia402_node import next_state
-
 
 
 # -- odrive.enums -----------------------------------------------------------------------------------------

@@ -2,7 +2,8 @@
 import math
 
 import pytest
-from hypothesis import given, settings, strategies as st
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from ddr_pursuit.controller.errors import ParameterError, StateError
 from ddr_pursuit.sim.plant import DDRPlant, PlantConfig, arc_step

@@ -9,10 +9,10 @@ import os
 
 import pytest
 
-from ddr_pursuit.controller.rt import RtSettings
 from ddr_pursuit.controller.errors import ParameterError
-from ddr_pursuit.sim import profiler
+from ddr_pursuit.controller.rt import RtSettings
 from ddr_pursuit.runtime.cli import main
+from ddr_pursuit.sim import profiler
 
 CONTRACT = {"hz", "ticks", "deadline_misses", "lateness_p50_us", "lateness_p99_us", "step_p50_ns",
             "alloc_blocks_per_tick", "gc_collections"}

@@ -14,8 +14,8 @@ import uuid
 import pytest
 
 from ddr_pursuit.bridge.can.stats import frame_bits
-from ddr_pursuit.sim import profiler
 from ddr_pursuit.runtime.cli import main
+from ddr_pursuit.sim import profiler
 
 BUS_KEYS = {"bus_load", "bus_bits_per_s", "bus_bitrate", "frames_sent", "frames_received", "frames_ignored",
             "error_frames"}

@@ -202,8 +202,8 @@ def test_a_lockstep_run_or_another_transport_is_refused():
 
 
 def test_a_python_target_from_the_registry_without_a_feed_is_a_one_line_error():
-    from ddr_pursuit.sim import scenarios
     from ddr_pursuit.runtime.targets import make_target
+    from ddr_pursuit.sim import scenarios
     with pytest.raises(ParameterError, match="run_in_background"):
         make_target(RunOptions(transport="plant", target=TargetOptions(source="python")),
                     scenarios.get("capture-default"), {})

@@ -14,10 +14,10 @@ from matplotlib.collections import QuadMesh  # noqa: E402
 
 from ddr_pursuit.controller.params import CaptureParams  # noqa: E402
 from ddr_pursuit.runtime.plots import palette  # noqa: E402
-from ddr_pursuit.sim import runner  # noqa: E402
-from ddr_pursuit.runtime.plots.result import result_figure  # noqa: E402
-from ddr_pursuit.sim.scenarios import custom  # noqa: E402
 from ddr_pursuit.runtime.plots.partition_capture import partition_figure  # noqa: E402
+from ddr_pursuit.runtime.plots.result import result_figure  # noqa: E402
+from ddr_pursuit.sim import runner  # noqa: E402
+from ddr_pursuit.sim.scenarios import custom  # noqa: E402
 
 
 def _capture_run():

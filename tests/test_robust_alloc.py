@@ -7,12 +7,12 @@ import gc
 from array import array
 
 import pytest
+from rigs import SilHarness, StepClock, default_params
+from test_loop_alloc import PERIOD, _run
 
 from ddr_pursuit.controller.capture import CaptureGame, CapturePolicyTable
 from ddr_pursuit.controller.capture.robust import RobustCapturePolicy
 from ddr_pursuit.controller.status import MODE_TRACK
-from test_loop_alloc import PERIOD, _run
-from rigs import SilHarness, StepClock, default_params
 
 W = 30_000  # ticks per window
 

@@ -10,6 +10,8 @@ from needs import need
 
 need("cyclonedds")
 
+from ros2_rig import ros2_env  # noqa: E402,F401
+
 from ddr_pursuit.bridge.ros2 import types as T  # noqa: E402
 from ddr_pursuit.bridge.ros2.cmd_vel import CmdVelOutput, wheels_to_twist  # noqa: E402
 from ddr_pursuit.bridge.ros2.gate import JumpGate  # noqa: E402
@@ -19,7 +21,6 @@ from ddr_pursuit.bridge.ros2.status import level_of  # noqa: E402
 from ddr_pursuit.controller.errors import ParameterError  # noqa: E402
 from ddr_pursuit.controller.status import REASON_NAMES  # noqa: E402
 from ddr_pursuit.controller.wheels import unicycle_to_rims  # noqa: E402
-from ros2_rig import ros2_env  # noqa: E402,F401
 
 S = NS_PER_S
 
@@ -308,8 +309,8 @@ def test_a_stamped_cmd_vel_is_a_twist_stamped_in_the_robots_frame_at_the_send_ti
 
 def test_the_status_carries_mode_region_reason_and_distance(dds):
     from ddr_pursuit.bridge.ros2.status import StatusPublisher
-    from ddr_pursuit.sim import scenarios
     from ddr_pursuit.runtime.games import build_controller
+    from ddr_pursuit.sim import scenarios
     ours, theirs = dds
     ctl = build_controller(scenarios.get("capture-default"))
     pub = StatusPublisher(ours, ctl.status, StampClock(0), extra=lambda: {"target_jumps": 3})
@@ -349,8 +350,9 @@ _stamps = st.builds(T.Time, st.integers(-2**31, 2**31 - 1), st.integers(0, 2**32
 
 @pytest.mark.parametrize("odom", ["/odom", None], ids=["with-odometry", "robot-frame"])
 def test_no_received_sample_raises_and_only_finite_plausible_values_reach_the_boxes(ros2_env, odom):
-    from ddr_pursuit.bridge.ros2.node import Ros2Node
     from hypothesis import settings
+
+    from ddr_pursuit.bridge.ros2.node import Ros2Node
     with Ros2Node(ros2_env.domain) as node:
         src = _source(node, odom=odom)
 
@@ -375,9 +377,9 @@ def test_no_received_sample_raises_and_only_finite_plausible_values_reach_the_bo
 
 
 def test_the_transport_zeroes_stale_input_records_what_went_out_and_stops_once(ros2_env):
-    from ddr_pursuit.sim import scenarios
     from ddr_pursuit.runtime.options import Ros2Options
     from ddr_pursuit.runtime.ros2 import Ros2Transport
+    from ddr_pursuit.sim import scenarios
     sc = scenarios.get("capture-default")                 # vp_max 1 m/s, r 1 m, b 0.25 m
     tr = Ros2Transport(Ros2Options(domain_id=ros2_env.domain), sc, sil=False, lockstep=False, seconds=1.0)
     try:

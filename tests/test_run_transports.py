@@ -8,8 +8,8 @@ game on both bridges at configure).
 import pytest
 
 from ddr_pursuit.bridge.can.drive import drive_names
-from ddr_pursuit.sim import scenarios
 from ddr_pursuit.runtime.games import names as game_names
+from ddr_pursuit.sim import scenarios
 
 #: one scenario per game: its verdict after 1 s on every transport, from the lockstep sim
 GAME_SCENARIO = {"capture": "capture-default", "track": "fig3.8", "band": "fig4.2"}

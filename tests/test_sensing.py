@@ -3,7 +3,8 @@ import math
 import statistics
 
 import pytest
-from hypothesis import given, settings, strategies as st
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from ddr_pursuit.controller.errors import ParameterError
 from ddr_pursuit.sim.evader import Observation

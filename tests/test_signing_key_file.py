@@ -3,7 +3,8 @@ import os
 import threading
 
 import pytest
-from hypothesis import given, settings, strategies as st
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from ddr_pursuit.bridge.mavlink.signing import load_key
 from ddr_pursuit.controller.errors import ParameterError

@@ -151,7 +151,8 @@ def test_unknown_names_are_parameter_errors():
     assert "escape" in evader_names()
 
 
-from hypothesis import given, settings, strategies as st
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 _f = st.floats(-20, 20, allow_nan=False)
 

@@ -8,7 +8,8 @@ import zipfile
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, given, settings, strategies as st
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 
 from ddr_pursuit.controller.capture import CaptureGame, CapturePolicyTable
 from ddr_pursuit.controller.capture.table import N_DEFAULT, region1_radius

@@ -9,8 +9,7 @@ import pytest
 from ddr_pursuit.controller.params import CaptureParams
 from ddr_pursuit.controller.wheels import BACKWARD, FORWARD
 from tools.hji.refine import refine_capture
-from tools.theory_check import (compare_capture, format_capture_report, numeric_decision,
-                                plot_capture_difference)
+from tools.theory_check import compare_capture, format_capture_report, numeric_decision, plot_capture_difference
 
 HALF = CaptureParams(1.0, 0.5, 1.0, 1.0)   # the thesis's example: capture everywhere
 FAST = CaptureParams(1.0, 0.787, 1.0, 1.0)  # barrier reaches the y-axis: escape beyond it

@@ -5,10 +5,10 @@ import os
 import pytest
 
 from ddr_pursuit.controller.errors import ParameterError
+from ddr_pursuit.runtime.cli import main
 from ddr_pursuit.sim import runner, scenarios
 from ddr_pursuit.sim.evaders import EvaderContext, make_evader
 from ddr_pursuit.sim.user_evader import is_user_spec, load_user_evader
-from ddr_pursuit.runtime.cli import main
 
 HERE = os.path.dirname(__file__)
 SPEC = os.path.join(HERE, "user_evader_example.py") + ":Circler"

@@ -5,9 +5,9 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from ddr_pursuit.runtime.robotfile import loads
 from ddr_pursuit.runtime import CanOptions, RunOptions, run
 from ddr_pursuit.runtime.options import WheelMap
+from ddr_pursuit.runtime.robotfile import loads
 
 #: a small base: 4:1 belts, the right motor mirrored, Vp = 125 x 0.0825 / 4 = 2.58 m/s
 ROBOT = """

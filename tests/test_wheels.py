@@ -4,11 +4,22 @@ from __future__ import annotations
 import math
 
 import pytest
-from hypothesis import given, settings, strategies as st
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from ddr_pursuit.controller.wheels import (
-    BACKWARD, CCW, CONTROL_NAMES, CONTROL_SIGNS, CW, FORWARD, STOP, rims_to_unicycle,
-    rims_to_wheel_rates, saturate_rims, unicycle_to_rims, wheel_rates_to_rims,
+    BACKWARD,
+    CCW,
+    CONTROL_NAMES,
+    CONTROL_SIGNS,
+    CW,
+    FORWARD,
+    STOP,
+    rims_to_unicycle,
+    rims_to_wheel_rates,
+    saturate_rims,
+    unicycle_to_rims,
+    wheel_rates_to_rims,
 )
 
 

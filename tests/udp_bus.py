@@ -47,7 +47,7 @@ class UdpPairBus(can.BusABC):
         self._sock.settimeout(timeout)
         try:
             raw = self._sock.recv(64)
-        except (socket.timeout, BlockingIOError, ConnectionRefusedError):
+        except (TimeoutError, BlockingIOError, ConnectionRefusedError):
             return None, False
         aid, flags, dlc, data = _FRAME.unpack(raw)
         return can.Message(timestamp=time.time(), arbitration_id=aid, is_extended_id=bool(flags & 1),
