@@ -34,10 +34,10 @@ def main(argv=None) -> int:
     ap.add_argument("--json", action="store_true")
     ap.add_argument("scenarios", nargs="*")
     a = ap.parse_args(argv)
-    from ddr_pursuit.sim import runner, scenarios
     from ddr_pursuit.runtime.games import spec
-    from ddr_pursuit.sim.pursuers import BASELINES
     from ddr_pursuit.runtime.progress import bar
+    from ddr_pursuit.sim import runner, scenarios
+    from ddr_pursuit.sim.pursuers import BASELINES
     rows = []
     names = a.scenarios or scenarios.names()
     pb = bar(len(names), "scenarios", quiet=a.json)  # updated between the timed runs

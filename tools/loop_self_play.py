@@ -58,9 +58,9 @@ def play(p: CaptureParams, x: float, y: float, rate_hz: float, *, policy: str = 
     that replace the runtime's for this rate and policy. Returns ``V`` [s], ``T`` [s] (``inf`` if
     not captured within ``3 V + 5`` s), ``excess = T / V - 1`` [-] and the pursuer's mode switches."""
     from ddr_pursuit.controller.capture import CaptureGame
+    from ddr_pursuit.runtime.session_run import _at_rate  # the runtime's own options for a rate: one source
     from ddr_pursuit.sim.runner import run
     from ddr_pursuit.sim.scenarios import custom
-    from ddr_pursuit.runtime.session_run import _at_rate  # the runtime's own options for a rate: one source
 
     v = CaptureGame(p).value(x, y)
     sc = custom("capture", vp=p.vp_max, ve=p.ve_max, b=p.b, l=p.l, x=x, y=y, evader="capture-optimal",
