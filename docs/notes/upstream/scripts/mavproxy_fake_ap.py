@@ -1,6 +1,9 @@
-import time, os
+import os
+import time
+
 os.environ['MAVLINK20']='1'
 from pymavlink import mavutil
+
 m = mavutil.mavlink_connection('udpout:127.0.0.1:14550', source_system=1, source_component=1)
 t0=time.time(); got=[]
 while time.time()-t0 < 4:
@@ -12,4 +15,5 @@ while time.time()-t0 < 4:
         if r.get_type() not in ('BAD_DATA',): got.append((r.get_type(), r.get_srcSystem(), r.get_srcComponent(), getattr(r,'command',None), getattr(r,'param1',None)))
     time.sleep(0.1)
 from collections import Counter
+
 print('AP received:', Counter(got))

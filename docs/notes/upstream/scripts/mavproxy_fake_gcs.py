@@ -1,6 +1,9 @@
-import time, os
+import os
+import time
+
 os.environ['MAVLINK20']='1'
 from pymavlink import mavutil
+
 c = mavutil.mavlink_connection('udpin:127.0.0.1:14560', source_system=255, source_component=191)
 c.wait_heartbeat(timeout=5); print('GCS got heartbeat from', c.target_system, c.target_component)
 n=0; t0=time.time()

@@ -1,7 +1,9 @@
-from dataclasses import dataclass, field
+from dataclasses import dataclass
+
 from cyclonedds.idl import IdlStruct
-from cyclonedds.idl.types import float64, int32, uint32, int8, byte, uint8, sequence, array
+from cyclonedds.idl.types import array, byte, float64, int32, sequence, uint32
 from rosbags.typesys import Stores, get_typestore
+
 ts = get_typestore(Stores.ROS2_HUMBLE)
 
 @dataclass
@@ -66,6 +68,7 @@ class DiagnosticArray(IdlStruct, typename="diagnostic_msgs::msg::dds_::Diagnosti
     status: sequence[DiagnosticStatus]
 
 import numpy as np
+
 T = ts.types
 def rt(sec, ns): return T['builtin_interfaces/msg/Time'](sec=sec, nanosec=ns)
 def rh(fid): return T['std_msgs/msg/Header'](stamp=rt(12, 345), frame_id=fid)

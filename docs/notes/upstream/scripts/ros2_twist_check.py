@@ -1,8 +1,9 @@
 from dataclasses import dataclass
-import cyclonedds, rosbags
+
+import cyclonedds
 from cyclonedds.idl import IdlStruct
 from cyclonedds.idl.types import float64
-import cyclonedds.idl.annotations as ann
+
 
 @dataclass
 class Vector3(IdlStruct, typename="geometry_msgs::msg::dds_::Vector3_"):
@@ -18,6 +19,7 @@ class Twist(IdlStruct, typename="geometry_msgs::msg::dds_::Twist_"):
 t = Twist(Vector3(0.5, 0.0, 0.0), Vector3(0.0, 0.0, -0.25))
 b1 = t.serialize()
 from rosbags.typesys import Stores, get_typestore
+
 ts = get_typestore(Stores.ROS2_HUMBLE)
 T = ts.types['geometry_msgs/msg/Twist']; V = ts.types['geometry_msgs/msg/Vector3']
 m = T(linear=V(x=0.5,y=0.0,z=0.0), angular=V(x=0.0,y=0.0,z=-0.25))
