@@ -1,5 +1,6 @@
 from dataclasses import dataclass
 
+import numpy as np
 from cyclonedds.idl import IdlStruct
 from cyclonedds.idl.types import array, byte, float64, int32, sequence, uint32
 from rosbags.typesys import Stores, get_typestore
@@ -16,14 +17,19 @@ class Header(IdlStruct, typename="std_msgs::msg::dds_::Header_"):
     frame_id: str
 @dataclass
 class Point(IdlStruct, typename="geometry_msgs::msg::dds_::Point_"):
-    x: float64; y: float64; z: float64
+    x: float64
+    y: float64
+    z: float64
 @dataclass
 class PointStamped(IdlStruct, typename="geometry_msgs::msg::dds_::PointStamped_"):
     header: Header
     point: Point
 @dataclass
 class Quaternion(IdlStruct, typename="geometry_msgs::msg::dds_::Quaternion_"):
-    x: float64; y: float64; z: float64; w: float64
+    x: float64
+    y: float64
+    z: float64
+    w: float64
 @dataclass
 class Pose(IdlStruct, typename="geometry_msgs::msg::dds_::Pose_"):
     position: Point
@@ -34,10 +40,13 @@ class PoseStamped(IdlStruct, typename="geometry_msgs::msg::dds_::PoseStamped_"):
     pose: Pose
 @dataclass
 class Vector3(IdlStruct, typename="geometry_msgs::msg::dds_::Vector3_"):
-    x: float64; y: float64; z: float64
+    x: float64
+    y: float64
+    z: float64
 @dataclass
 class Twist(IdlStruct, typename="geometry_msgs::msg::dds_::Twist_"):
-    linear: Vector3; angular: Vector3
+    linear: Vector3
+    angular: Vector3
 @dataclass
 class PoseWithCovariance(IdlStruct, typename="geometry_msgs::msg::dds_::PoseWithCovariance_"):
     pose: Pose
@@ -54,7 +63,8 @@ class Odometry(IdlStruct, typename="nav_msgs::msg::dds_::Odometry_"):
     twist: TwistWithCovariance
 @dataclass
 class KeyValue(IdlStruct, typename="diagnostic_msgs::msg::dds_::KeyValue_"):
-    key: str; value: str
+    key: str
+    value: str
 @dataclass
 class DiagnosticStatus(IdlStruct, typename="diagnostic_msgs::msg::dds_::DiagnosticStatus_"):
     level: byte   # ROS 'byte' -> IDL octet
@@ -66,8 +76,6 @@ class DiagnosticStatus(IdlStruct, typename="diagnostic_msgs::msg::dds_::Diagnost
 class DiagnosticArray(IdlStruct, typename="diagnostic_msgs::msg::dds_::DiagnosticArray_"):
     header: Header
     status: sequence[DiagnosticStatus]
-
-import numpy as np
 
 T = ts.types
 def rt(sec, ns): return T['builtin_interfaces/msg/Time'](sec=sec, nanosec=ns)
@@ -85,15 +93,18 @@ cases.append(('nav_msgs/msg/Odometry', Odometry(Header(Time(12,345),'odom'), 'ba
   T['nav_msgs/msg/Odometry'](header=rh('odom'), child_frame_id='base_link',
      pose=T['geometry_msgs/msg/PoseWithCovariance'](pose=T['geometry_msgs/msg/Pose'](position=T['geometry_msgs/msg/Point'](x=1.,y=2.,z=0.), orientation=T['geometry_msgs/msg/Quaternion'](x=q[0],y=q[1],z=q[2],w=q[3])), covariance=np.array(cov)),
      twist=T['geometry_msgs/msg/TwistWithCovariance'](twist=T['geometry_msgs/msg/Twist'](linear=V(x=0.3,y=0.,z=0.), angular=V(x=0.,y=0.,z=0.1)), covariance=np.array(cov)))))
-DS = T['diagnostic_msgs/msg/DiagnosticStatus']; KV = T['diagnostic_msgs/msg/KeyValue']
+DS = T['diagnostic_msgs/msg/DiagnosticStatus']
+KV = T['diagnostic_msgs/msg/KeyValue']
 cases.append(('diagnostic_msgs/msg/DiagnosticArray',
   DiagnosticArray(Header(Time(12,345),''), [DiagnosticStatus(1, 'ddr_pursuit', 'pursuing', 'r1', [KeyValue('mode','pursue'), KeyValue('distance','1.234')])]),
   T['diagnostic_msgs/msg/DiagnosticArray'](header=rh(''), status=[DS(level=1, name='ddr_pursuit', message='pursuing', hardware_id='r1', values=[KV(key='mode',value='pursue'), KV(key='distance',value='1.234')])])))
 for name, c, r in cases:
-    b1 = bytes(c.serialize()); b2 = bytes(ts.serialize_cdr(r, name))
+    b1 = bytes(c.serialize())
+    b2 = bytes(ts.serialize_cdr(r, name))
     print(name, len(b1), len(b2), 'EQUAL' if b1==b2 else 'DIFF')
     if b1 != b2:
-        print(' cdds', b1.hex()); print(' rosb', b2.hex())
+        print(' cdds', b1.hex())
+        print(' rosb', b2.hex())
 print('PointStamped bytes', bytes(cases[0][1].serialize()).hex())
 print(DS.__dataclass_fields__['level'].type if hasattr(DS,'__dataclass_fields__') else '')
 print(ts.get_msgdef('diagnostic_msgs/msg/DiagnosticStatus') if hasattr(ts,'get_msgdef') else '')

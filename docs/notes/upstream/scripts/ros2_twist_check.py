@@ -3,6 +3,7 @@ from dataclasses import dataclass
 import cyclonedds
 from cyclonedds.idl import IdlStruct
 from cyclonedds.idl.types import float64
+from rosbags.typesys import Stores, get_typestore
 
 
 @dataclass
@@ -18,10 +19,10 @@ class Twist(IdlStruct, typename="geometry_msgs::msg::dds_::Twist_"):
 
 t = Twist(Vector3(0.5, 0.0, 0.0), Vector3(0.0, 0.0, -0.25))
 b1 = t.serialize()
-from rosbags.typesys import Stores, get_typestore
 
 ts = get_typestore(Stores.ROS2_HUMBLE)
-T = ts.types['geometry_msgs/msg/Twist']; V = ts.types['geometry_msgs/msg/Vector3']
+T = ts.types['geometry_msgs/msg/Twist']
+V = ts.types['geometry_msgs/msg/Vector3']
 m = T(linear=V(x=0.5,y=0.0,z=0.0), angular=V(x=0.0,y=0.0,z=-0.25))
 b2 = ts.serialize_cdr(m, 'geometry_msgs/msg/Twist')
 print('cyclonedds', cyclonedds.__version__ if hasattr(cyclonedds,'__version__') else '?', len(b1), b1.hex())
