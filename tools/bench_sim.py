@@ -74,9 +74,11 @@ def main(argv=None) -> int:
     print(f"python {meta['python']}, dt {a.dt} s ({1 / a.dt:.0f} Hz), best of {a.repeat}")
     print(f"{'scenario':<16} {'outcome':<9} {'sim s':>6} {'x RT sil':>9} {'x RT direct':>11}  "
           f"{'T opt':>6} {'T pp':>6} {'T rtg':>6} {'opt/pp':>6}")
+
+    def f(v):
+        return "-" if v is None else f"{v:.2f}"
     for r in rows:
         s, d = r.get("sil", {}), r.get("direct", {})
-        f = lambda v: "-" if v is None else f"{v:.2f}"
         print(f"{r['scenario']:<16} {s.get('outcome', d.get('outcome', 'err')):<9} {s.get('sim_s', 0):>6} "
               f"{s.get('x_realtime', float('nan')):>9} {d.get('x_realtime', float('nan')):>11}  "
               f"{f(s.get('capture_time')):>6} {f(r.get('pure-pursuit', {}).get('capture_time')):>6} "
