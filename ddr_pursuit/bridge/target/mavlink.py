@@ -134,7 +134,9 @@ class MavlinkTargetSource:
             if check:
                 addr = getattr(link, "_rx_addr", None)  # the source of the datagram just read
                 if not self.allow.allows(addr[0] if addr else None):
-                    self.rejections.add("source_not_allowed", lambda: f"from {addr!r}, allowed {self.allow.text!r}")
+                    # bind this datagram's source now, not the loop variable's value whenever the detail is made
+                    self.rejections.add("source_not_allowed",
+                                        lambda src=addr: f"from {src!r}, allowed {self.allow.text!r}")
                     continue
             inp.feed(chunk, now_ns, link.datagram)
             if fixed is not None:  # a sender with system id 0 must not move a robot-file origin

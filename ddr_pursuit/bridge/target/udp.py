@@ -282,7 +282,8 @@ class UdpTargetSource:
             t, frame, a, b, polar = decode(data)
         except DatagramError as e:
             self.malformed += 1
-            rej.add(e.reason, lambda: f"from {addr!r}: {e}")
+            # bind the exception now: Python unbinds ``e`` when the except block ends, a closure would not see it
+            rej.add(e.reason, lambda err=e: f"from {addr!r}: {err}")
             return False
         if not polar and frame != self.world_frame:
             self.wrong_frame += 1
