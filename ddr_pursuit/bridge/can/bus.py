@@ -111,7 +111,8 @@ class CanBus(can.BusABC):
         self.channel_info = f"CanBus({inner.channel_info})"
         self._accept = tuple((int(i) & int(m), int(m)) for i, m in accept)
         self._native = bool(native_filters and self._accept)
-        super().__init__(channel=getattr(inner, "channel", None), can_filters=None)
+        # BusABC only names the channel (it stores nothing of it): the inner bus's, else our description
+        super().__init__(channel=getattr(inner, "channel", None) or self.channel_info, can_filters=None)
 
     def accepts(self, arbitration_id: int) -> bool:
         """True if a standard frame with this id [-] passes the configured filters."""

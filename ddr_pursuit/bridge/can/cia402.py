@@ -64,7 +64,8 @@ class _Axis:
         self.n1 = self.n2 = self.nhb = self.nemcy = 0
         # every unhealthy frame, counted (the value slots above keep only the latest)
         self.bad1 = self.badhb = self.bademcy = 0
-        self.bad1_v, self.badhb_v, self.bademcy_v = 0, 0, (0, 0)
+        self.bad1_v: tuple[int, int] = (0, 0)   # a refused TPDO1 (statusword, velocity), like tpdo1
+        self.badhb_v, self.bademcy_v = 0, (0, 0)
         self.seenbad = (0, 0, 0)
         # loop side
         self.seen1 = self.seen2 = self.seenhb = 0
@@ -141,7 +142,10 @@ class CiA402Drive(GatedFeedback, WheelDrive):
         if not 1 <= int(master_node_id) <= c.MAX_NODE or int(master_node_id) in (left, right):
             raise ParameterError(f"master_node_id={master_node_id!r}: must be in 1..{c.MAX_NODE} and not a drive's")
         self.master_id = int(master_node_id)
-        self.velocity_factor = None if velocity_factor is None else tuple(int(v) for v in velocity_factor)
+        self.velocity_factor: tuple[int, int] | None = None
+        if velocity_factor is not None:
+            num, div = velocity_factor  # a pair, else ValueError (as units_per_rad_s's own unpacking raised)
+            self.velocity_factor = (int(num), int(div))
         self.bus = bus
         self.stats = bus.stats
         self.nodes = (left, right)

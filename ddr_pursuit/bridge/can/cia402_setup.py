@@ -30,6 +30,7 @@ back on its own (for a bring-up check).
 from __future__ import annotations
 
 import struct
+from typing import Any
 
 import can
 import canopen
@@ -79,8 +80,8 @@ def _pdo(sdo, comm: int, mapping: int, cob: int, entries, event_ms: int, *, even
             raise
         has_event = False
     _w(sdo, mapping, 0, "<B", 0)
-    for i, e in enumerate(entries):
-        _w(sdo, mapping, i + 1, "<I", e)
+    for i, entry in enumerate(entries):
+        _w(sdo, mapping, i + 1, "<I", entry)
     _w(sdo, mapping, 0, "<B", len(entries))
     _w(sdo, comm, 1, "<I", cob)
     n = _r(sdo, mapping, 0, "<B")
@@ -115,7 +116,7 @@ def configure_node(sdo, node: int, *, deadline_ms: int, tpdo_ms: int, heartbeat_
         if mode != _MODE_PV:
             raise DriveSetupError(f"node {node}: mode display 0x6061 = {mode} after writing 3 (profile velocity)")
         step = "0x6096 / 0x60A9 velocity units"
-        out = {"mode": mode, "velocity_factor": _velocity_factor(sdo), "si_unit_velocity": _optional(sdo, 0x60A9, 0)}
+        out: dict[str, Any] = {"mode": mode, "velocity_factor": _velocity_factor(sdo), "si_unit_velocity": _optional(sdo, 0x60A9, 0)}
         step = "0x1017 / 0x6083 / 0x6084"
         _w(sdo, 0x1017, 0, "<H", heartbeat_ms)
         _w(sdo, 0x6083, 0, "<I", accel)

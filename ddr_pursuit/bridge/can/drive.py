@@ -77,11 +77,17 @@ class WheelDrive(ABC):
     def __init__(self) -> None:
         self.feedback = WheelFeedback()
 
-    def prepare(self) -> None:
+    def prepare(self) -> None:  # noqa: B027  (an optional hook: a drive without setup keeps this no-op)
         """Configure-time setup that may block (e.g. SDO writes); default: nothing.
 
         Raises :class:`DriveSetupError` when a drive does not answer or refuses.
         """
+
+    @staticmethod
+    @abstractmethod
+    def filters(nodes) -> list[tuple[int, int]]:
+        """Receive filters [(can_id, mask)] [-] for the frames of the node ids ``nodes`` this profile reads
+        (the transport opens the bus with them, before any drive object exists)."""
 
     @abstractmethod
     def arm(self, now_ns: int) -> None:
@@ -112,7 +118,7 @@ class WheelDrive(ABC):
         """Ask the drives to clear latched faults and re-arm (default: just re-arm)."""
         self.arm(now_ns)
 
-    def close(self) -> None:
+    def close(self) -> None:  # noqa: B027  (an optional hook: a drive holding nothing keeps this no-op)
         """Release library resources (the bus itself belongs to the caller)."""
 
 

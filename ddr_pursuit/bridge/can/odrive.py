@@ -60,7 +60,7 @@ class _Axis:
 
     def __init__(self, node: int, sign: float) -> None:
         self.node, self.sign = node, sign
-        self.firmware = None           # (major, minor, revision) from Get_Version
+        self.firmware: tuple[int, int, int] | None = None   # (major, minor, revision) from Get_Version
         self.tripped = False           # the watchdog probe saw this axis drop out
         self.req_ns = 0                # when closed loop was last requested
         self.error, self.state = 0, 0
@@ -238,12 +238,13 @@ class ODriveDrive(GatedFeedback, WheelDrive):
         line = self.firmware_line
         for ax in self._axes:
             fw = ax.firmware
-            if fw is not None and line is None:
-                return (f"node {ax.node} answers Get_Version with firmware {fw[0]}.{fw[1]}.{fw[2]}: "
-                        "not 0.5.x; choose the odrive profile")
-            if fw is not None and fw[:2] != line:
-                return (f"node {ax.node} runs firmware {fw[0]}.{fw[1]}.{fw[2]}; this profile speaks "
-                        f"{line[0]}.{line[1]}.x")
+            if fw is not None:
+                if line is None:
+                    return (f"node {ax.node} answers Get_Version with firmware {fw[0]}.{fw[1]}.{fw[2]}: "
+                            "not 0.5.x; choose the odrive profile")
+                if fw[:2] != line:
+                    return (f"node {ax.node} runs firmware {fw[0]}.{fw[1]}.{fw[2]}; this profile speaks "
+                            f"{line[0]}.{line[1]}.x")
             if timed_out and fw is None and line is not None and ax.hb_count:
                 return (f"node {ax.node} sends heartbeats but does not answer Get_Version: firmware 0.5.x or older "
                         "(ODrive v3.6)? Choose the odrive05 profile")

@@ -29,7 +29,9 @@ _INPUT_MODES = ("0 \"INACTIVE\" 1 \"PASSTHROUGH\" 2 \"VEL_RAMP\" 3 \"POS_FILTER\
 
 # (cmd, name, sender, [(signal, start, length, signed/float, unit, max)])
 _U32 = 4294967295
-_MESSAGES = (
+#: one signal: (name, start bit, length [bit], "u" unsigned / "f" float, unit, maximum)
+_Signal = tuple[str, int, int, str, str, int]
+_MESSAGES: tuple[tuple[int, str, str, list[_Signal]], ...] = (
     (p.GET_VERSION, "Get_Version", "ODrive", [(n, 8 * i, 8, "u", "", 255) for i, n in enumerate((
         "Protocol_Version", "Hw_Version_Major", "Hw_Version_Minor", "Hw_Version_Variant", "Fw_Version_Major",
         "Fw_Version_Minor", "Fw_Version_Revision", "Fw_Version_Unreleased"))]),

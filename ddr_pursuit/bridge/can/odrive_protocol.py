@@ -108,8 +108,9 @@ def decode_frame(arbitration_id: int, data, is_remote: bool = False) -> tuple[in
     want = DLC.get(cmd)
     if want is None or len(data) != want:
         return None
+    vals: tuple | None
     if cmd == HEARTBEAT:
-        vals = decode_heartbeat(data)
+        vals = decode_heartbeat(data)  # None only for a length other than 8, refused above
     elif cmd == GET_VERSION:
         vals = VERSION_FMT.unpack_from(data, 0)
     elif cmd in (GET_ENCODER_ESTIMATES, SET_INPUT_VEL):
@@ -122,4 +123,6 @@ def decode_frame(arbitration_id: int, data, is_remote: bool = False) -> tuple[in
         vals = (data[0],)
     else:  # ESTOP
         vals = ()
+    if vals is None:
+        return None
     return node, cmd, tuple(vals)

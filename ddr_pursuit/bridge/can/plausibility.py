@@ -14,6 +14,10 @@ magnitude. Scalar float math, no allocation: safe on the hot path.
 from __future__ import annotations
 
 import math
+from typing import TYPE_CHECKING, Protocol
+
+if TYPE_CHECKING:
+    from .bus import BusStats
 
 __all__ = ["EncoderGate", "GatedFeedback", "POS_LIMIT_RAD", "VEL_FACTOR", "SLACK_S"]
 
@@ -44,7 +48,7 @@ class EncoderGate:
         self._ns = [0, 0]                  # its now_ns [ns]
         self.rejected = 0                  # implausible readings [-]
 
-    def check(self, i: int, pos: float, vel: float, now_ns: int, strict: bool = True) -> str | None:
+    def check(self, i: int, pos: float, vel: float | None, now_ns: int, strict: bool = True) -> str | None:
         """None if wheel ``i``'s reading at ``now_ns`` [ns] is plausible (it becomes the reference), else why not.
 
         ``vel`` is None when the drive sends no speed with this reading. With
@@ -73,13 +77,24 @@ class EncoderGate:
         return None
 
 
+class _Gated(Protocol):
+    """What :class:`GatedFeedback` needs of the drive it is mixed into."""
+
+    gate: EncoderGate
+    stats: BusStats
+    _armed: bool
+    _arming: bool
+    _fault: str | None
+
+
 class GatedFeedback:
     """Mixin for a :class:`~.drive.WheelDrive` with ``gate`` (an EncoderGate), ``stats``,
     ``_armed``, ``_arming`` and ``_fault``: the one way a profile admits an encoder reading."""
 
     __slots__ = ()
+    _fault: str | None   # declared here for the drives' own assignments; the drive holds the value
 
-    def _gate(self, i: int, node: int, what: str, pos: float, vel: float | None, now_ns: int) -> bool:
+    def _gate(self: _Gated, i: int, node: int, what: str, pos: float, vel: float | None, now_ns: int) -> bool:
         """True if wheel ``i``'s reading (position [rad], speed [rad/s] or None) may be used. An
         implausible one is counted, never used, and halts an armed (or arming) drive with the reason."""
         live = self._armed or self._arming
