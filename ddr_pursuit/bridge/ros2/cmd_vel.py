@@ -55,8 +55,15 @@ class CmdVelOutput:
         self.clock = clock if clock is not None else StampClock()
         self.writer = node.writer(self.topic, TwistStamped if stamped else Twist, qos)
         # reused: one message object for the whole run
-        self.msg = TwistStamped(Header(frame_id=frame)) if stamped else Twist()
-        self._twist = self.msg.twist if stamped else self.msg
+        self.msg: TwistStamped | Twist
+        self._twist: Twist                 # the part written every tick
+        self._header: Header | None        # the stamped message's header, None for a bare Twist
+        if stamped:
+            sm = TwistStamped(Header(frame_id=frame))
+            self.msg, self._twist, self._header = sm, sm.twist, sm.header
+        else:
+            tw = Twist()
+            self.msg, self._twist, self._header = tw, tw, None
         self._now_ns = 0
         self.sent = self.zeros = self.nonfinite = self.clipped = self.errors = 0
         self.last = (0.0, 0.0)
@@ -80,8 +87,8 @@ class CmdVelOutput:
     def _write(self, v: float, w: float) -> None:
         t = self._twist
         t.linear.x, t.angular.z = v, w
-        if self.stamped:
-            st = self.msg.header.stamp
+        if self._header is not None:
+            st = self._header.stamp
             st.sec, st.nanosec = self.clock.to_ros(self._now_ns)
         try:
             self.writer.write(self.msg)

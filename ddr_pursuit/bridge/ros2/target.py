@@ -24,6 +24,8 @@ Nothing here raises on any received sample.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
+from typing import Any
 
 from ddr_pursuit.bridge.target.reasons import Rejections
 from ddr_pursuit.controller.errors import ParameterError
@@ -40,6 +42,14 @@ __all__ = ["TargetSource", "TARGET_TYPES", "yaw_of"]
 TARGET_TYPES = {"point": PointStamped, "pose": PoseStamped}
 #: samples taken per reader per tick (more queue up in the reader's history, newest kept)
 _TAKE = 16
+
+#: a controller box's put(x [m], y [m], heading [rad], stamp [ns])
+_Put = Callable[[float, float, float, int], None]
+
+
+def _unbound(x: float, y: float, th: float, t_ns: int) -> None:
+    """The boxes before :meth:`TargetSource.bind`: a sample then is a wiring error, said as such."""
+    raise RuntimeError("TargetSource.poll before bind(controller)")
 
 
 def yaw_of(q) -> float:
@@ -97,7 +107,8 @@ class TargetSource:
                        "malformed": 0}
         self.rejections = Rejections("ros2 target")
         self.odom_rejections = Rejections("ros2 odometry")
-        self._pose_put = self._ev_put = None
+        self._pose_put: _Put = _unbound
+        self._ev_put: _Put = _unbound
 
     def bind(self, controller) -> None:
         """Configure-time: the controller's pose and evader boxes."""
@@ -204,7 +215,7 @@ class TargetSource:
     def counters(self) -> dict:
         """Received and rejected samples [-] (with the gate's counters, prefixed ``target_``), and every
         refusal by reason: ``rejected`` (targets), ``odometry_rejected``."""
-        out = dict(self.counts)
+        out: dict[str, Any] = dict(self.counts)
         out.update({f"target_{k}": v for k, v in self.gate.counters().items()})
         out["rejected"] = self.rejections.as_dict()
         out["odometry_rejected"] = self.odom_rejections.as_dict()
