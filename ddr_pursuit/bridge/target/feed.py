@@ -136,7 +136,7 @@ class PythonTargetSource:
     def publish(self, box, now_ns: int) -> None:
         """Put the newest put, if new and admitted, into ``box`` stamped with when it was seen [ns]."""
         s = self.feed.slot
-        if s is self._seen:
+        if s is None or s is self._seen:  # nothing put yet, or nothing new
             return
         self._seen = s
         self.taken += 1

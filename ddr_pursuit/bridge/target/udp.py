@@ -86,7 +86,7 @@ def _number(obj: dict, name: str, lo: float | None = None, hi: float | None = No
     v = obj[name]
     if isinstance(v, bool) or not isinstance(v, (int, float)):
         raise DatagramError("bad_type", f"{name}={_short(v)}: must be a finite number")
-    if lo is not None and not lo <= v <= hi:  # exact for ints of any size; False for NaN
+    if lo is not None and hi is not None and not lo <= v <= hi:  # exact for ints of any size; False for NaN
         if isinstance(v, float) and not math.isfinite(v):
             raise DatagramError("non_finite", f"{name}={v!r}: must be a finite number")
         raise DatagramError("out_of_range", f"{name}={_short(v)}: must be in [{lo:g}, {hi:g}]")
@@ -171,8 +171,12 @@ def encode(t: float, *, range_m: float | None = None, bearing: float | None = No
     with ``key`` (32 bytes) signed (:func:`bridge.target.auth.sign`)."""
     obj: dict = {"v": VERSION, "t": float(t)}
     if range_m is not None:
+        if bearing is None:
+            raise TypeError("encode: range_m needs bearing")
         obj.update(frame=BASE_FRAME, range=float(range_m), bearing=float(bearing))
     else:
+        if x is None or y is None:
+            raise TypeError("encode: give range_m and bearing, or x and y")
         obj.update(frame=frame or "odom", x=float(x), y=float(y))
     if seq is not None:
         obj["seq"] = int(seq)
