@@ -6,14 +6,37 @@ capture table build takes seconds).
 from __future__ import annotations
 
 import math
+from typing import TYPE_CHECKING, Protocol
 
 from .errors import ParameterError, TableMismatchError
 from .policies import BandPolicy, TrackPolicy
 from .status import MODE_BAND, MODE_CAPTURE, MODE_NAMES, MODE_TRACK
 
+if TYPE_CHECKING:
+    from .policies import _Policy
+
 __all__ = ["validate", "build_policies", "mode_index"]
 
-def validate(c: dict) -> tuple[int, float, object]:
+class DriveParams(Protocol):
+    """What the parameters of every mode share: the one robot they all drive."""
+
+    @property
+    def vp_max(self) -> float:
+        """Top forward speed [m/s]."""
+        ...
+
+    @property
+    def b(self) -> float:
+        """Half the wheel track [m]."""
+        ...
+
+    @property
+    def r(self) -> float:
+        """Wheel radius [m]."""
+        ...
+
+
+def validate(c: dict) -> tuple[int, float, DriveParams]:
     """Check the controller's settings ``c``; returns (mode index, input timeout [s], first given params).
 
     Raises ParameterError naming the field, the value and the rule.
@@ -40,7 +63,7 @@ def validate(c: dict) -> tuple[int, float, object]:
 
 def build_policies(c: dict) -> list:
     """One policy per configured mode (None where no parameters were given), indexed by ``MODE_*``."""
-    policies = [None, None, None]
+    policies: list[_Policy | None] = [None, None, None]
     if c["track"] is not None:
         game = c["track_game"]
         if game is None:
@@ -75,7 +98,8 @@ def build_policies(c: dict) -> list:
 def _band_phases(strategy) -> tuple:
     phases = getattr(strategy, "PHASES", None)
     if phases is None:
-        from .band import PHASES as phases
+        from .band import PHASES
+        return tuple(PHASES)
     return tuple(phases)
 
 

@@ -110,6 +110,8 @@ class PursuitController:
         Gains [-] and restart gap [s] of :class:`controller.estimator.AlphaBetaEstimator`.
     """
 
+    last_now_ns: int  # the last tick's now [ns] (set in _reset_inputs, advanced by _tick)
+
     def __init__(self, *, mode: str = "capture", capture=None, track=None, band=None,
                  capture_table=None, track_game=None, band_strategy=None,
                  table_kwargs: dict | None = None, band_kwargs: dict | None = None,
@@ -161,7 +163,7 @@ class PursuitController:
         self._in = array("d", (0.0, 0.0, 0.0))
         self._in_t = array("q", (0,))
         self._sink = None
-        self._steps = ()
+        self._steps: tuple = ()   # per mode: its policy's bound step, None where the mode has no policy
         self.mode = mode
         self._pending = mode
         self.state = INACTIVE

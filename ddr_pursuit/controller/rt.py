@@ -57,8 +57,8 @@ class RtSettings:
         self.fifo_priority = fifo_priority
         self.cpus = cpus
         self.lock_memory = bool(lock_memory)
-        self._saved_sched = None
-        self._saved_affinity = None
+        self._saved_sched: tuple[int, int] | None = None   # (policy, priority) to restore
+        self._saved_affinity: set[int] | None = None
         self._locked = False
 
     def apply(self) -> RtReport:

@@ -29,7 +29,9 @@ import signal
 import threading
 import time
 from abc import ABC, abstractmethod
+from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Any
 
 from .errors import DDRPursuitError
 from .rate import RateRunner
@@ -86,7 +88,7 @@ class Transport(ABC):
     def send(self, now_ns: int, left: float, right: float) -> None:
         """Put the wheel command ``left, right`` [rad/s] on the wire (the transport's own gates apply)."""
 
-    def sync(self, now_ns: int) -> None:
+    def sync(self, now_ns: int) -> None:  # noqa: B027  (an optional hook: wall-clock transports keep this no-op)
         """Lockstep only: wait until the simulated side answered the last output (default: nothing)."""
 
     def fault(self, now_ns: int) -> str | None:
@@ -105,11 +107,12 @@ class Transport(ABC):
     def stop(self, now_ns: int) -> None:
         """Put the stop on the wire and disarm. Idempotent; never raises."""
 
-    def close(self) -> None:
+    def close(self) -> None:  # noqa: B027  (an optional hook: a transport holding nothing keeps this no-op)
         """Release everything (buses, sockets, child processes). Idempotent; never raises."""
 
-    def report(self) -> dict:
-        """Transport figures for the run summary (counters, load, halt reason)."""
+    def report(self, run_s: float = 0.0) -> dict:
+        """Transport figures for the run summary (counters, load over the ``run_s`` [s] the run took, halt
+        reason)."""
         return {}
 
     def __enter__(self) -> Transport:
@@ -191,7 +194,7 @@ class Session:
         self.warmup_ticks = int(warmup_ticks)
         self.on_measure = on_measure
         #: called once after the last tick, before the stop goes out (final figures)
-        self.on_end = None
+        self.on_end: Callable[[], object] | None = None
         #: ``on_shutdown(result)``: called last on every way the session ends, after the stop went out and
         #: the transport closed, with signals still held off (the run record is closed here)
         self.on_shutdown = None
@@ -313,16 +316,17 @@ class Session:
     def _warm_up(self, kw: dict) -> None:
         """Run until ``warmup_ticks`` game ticks are done (arming included), on a throw-away runner."""
         from .perf import StagePerf
-        warm_kw = dict(kw, perf=StagePerf(1024), freeze_gc=False)
+        warm_kw: dict[str, Any] = dict(kw, perf=StagePerf(1024), freeze_gc=False)
         send, target = self.send, self.warmup_ticks
 
         def warm_send() -> None:
             send()
             if self._game_ticks >= target:
-                self.runner.stop()
-        self.runner = RateRunner(self.period_ns, read_inputs=self.receive, compute=self.compute,
-                                 write_outputs=warm_send, **warm_kw)
-        self.runner.run(max_ticks=target + self.ready_ticks + 1)
+                runner.stop()
+        runner = RateRunner(self.period_ns, read_inputs=self.receive, compute=self.compute,
+                            write_outputs=warm_send, **warm_kw)
+        self.runner = runner
+        runner.run(max_ticks=target + self.ready_ticks + 1)
         if self._done:
             return
         if self._game_ticks < target:

@@ -184,7 +184,7 @@ class CapturePolicyTable:
             self.values = None
             self.value_resolution = 0.0
             self.value_half_width = 0.0
-            self._vals = ()
+            self._vals: tuple[float, ...] = ()
             self._nv = 0
             self._inv_hv = 0.0
             return
