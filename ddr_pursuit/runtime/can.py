@@ -16,7 +16,9 @@ does not depend on how fast the machine is.
 from __future__ import annotations
 
 import math
+import threading
 import time
+from typing import Any, Protocol
 
 from ddr_pursuit.bridge.can.bus import open_bus, parse_bus_spec
 from ddr_pursuit.bridge.can.drive import drive_class
@@ -36,6 +38,34 @@ SIL_RIGS = Registry("ddr_pursuit.sil_rigs", {
     "can": "ddr_pursuit.sim.can_sil:open_run_drives",
     "can-bench": "ddr_pursuit.sim.can_sil:open_bench_drives",
 }, what="SIL drive side")
+
+class SilBench(Protocol):
+    """The simulated drive side ``--sil`` puts on the bus (``ddr_pursuit.sim.drives.bench.DriveBench``,
+    reached through :data:`SIL_RIGS` only: the runtime does not import the simulator)."""
+
+    emulators: Any          # the emulated drives: ``bus`` (with its ``stats``) and ``poll(now_ns)``
+    plant: Any              # the plant they move
+    lock: threading.Lock    # held while the plant steps
+
+    def start(self, period_s: float = ...) -> None:
+        """Step on its own thread every ``period_s`` [s] (the wall clock)."""
+        ...
+
+    def step(self, now_ns: int) -> None:
+        """Step once to ``now_ns`` [ns] (lockstep)."""
+        ...
+
+    def pose(self) -> tuple[float, float, float]:
+        """The plant's true pose (x [m], y [m], theta [rad])."""
+        ...
+
+    def stop(self) -> None:
+        """Stop its thread."""
+        ...
+
+
+#: wheels driven directly (gear 1, no motor mirrored): the default, one frozen instance shared
+_DIRECT = WheelMap()
 
 
 def lockstep_wait(done, poll, timeout_s: float) -> bool:
@@ -67,7 +97,7 @@ class CanTransport(Transport):
     """
 
     def __init__(self, opts: CanOptions, robot, pose, evader, *, sil: bool, lockstep: bool, seed: int = 0,
-                 bench_period_s: float = 0.005, wheels: WheelMap = WheelMap()) -> None:
+                 bench_period_s: float = 0.005, wheels: WheelMap = _DIRECT) -> None:
         if lockstep and not sil:
             raise ParameterError("lockstep needs sil: real drives run on the wall clock")
         if not 0.0 <= opts.drop_rate < 1.0 or (opts.drop_rate and not sil):
@@ -81,7 +111,7 @@ class CanTransport(Transport):
         self.nodes = cls.check_nodes(opts.nodes or cls.default_nodes)
         self._closers: list = []
         self._stopped = self._closed = False
-        self.bench = None
+        self.bench: SilBench | None = None   # set by the SIL rig with --sil
         self.bus = open_bus(self.spec, cls.filters(self.nodes))
         self._closers.append(self.bus.shutdown)
         try:
@@ -94,8 +124,9 @@ class CanTransport(Transport):
                 tmo[timeout_opt] = 0.5
             if getattr(cls, "checks_drive_side_stop", False):
                 tmo["allow_no_watchdog"] = opts.allow_no_drive_stop
-            self.drive = cls(self.bus, self.nodes, wheel_rate_max=prm.vp_max / prm.r * wheels.gear,
-                             arm_timeout_s=opts.arm_timeout_s, **tmo)
+            # every profile takes (bus, nodes, *, wheel_rate_max, arm_timeout_s, ...); WheelDrive's own __init__ none
+            self.drive = cls(self.bus, self.nodes,  # type: ignore[call-arg]
+                             wheel_rate_max=prm.vp_max / prm.r * wheels.gear, arm_timeout_s=opts.arm_timeout_s, **tmo)
             self._closers.insert(0, self.drive.close)
             if sil:
                 self._open_emulators(cls.name, robot, pose, seed, relaxed)

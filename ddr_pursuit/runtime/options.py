@@ -2,6 +2,10 @@
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from .scenario import Scenario
 
 __all__ = ["RunOptions", "CanOptions", "MavlinkOptions", "Ros2Options", "TargetOptions", "WheelMap", "ON_CAPTURE"]
 
@@ -166,7 +170,7 @@ class RunOptions:
     (kept in the record)."""
 
     transport: str = "can"
-    scenario: object = "capture-default"
+    scenario: str | Scenario = "capture-default"
     seconds: float | None = None
     rate_hz: float | None = None
     lockstep: bool = False

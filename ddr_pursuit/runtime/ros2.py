@@ -20,6 +20,7 @@ from __future__ import annotations
 import subprocess
 import sys
 import time
+from typing import TYPE_CHECKING
 
 from ddr_pursuit import package_root
 from ddr_pursuit.bridge.ros2 import require
@@ -29,6 +30,9 @@ from ddr_pursuit.controller.wheels import unicycle_to_rims
 
 from .mavlink import _remove  # the SIL children's one scenario hand-off clean-up
 from .options import Ros2Options
+
+if TYPE_CHECKING:
+    from ddr_pursuit.bridge.ros2.status import StatusPublisher
 
 __all__ = ["Ros2Transport", "SilChild"]
 
@@ -60,9 +64,9 @@ class Ros2Transport(Transport):
         self.rate_hz = float(rate_hz)
         prm = scenario.params
         self.r, self.b = prm.r, prm.b
-        self.child = None
+        self.child: SilChild | None = None
         self.sil_summary: dict | None = None
-        self.status_pub = None
+        self.status_pub: StatusPublisher | None = None
         self._stopped = self._closed = False
         self.stale_ticks = 0
         self._sent = (0.0, 0.0)
@@ -194,11 +198,14 @@ class SilChild:
 
     def __init__(self, args: list[str]) -> None:
         root = package_root()
-        self.proc = subprocess.Popen([sys.executable, "-m", "ddr_pursuit.sim.ros2_robot", *args], cwd=root,
-                                     stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        self.proc: subprocess.Popen[str] | None = subprocess.Popen(
+            [sys.executable, "-m", "ddr_pursuit.sim.ros2_robot", *args], cwd=root,
+            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
 
     def exited(self) -> str | None:
         """Why the child is gone, or None while it runs."""
+        if self.proc is None:
+            return "the simulated ROS 2 robot was stopped"
         rc = self.proc.poll()
         return None if rc is None else f"the simulated ROS 2 robot exited with status {rc}"
 

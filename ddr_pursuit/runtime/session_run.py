@@ -79,7 +79,8 @@ class _Observer:
                 return not self.rec.full
             truth = st.pursuer + st.evader
         rec = self.rec
-        go_on = rec.add(t, *truth, left, right, st.time_to_capture)
+        xp, yp, thp, xe, ye = truth
+        go_on = rec.add(t, xp, yp, thp, xe, ye, left, right, st.time_to_capture)
         if rec.capture_time is not None and not self._captured:
             self._captured = True
             self.tap.capture(rec.capture_time, float(rec.rows[rec.n - 1, 8]))

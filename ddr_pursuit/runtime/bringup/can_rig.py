@@ -137,6 +137,8 @@ class CanRig:
 
     def _sync(self, now: int) -> None:
         bench, bus = self.transport.bench, self.transport.bus
+        if bench is None:  # sil opens the bench with the transport: without it there is nothing to wait for
+            raise RuntimeError("CanRig: sil without the simulated bench")
         dstats, cstats = bench.emulators.bus.stats, bus.stats
         lockstep_wait(lambda: dstats.rx + dstats.filtered >= cstats.tx, lambda: bench.emulators.poll(now), 5.0)
         bench.step(now)

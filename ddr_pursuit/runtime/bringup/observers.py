@@ -27,7 +27,7 @@ class NoObserver:
     """Nobody watches: the wheel-side checks are SKIPped."""
 
     #: allowed gear error [%] (None: the bring-up's tolerance)
-    tolerance_pct = None
+    tolerance_pct: float | None = None
     what = "nobody watched the wheels (no terminal, --json or --no-ask)"
 
     def intro(self, expected_rad) -> None:

@@ -17,9 +17,11 @@ __all__ = ["run_bringup", "SUPPORTED_TRANSPORTS"]
 
 #: output.transport values the bring-up has a check list for
 SUPPORTED_TRANSPORTS = ("can", "mavlink")
+#: the bench's default push (frozen: one instance shared by every call)
+_SETTINGS = Settings()
 
 
-def run_bringup(rf, *, sil: bool, fault: str = "none", settings: Settings = Settings(), observer=None,
+def run_bringup(rf, *, sil: bool, fault: str = "none", settings: Settings = _SETTINGS, observer=None,
                 say=lambda text: None, on_tick=None, dt_s: float = 0.01, sim_args=()) -> dict:
     """Bring up robot file ``rf``; returns ``{"checks": [...], "bus": ..., "drive": ..., "sil": ..., "fault": ...}``.
 
