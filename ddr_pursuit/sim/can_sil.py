@@ -38,7 +38,7 @@ def open_run_drives(transport, name: str, robot, pose, seed: int, relaxed: bool)
     opts = transport.opts
     drop = SeededDrop(opts.drop_rate, seed) if opts.drop_rate > 0 else None
     emulators = _emulators(transport, name, drop=drop, watchdog_timeout_s=0.5 if relaxed else 0.2)
-    plant = DDRPlant(PlantConfig.ideal(robot.vp_max, robot.b, robot.r, seed=seed), pose)
+    plant: DDRPlant | MotorSidePlant = DDRPlant(PlantConfig.ideal(robot.vp_max, robot.b, robot.r, seed=seed), pose)
     if transport.wheels != WheelMap():
         plant = MotorSidePlant(plant, transport.wheels)  # the emulated drives turn motors, not wheels
     _attach(transport, emulators, plant)

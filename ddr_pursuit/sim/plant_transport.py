@@ -104,14 +104,15 @@ class PlantTransport(Transport):
         self.r, self.b = cfg.r, cfg.b
         self.evader = evader
         self.odo = Odometry(cfg.b, cfg.r, pose, self.plant.encoder_angles) if odometry else None
-        self.hist = deque(maxlen=int(latency) + 1) if (odometry or latency > 0) else None  # poses seen, newest last
+        # poses seen, newest last
+        self.hist: deque[tuple] | None = deque(maxlen=int(latency) + 1) if (odometry or latency > 0) else None
         self._v = self._omega = 0.0
         self._pose_now = tuple(pose)
         self.step_s = step_s  # lockstep: every step exactly this long [s] (no ns rounding)
         self.dt0 = period_ns * 1e-9
         self.max_step_s = float(max_step_s)
         self._prev: int | None = None
-        self._t0 = None
+        self._t0: int | None = None
         self.commands = 0
         self.sensing = sensing  # sim.sensing.Sensing: the whole observation late, the evader noisy
         self._seen_obs = Observation()
@@ -143,7 +144,8 @@ class PlantTransport(Transport):
         self._omega = self.r * (wr - wl) / (2.0 * self.b)
         true = self.plant.pose
         self._pose_now = true  # the evader sees it in send (the plant does not move in between)
-        x, y, th = true if self.hist is None else self._seen()
+        hist = self.hist
+        x, y, th = true if hist is None else self._seen(hist)
         if sensing is not None:  # what the sensors deliver now: taken `delay` ago, evader noisy
             o = self._seen_obs
             o.t, o.xp, o.yp, o.thp, o.xe, o.ye = now_ns * 1e-9, x, y, th, self._ev_seen.x, self._ev_seen.y
@@ -152,14 +154,15 @@ class PlantTransport(Transport):
             self._ev_box.put(o.xe, o.ye, 0.0, now_ns)
         self._pose_put(x, y, th, now_ns)
 
-    def _seen(self) -> tuple:
-        """The pose the pursuer sees: dead-reckoned from the encoders and/or ``latency`` periods old."""
+    def _seen(self, hist: deque[tuple]) -> tuple:
+        """The pose the pursuer sees: dead-reckoned from the encoders and/or ``latency`` periods old
+        (``hist``: the poses seen, newest last)."""
         if self.odo is not None:
             self.odo.update(*self.plant.encoder_angles)
-            self.hist.append(self.odo.pose)
+            hist.append(self.odo.pose)
         else:
-            self.hist.append(self.plant.pose)
-        return self.hist[0]
+            hist.append(self.plant.pose)
+        return hist[0]
 
     def send(self, now_ns: int, left: float, right: float) -> None:
         self._set(left, right)

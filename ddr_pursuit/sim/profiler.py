@@ -20,12 +20,14 @@ import math
 import signal
 import sys
 import time
+from collections.abc import Callable
+from typing import Any
 
 from ddr_pursuit.controller.loop import PursuitController
 from ddr_pursuit.controller.params import BandParams, CaptureParams, TrackParams
 from ddr_pursuit.controller.perf import StagePerf, percentile
 from ddr_pursuit.controller.rt import RtSettings
-from ddr_pursuit.controller.session import Session
+from ddr_pursuit.controller.session import Session, Transport
 from ddr_pursuit.runtime.progress import bar, timed
 from ddr_pursuit.sim.evader import Evader
 
@@ -35,7 +37,7 @@ __all__ = ["CirclingEvader", "StepClock", "default_params", "profile", "measure_
 from ddr_pursuit.runtime.options import CanOptions  # noqa: E402 - re-exported: ``profile(can=CanOptions(...))``
 
 #: Providers of extra report fields (e.g. the CAN bridge's ``bus_load``): ``fn() -> dict``.
-_EXTRA_STATS = []
+_EXTRA_STATS: list[Callable[[], dict]] = []
 
 
 def register_extra_stats(fn) -> None:
@@ -167,8 +169,9 @@ def _world(mode: str, params: dict | None, period_ns: int, can: CanOptions | Non
     robot = params["capture"]
     start = params["track"].L if mode == "track" else (params["band"].L_max if mode == "band" else 3.0)
     evader = CirclingEvader(robot.ve_max, (start, 0.0), robot.l if mode == "capture" else -math.inf)
-    tk = {} if table_progress is None else {"table_kwargs": {"progress": table_progress}}
+    tk: dict[str, Any] = {} if table_progress is None else {"table_kwargs": {"progress": table_progress}}
     controller = PursuitController(mode=mode, input_timeout_s=timeout_s, **params, **tk).configure()
+    transport: Transport
     if can is None:
         transport = PlantTransport(robot, START_POSE, evader, period_ns=period_ns)
     else:
@@ -232,7 +235,7 @@ def profile(hz: float = 1000.0, seconds: float = 2.0, mode: str = "capture", spi
         with timed(seconds + warm_s, "profile", quiet=not progress):
             res = session.run()
     finally:
-        if rt_report is not None:
+        if rt is not None:  # applied (rt_report is its report) iff given
             rt.restore()
     _raise_for(res, transport, can)
     report = _report(hz, seconds, mode, period_ns, perf, session, probe, marks, controller, evader, rt_report)

@@ -33,6 +33,8 @@ def load_user_evader(spec: str):
     mod_name = "ddr_user_evader_" + os.path.splitext(os.path.basename(path))[0]
     try:
         mspec = importlib.util.spec_from_file_location(mod_name, path)
+        if mspec is None or mspec.loader is None:
+            raise ImportError("no loader for this file")
         module = importlib.util.module_from_spec(mspec)
         mspec.loader.exec_module(module)
     except Exception as e:  # a user's file may fail in any way: one line, never a traceback
