@@ -1,7 +1,7 @@
 """The ROS 2 tests' rig: Cyclone DDS on 127.0.0.1 only (unicast, no multicast) on a domain of this run alone.
 
-``ros2_env`` writes the unicast config, points ``CYCLONEDDS_URI`` at it (for this
-process and for the children the tests start) and hands out a fresh domain id
+``ros2_env`` (the fixture; tests/conftest.py offers it to every test module) writes the unicast
+config, points ``CYCLONEDDS_URI`` at it (for this process and for the children the tests start) and hands out a fresh domain id
 per test: derived from the pid so that two test runs on one host (other
 worktrees' suites) do not hear each other, stepping per test so that one test's
 late samples cannot reach the next.

@@ -77,7 +77,7 @@ def test_prepare_configures_the_drives_by_sdo_and_starts_them(rig):
     for ax in rig.em.axes:
         assert ax.mode == c.MODE_PROFILE_VELOCITY and ax.hb_period_ms == 100
         # NMT START is unconfirmed in CANopen: it lands when the drive's receive thread gets to it
-        assert lockstep_wait(lambda: ax.node.nmt.state == "OPERATIONAL", lambda: None, 5.0)
+        assert lockstep_wait(lambda ax=ax: ax.node.nmt.state == "OPERATIONAL", lambda: None, 5.0)
     # the emulator serves its live state to SDO reads
     assert rig.drive.remote[1].sdo[0x6041].raw & 0x4F == 0x40
 

@@ -56,7 +56,7 @@ def test_prepare_writes_and_reads_back_everything_it_relies_on(rig):
         assert got["tpdo1"]["entries"] == TPDO1_MAP and got["tpdo2"]["entries"] == TPDO2_MAP
         assert got["tpdo1"]["event_ms"] == 10 and got["abort_option"] == 1 and got["mode"] == 3
         assert got["velocity_factor"] == (1, 1)
-        lockstep_wait(lambda: not ax._dirty, lambda: ax.update(0), 1.0)
+        lockstep_wait(lambda ax=ax: not ax._dirty, lambda ax=ax: ax.update(0), 1.0)
         assert ax.rpdo_map == ((0x6040, 16), (0x60FF, 32)) and ax.rpdo_timeout_ns == 200_000_000
     assert r.drive.drive_side_stop.startswith("configured: node 1: RPDO1 deadline 200 ms; node 2: RPDO1 deadline")
     assert r.drive.hb_produce_ns == 0                   # nobody watches our heartbeat: none is sent

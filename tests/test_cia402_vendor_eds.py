@@ -86,7 +86,7 @@ def test_prepare_configures_the_akd_style_node_and_it_lands_in_the_dictionary(ak
         assert (_u32(node, 0x1A00, 1), _u32(node, 0x1A00, 2)) == (0x60410010, 0x606C0020)
         assert (_u32(node, 0x1A01, 1), _u32(node, 0x1A01, 2)) == (0x60640020, 0x60610008)
         assert node.get_data(0x1800, 5) == struct.pack("<H", 10)
-        assert lockstep_wait(lambda: node.nmt.state == "OPERATIONAL", lambda: None, 5.0)   # NMT START arrived
+        assert lockstep_wait(lambda node=node: node.nmt.state == "OPERATIONAL", lambda: None, 5.0)   # NMT START arrived
         # 2^16 counts/rev, factor 1/1: 65536 / 2 pi units per rad/s
         assert drive._axes[0].k == pytest.approx(65536 / (2 * math.pi))
     assert drive.hb_produce_ns == 50_000_000

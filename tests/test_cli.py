@@ -38,7 +38,7 @@ def test_non_finite_number_is_rejected_with_exit_2(value, capsys):
 def test_every_command_module_has_the_contract():
     import importlib
 
-    for name, (mod, _help) in COMMANDS.items():
+    for mod, _help in COMMANDS.values():
         m = importlib.import_module(mod)
         assert isinstance(m.HELP, str) and m.HELP
         assert callable(m.add_arguments) and callable(m.main)

@@ -23,7 +23,7 @@ def params():
 
 def _run(h, n, every=None):
     dists = []
-    for k in range(n):
+    for _ in range(n):
         h.read_inputs()
         h.compute(h.clock())
         h.write_outputs()

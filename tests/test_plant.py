@@ -169,10 +169,14 @@ def test_arc_step_matches_fine_numerical_integration(wl, wr, T):
     s = [0.0, 0.0, 0.2]
     n = 200
     h = T / n
-    f = lambda q: (v * math.cos(q[2]), v * math.sin(q[2]), om)
+
+    def f(q):
+        return v * math.cos(q[2]), v * math.sin(q[2]), om
     for _ in range(n):
-        k1 = f(s); k2 = f([s[i] + 0.5 * h * k1[i] for i in range(3)])
-        k3 = f([s[i] + 0.5 * h * k2[i] for i in range(3)]); k4 = f([s[i] + h * k3[i] for i in range(3)])
+        k1 = f(s)
+        k2 = f([s[i] + 0.5 * h * k1[i] for i in range(3)])
+        k3 = f([s[i] + 0.5 * h * k2[i] for i in range(3)])
+        k4 = f([s[i] + h * k3[i] for i in range(3)])
         s = [s[i] + h / 6 * (k1[i] + 2 * k2[i] + 2 * k3[i] + k4[i]) for i in range(3)]
     assert (x, y, th) == pytest.approx(tuple(s), abs=1e-9)
 

@@ -249,7 +249,7 @@ def test_an_exception_in_the_users_code_stops_the_run_and_propagates():
     with pytest.raises(ZeroDivisionError):
         with run_in_background(RunOptions(transport="plant", seconds=60.0), feed) as run:
             run.wait_open(20.0)
-            1 / 0
+            _ = 1 / 0  # the user's code raises
     assert not run.running and run.outcome.summary["end"] == STOPPED
 
 

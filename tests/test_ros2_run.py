@@ -18,8 +18,6 @@ from needs import need
 
 need("cyclonedds")
 
-from ros2_rig import ros2_env  # noqa: E402,F401
-
 from ddr_pursuit.bridge.ros2 import types as T  # noqa: E402
 from ddr_pursuit.bridge.ros2.node import Ros2Node  # noqa: E402
 

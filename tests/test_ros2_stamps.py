@@ -10,8 +10,6 @@ from needs import need
 
 need("cyclonedds")
 
-from ros2_rig import ros2_env  # noqa: E402,F401
-
 from ddr_pursuit.bridge.ros2 import types as T  # noqa: E402
 from ddr_pursuit.bridge.ros2.gate import JumpGate  # noqa: E402
 from ddr_pursuit.bridge.ros2.stamp import NS_PER_S, StampClock, age_reason  # noqa: E402

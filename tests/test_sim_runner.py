@@ -3,6 +3,8 @@ import math
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from ddr_pursuit.controller.errors import ParameterError
 from ddr_pursuit.controller.params import CaptureParams
@@ -150,9 +152,6 @@ def test_unknown_names_are_parameter_errors():
         runner.run(capture_setup((0.0, 3.0)), dt=0.0, games=GAMES)
     assert "escape" in evader_names()
 
-
-from hypothesis import given, settings
-from hypothesis import strategies as st
 
 _f = st.floats(-20, 20, allow_nan=False)
 
