@@ -13,8 +13,11 @@ import json
 import math
 from dataclasses import fields, is_dataclass
 
+from ddr_pursuit.bridge.target.reasons import REASONS
 from ddr_pursuit.controller.policies import code_name
 from ddr_pursuit.controller.status import MODE_NAMES, REASON_NAMES
+
+from .record_inputs import CAN_DETAIL, CAN_REFUSED, LINK_DETAIL, LINK_REFUSED
 
 __all__ = ["TICK_FIELDS", "EVENTS", "TOPICS", "PROFILE", "SCHEMAS", "finite", "jsonable", "prune", "tick_message",
            "tick_json", "package_version"]
@@ -26,7 +29,7 @@ TICK_FIELDS = ("t", "xp", "yp", "thp", "xe", "ye", "ev_age", "cmd_l", "cmd_r", "
 EVENTS = ("start", "arm", "capture", "resume", "halt", "signal", "end")
 #: MCAP header profile: none of the well-known ones (no ROS messages), as the spec allows
 PROFILE = ""
-TOPICS = {"config": "/ddr/config", "tick": "/ddr/tick", "event": "/ddr/event"}
+TOPICS = {"config": "/ddr/config", "tick": "/ddr/tick", "event": "/ddr/event", "inputs": "/ddr/inputs"}
 
 _ABSENT = " (left out where there is no valid value)"
 
@@ -40,6 +43,14 @@ def _obj(description: str, **props) -> dict:
 
 
 _WHEEL = "wheel speed [rad/s]"
+
+
+def _counts(description: str, names) -> dict:
+    """An object of counts [-], one integer member per name (a name with no count is left out)."""
+    return _obj(description, **{k: {"type": "integer", "minimum": 0} for k in names})
+
+
+_REFUSED = tuple(REASONS) + CAN_REFUSED + tuple(k for k in LINK_REFUSED if k not in REASONS)
 #: JSON schemas of the three channels (Foxglove and any JSON-schema tool read the fields and their meaning)
 SCHEMAS = {
     "config": {"title": "ddr_pursuit.Config", "type": "object", "properties": {
@@ -71,6 +82,18 @@ SCHEMAS = {
     "event": {"title": "ddr_pursuit.Event", "type": "object", "properties": {
         "t": _num("game time [s]"), "event": {"type": "string", "enum": list(EVENTS)},
         "detail": {"type": "string"}, "value": _num("the event's number (a distance [m], a signal number)")}},
+    "inputs": {"title": "ddr_pursuit.Inputs", "type": "object", "properties": {
+        "t": _num("game time of the tick the counts were read at [s]"),
+        "surface": {"type": "string", "description": "the input surface (target udp, target mavlink, "
+                    "target python, ros2 target, ros2 odometry, can bus, mavlink link)"},
+        "final": {"type": "boolean", "description": "true: the counts at the end of the run (the summary's); "
+                  "false: a periodic count while the run went on"},
+        "accepted": {"type": "integer", "minimum": 0,
+                     "description": "inputs accepted so far [-] (absent: the surface does not count them)"},
+        "refused": {"type": "integer", "minimum": 0, "description": "inputs refused so far [-]: the sum of rejected"},
+        "rejected": _counts("refusals so far by reason [-] (a reason with none left out)", _REFUSED),
+        "detail": _counts("counters that are a part of one reason's (crc_errors of bad_data, ...) [-]",
+                          CAN_DETAIL + LINK_DETAIL)}},
 }
 
 

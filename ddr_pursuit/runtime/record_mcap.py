@@ -13,7 +13,9 @@ a simulated run's record is complete.
 Channels (message encoding ``json``, schema encoding ``jsonschema``; the layout
 with units is in docs/records.md): ``/ddr/config`` once at the start (the run's
 options and robot file), ``/ddr/tick`` every game tick, ``/ddr/event`` (start,
-arm, capture, resume, halt, signal, end). Log times are the wall clock at the
+arm, capture, resume, halt, signal, end), ``/ddr/inputs`` (every input surface's refusals by reason,
+:mod:`ddr_pursuit.runtime.record_inputs`: every :data:`INPUTS_PERIOD_S` of game time while the run goes on,
+and ``final`` at the end, the same counts as the summary's). Log times are the wall clock at the
 start plus the game time, so Foxglove's timeline reads in game seconds. The 3D
 view's ``/ddr/scene``, ``/ddr/tf``, ``/ddr/pose`` (Foxglove's well-known schemas,
 :mod:`ddr_pursuit.runtime.record_foxglove`) every 0.1 s of game time.
@@ -39,6 +41,7 @@ from array import array
 from . import record_foxglove as view
 from .record_format import EVENTS, PROFILE, SCHEMAS, TICK_FIELDS, TOPICS, finite, jsonable, package_version, \
     prune, tick_json, tick_message
+from .record_inputs import status_words
 from .record_read import being_written
 
 try:
@@ -46,7 +49,7 @@ try:
 except ImportError:  # not POSIX: O_EXCL alone keeps a second writer out
     fcntl = None
 
-__all__ = ["FloatRing", "RunTap", "DRAIN_S", "BATCH", "PAUSE_S", "JOIN_S", "FLUSH_S"]
+__all__ = ["FloatRing", "RunTap", "DRAIN_S", "BATCH", "PAUSE_S", "JOIN_S", "FLUSH_S", "INPUTS_PERIOD_S"]
 
 log = logging.getLogger("ddr_pursuit.status")
 
@@ -60,6 +63,8 @@ BATCH, PAUSE_S = 16, 0.0002
 JOIN_S = 30.0
 #: wall time between two chunk flushes [s]: a crash (SIGKILL, power cut) loses at most about this much
 FLUSH_S = 1.0
+#: game time between two periodic ``/ddr/inputs`` counts [s] (what a crash's record keeps of the refusals)
+INPUTS_PERIOD_S = 1.0
 #: every channel: (name, topic, JSON schema); the run's own three, then the 3D view's (Foxglove's schemas)
 _CHANNELS = tuple((n, TOPICS[n], SCHEMAS[n]) for n in TOPICS) + \
     tuple((n, view.TOPICS[n], view.SCHEMAS[n]) for n in view.TOPICS)
@@ -227,6 +232,10 @@ class RunTap:
         Capture distance [m] (for the config message).
     clock : callable
         Monotonic wall clock [s] that paces the status line.
+
+    ``surfaces`` (set once the transport exists: :func:`ddr_pursuit.runtime.record_inputs.surfaces`) are the
+    run's input surfaces, whose refusals by reason go to ``/ddr/inputs`` and (but the target's, which come
+    from ``inputs``) to the status line.
     """
 
     def __init__(self, controller, *, path: str = "", config: dict | None = None, capacity: int = 8192,
@@ -261,6 +270,8 @@ class RunTap:
         self._viewed: list | None = None
         self._flushed_wall = clock()
         self.flushes = 0
+        self.surfaces: list = []
+        self._inputs_t = -math.inf  # game time of the next periodic /ddr/inputs count [s]
 
     # -- producer (the loop's thread) -------------------------------------------------------
     def put(self, t: float, now_ns: int, sent_l: float, sent_r: float, truth) -> None:
@@ -378,6 +389,7 @@ class RunTap:
                 break
             if pause_s > 0:
                 time.sleep(pause_s)
+        self._maybe_inputs()
         self._maybe_flush()
         if status:
             self._maybe_status()
@@ -415,6 +427,35 @@ class RunTap:
         for name, data in view.view_messages(tick_message(row), log_ns, cap):
             self._file.add(name, log_ns, data)
         self._view_t, self._viewed = row[0] + view.VIEW_PERIOD_S, row
+
+    def _maybe_inputs(self) -> None:
+        """The periodic ``/ddr/inputs`` counts, once per :data:`INPUTS_PERIOD_S` of game time. They are read
+        now, so they are stamped with the game time of the newest tick the loop has handed over, read right
+        after them (a lockstep loop may be far ahead of the rows written): the counts include every refusal up
+        to that tick and perhaps some of the next one's."""
+        if self._file is None or self.error or not self.surfaces:
+            return
+        ring = self.ticks
+        if ring.head == 0 or self._newest_t() < self._inputs_t:
+            return
+        counts = [(s.name, s.counts()) for s in self.surfaces]
+        t = self._newest_t()
+        self._inputs_t = (math.floor(t / INPUTS_PERIOD_S) + 1) * INPUTS_PERIOD_S  # on the grid: no drift
+        try:
+            self._write_counts(t, counts, False)
+        except (OSError, ValueError) as e:
+            self._fail(e)
+
+    def _newest_t(self) -> float:
+        """Game time of the newest tick in the ring [s] (the row before ``head``: never the one being written)."""
+        ring = self.ticks
+        return ring.buf[((ring.head - 1) % ring.capacity) * ring.width]
+
+    def _write_counts(self, t: float, counts: list, final: bool) -> None:
+        """One ``/ddr/inputs`` message per input surface (``counts``: name, counts) at game time ``t`` [s]."""
+        log_ns = self._epoch_ns + int(t * 1e9)
+        for name, c in counts:
+            self._file.add("inputs", log_ns, prune({"t": finite(t), "surface": name, "final": final, **c}))
 
     def _write_event(self, t: float, name: str, detail: str, value: float) -> None:
         if self._file is None or self.error:
@@ -464,7 +505,7 @@ class RunTap:
         inputs = getattr(self, "inputs", None)  # runtime.targets.input_status: refusals by reason
         if inputs is not None:
             line += inputs()
-        return line
+        return line + status_words(self.surfaces)  # the bus's, the link's, odometry's (when they refused any)
 
     # -- the end ----------------------------------------------------------------------------
     def close(self, result=None, *, end: str | None = None, status: int | None = None) -> None:
@@ -492,6 +533,11 @@ class RunTap:
         end = end if result is None else result.end
         status = status if result is None else result.status
         t = self._last[0] if self._last else 0.0
+        if self._file is not None and not self.error and self.surfaces:
+            try:  # the loop has stopped: these are the counts the summary reports
+                self._write_counts(t, [(s.name, s.counts()) for s in self.surfaces], True)
+            except (OSError, ValueError) as e:
+                self._fail(e)
         if result is not None and result.signal is not None:
             import signal as _signal
             self._write_event(t, "signal", _signal.Signals(result.signal).name, result.signal)

@@ -24,7 +24,8 @@ class RecordError(ValueError):
 @dataclass
 class Record:
     """A run record read back: ``config`` (the ``/ddr/config`` message), ``ticks`` (``/ddr/tick`` messages
-    in order), ``events`` (``/ddr/event`` messages), ``channels`` topic -> message count (every channel,
+    in order), ``events`` (``/ddr/event`` messages), ``inputs`` (``/ddr/inputs`` messages in order: every
+    input surface's refusals by reason), ``channels`` topic -> message count (every channel,
     the 3D view's included). ``recovered`` is None for a complete record, else what a recovering read
     kept of an incomplete one: ``bytes_used`` / ``bytes_total`` [byte], ``messages`` [-] and ``why`` (the
     reading's verdict on the rest)."""
@@ -32,8 +33,19 @@ class Record:
     config: dict = field(default_factory=dict)
     ticks: list = field(default_factory=list)
     events: list = field(default_factory=list)
+    inputs: list = field(default_factory=list)
     channels: dict = field(default_factory=dict)
     recovered: dict | None = None
+
+    def refusals(self) -> dict:
+        """Surface name -> its last ``/ddr/inputs`` message (``final`` true: the end of the run's counts, the
+        summary's; false: the last periodic count a record that ends early kept), in the order first seen."""
+        out: dict = {}
+        for m in self.inputs:
+            name = m.get("surface")
+            if isinstance(name, str):
+                out[name] = m
+        return out
 
     def end(self) -> dict:
         """The ``end`` event's detail (``end``, ``exit_status``, ``ticks_recorded``, ``dropped``), {} if none."""
@@ -176,3 +188,5 @@ def _take(rec: Record, topic: str | None, data: bytes, state: dict) -> None:
         rec.ticks.append(obj)
     elif topic == TOPICS["event"]:
         rec.events.append(obj)
+    elif topic == TOPICS["inputs"]:
+        rec.inputs.append(obj)

@@ -225,6 +225,8 @@ def _tap_and_transport(opts: RunOptions, mod, scenario, games, controller, secon
     tap.bus = bus if hasattr(bus, "stats") else None  # the status line's load figure
     from .targets import input_status
     tap.inputs = input_status(transport)  # the status line's target refusals by reason (None: nothing to say)
+    from .record_inputs import surfaces
+    tap.surfaces = surfaces(transport)  # every input surface's refusals by reason: record and status line
     return tap, transport
 
 

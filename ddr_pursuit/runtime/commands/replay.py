@@ -2,7 +2,8 @@
 
 Examples::
 
-    ddr-pursuit replay out/run.mcap                      # summary: duration, outcome, stops, regions, wheels
+    ddr-pursuit replay out/run.mcap                      # summary: duration, outcome, stops, regions, wheels,
+                                                         # every input surface's refusals by reason
     ddr-pursuit replay out/run.mcap --plot out/run.png   # + paths, wheel speeds, region and reason over time
     ddr-pursuit replay out/run.mcap --json               # the summary as one JSON line
 
@@ -82,6 +83,17 @@ def _outcome(events: list, end: dict, complete: bool = True) -> str:
     return "not captured" if why else "unknown"
 
 
+def _refusals(rec) -> dict:
+    """Surface -> ``accepted``, ``refused``, ``rejected`` (by reason), ``detail`` [-], ``t`` [s] of the count and
+    ``final`` (false: the last periodic count of a record that ended early) from ``/ddr/inputs``."""
+    out = {}
+    for name, m in rec.refusals().items():
+        out[name] = {"accepted": m.get("accepted"), "refused": m.get("refused", 0),
+                     "rejected": m.get("rejected") or {}, "detail": m.get("detail") or {}, "t": _r(m.get("t")),
+                     "final": bool(m.get("final"))}
+    return out
+
+
 def summarize(rec) -> dict:
     """The summary of a :class:`ddr_pursuit.runtime.record_read.Record` (times [s], wheel speeds [rad/s], shares [-])."""
     ticks = rec.ticks
@@ -104,6 +116,7 @@ def summarize(rec) -> dict:
         "mode_shares": _shares(ticks, "mode"),
         "max_wheel_rad_s": {"left": _max_abs(ticks, "sent", "left"), "right": _max_abs(ticks, "sent", "right")},
         "distance_m": {"min": min(d) if d else None, "final": d[-1] if d else None},
+        "inputs": _refusals(rec),
     }
 
 
@@ -126,6 +139,11 @@ def text(s: dict) -> str:
              f"  reasons: {_pct(s['reason_shares'])}",
              f"  max wheel speed sent: left {f(s['max_wheel_rad_s']['left'], ' rad/s')}, right "
              f"{f(s['max_wheel_rad_s']['right'], ' rad/s')}"]
+    for name, c in s.get("inputs", {}).items():
+        why = ", ".join(f"{v} {k}" for k, v in c["rejected"].items()) or "none"
+        took = "" if c["accepted"] is None else f"{c['accepted']} accepted, "
+        when = "" if c["final"] else f" (the last count kept, at t={f(c['t'], ' s')}: the record ended early)"
+        lines.append(f"  {name}: {took}{c['refused']} refused: {why}{when}")
     r = s.get("recovered")
     if r:
         lines.insert(1, f"  recovered, incomplete: {r['messages']} messages ({s['ticks']} ticks) from the first "

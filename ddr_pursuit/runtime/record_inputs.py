@@ -1,0 +1,119 @@
+"""Every input surface of a run and its refusals by reason, read off the transport: for the record and the status line.
+
+A surface is one way input gets into a run, validated in one place that counts what it refuses:
+
+* the target source (``target udp``, ``target mavlink``, ``target python``, ``ros2 target``): the reasons of
+  :data:`ddr_pursuit.bridge.target.reasons.REASONS`, the same dict as the summary's ``target.rejected``
+  (ROS 2: ``inputs.rejected``); ``accepted`` the targets the gate let through;
+* ROS 2 odometry (``ros2 odometry``): the same reasons, the summary's ``inputs.odometry_rejected``;
+* the CAN bus (``can bus``): the :class:`ddr_pursuit.bridge.can.stats.BusStats` counters of what was received
+  and not used (:data:`CAN_REFUSED`), by the names the summary's ``bus`` has;
+* the MAVLink link of ``output.transport = "mavlink"`` (``mavlink link``): the
+  :class:`ddr_pursuit.bridge.mavlink.stats.LinkStats` counters of refused input (:data:`LINK_REFUSED`), by the
+  names the summary's ``link`` has.
+
+The counts in ``rejected`` are disjoint (their sum is ``refused``); counters that are a part of one of them
+(``crc_errors`` of ``bad_data``, ``bus_off`` of ``error_frames``, the signing policy's ``bad_signatures`` and
+``replays``) are in ``detail``. Only counters are read, never written: safe from the record's writer thread.
+"""
+from __future__ import annotations
+
+__all__ = ["Surface", "surfaces", "CAN_REFUSED", "CAN_DETAIL", "LINK_REFUSED", "LINK_DETAIL", "status_words"]
+
+#: BusStats counters of received frames that were not used [-]: error frames, a configured node's ids no
+#: decoder knows, known ids with a wrong DLC, a non-finite or implausible payload, frames the protocol
+#: library logged an error for (``filtered``: other nodes' traffic, and ``dropped``: a fault injector's, are not
+#: refusals of this run's input; ``tx_failed`` is output)
+CAN_REFUSED = ("error_frames", "ignored_unknown", "ignored_malformed", "library_errors")
+#: parts of a CAN_REFUSED counter: error frames flagging bus-off
+CAN_DETAIL = ("bus_off",)
+#: LinkStats counters of refused input [-]: unparsable bytes (CRC errors included), command-type and steering
+#: messages the signing policy refused, unsigned steering input ignored on a signed link, duplicate or
+#: replayed samples, and datagrams from a sender that is not the locked peer (a counter a link may not have:
+#: read as 0 then)
+LINK_REFUSED = ("bad_data", "rejected_unsigned", "rejected_inputs", "unsigned_inputs_ignored", "stale_dropped",
+                "replays_dropped", "foreign_datagrams")
+#: parts of a LINK_REFUSED counter: checksum errors (of bad_data), wrong signatures and replayed signatures (of
+#: the policy's refusals, or let through unsigned where the policy allows it)
+LINK_DETAIL = ("crc_errors", "bad_signatures", "replays")
+
+
+class Surface:
+    """One input surface: ``name`` (``target udp``, ``can bus`` ...), ``short`` (its word in the status line)
+    and :meth:`counts`."""
+
+    __slots__ = ("name", "short", "_read")
+
+    def __init__(self, name: str, short: str, read) -> None:
+        self.name, self.short, self._read = str(name), str(short), read
+
+    def counts(self) -> dict:
+        """``{"accepted": n or None, "refused": n, "rejected": {reason: n}, "detail": {counter: n}}`` [-], the
+        reasons most frequent first, reasons with no refusal left out."""
+        accepted, rejected, detail = self._read()
+        rejected = {k: int(v) for k, v in rejected.items() if v}
+        return {"accepted": None if accepted is None else int(accepted), "refused": sum(rejected.values()),
+                "rejected": dict(sorted(rejected.items(), key=lambda kv: (-kv[1], kv[0]))),
+                "detail": {k: int(v) for k, v in detail.items()}}
+
+
+def _target(src) -> Surface | None:
+    rej = getattr(src, "rejections", None)
+    if rej is None:
+        return None
+
+    def read():
+        rejected = getattr(src, "rejected", None)  # a source that adds its link's refusals (mavlink)
+        gate = getattr(src, "gate", None)
+        accepted = getattr(getattr(gate, "jump", gate), "accepted", None)
+        return accepted, (rejected() if callable(rejected) else rej.as_dict()), {}
+    return Surface(rej.surface, "target", read)
+
+
+def _odometry(src) -> Surface | None:
+    rej = getattr(src, "odom_rejections", None)
+    if rej is None:
+        return None
+    return Surface(rej.surface, "odometry", lambda: (None, rej.as_dict(), {}))
+
+
+def _stats(stats, refused: tuple, detail: tuple):
+    return lambda: (None, {k: getattr(stats, k, 0) for k in refused}, {k: getattr(stats, k, 0) for k in detail})
+
+
+def surfaces(transport) -> list[Surface]:
+    """The input surfaces of ``transport`` (a run's transport): its real target source (``evader``, or a ROS 2
+    transport's ``source``) and ROS 2 odometry, its CAN bus (``bus.stats``), its MAVLink link (``link.stats``).
+    A simulated evader refuses nothing and is no surface."""
+    out = []
+    for name in ("evader", "source"):
+        src = getattr(transport, name, None)
+        s = _target(src)
+        if s is not None:
+            out.append(s)
+            odo = _odometry(src)
+            if odo is not None:
+                out.append(odo)
+            break
+    stats = getattr(getattr(transport, "bus", None), "stats", None)
+    if stats is not None and hasattr(stats, "error_frames"):
+        out.append(Surface("can bus", "can", _stats(stats, CAN_REFUSED, CAN_DETAIL)))
+    stats = getattr(getattr(transport, "link", None), "stats", None)
+    if stats is not None and hasattr(stats, "bad_data"):
+        out.append(Surface("mavlink link", "link", _stats(stats, LINK_REFUSED, LINK_DETAIL)))
+    return out
+
+
+def status_words(surfaces_: list, skip: tuple = ("target",)) -> str:
+    """`` can refused=3 (error_frames=2 ignored_unknown=1)`` for every surface but those ``skip`` names (the
+    target's words come from :func:`ddr_pursuit.runtime.targets.input_status`) that refused something ("" when
+    none did: a clean bus or link adds nothing to the line)."""
+    from ddr_pursuit.bridge.target.reasons import words
+    text = ""
+    for s in surfaces_:
+        if s.short in skip:
+            continue
+        c = s.counts()
+        if c["refused"]:
+            text += f" {s.short} refused={c['refused']} ({words(c['rejected'])})"
+    return text
