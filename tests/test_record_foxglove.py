@@ -89,11 +89,27 @@ def test_foxglove_studio_loads_every_channel_of_a_run_record(node_modules, recor
     rec = read_record(recorded)
     assert out["studio_base"] == PINS["@foxglove/studio-base"]
     assert out["problems"] == [] and out["decode_problems"] == []
-    assert {t["name"]: t["schemaName"] for t in out["topics"]} == CHANNELS and len(CHANNELS) == 6
+    assert {t["name"]: t["schemaName"] for t in out["topics"]} == CHANNELS and len(CHANNELS) == 7
     assert out["messages"] == rec.channels  # every message of every channel decoded by the viewer
     assert out["first"]["/ddr/tick"] == rec.ticks[0] and out["first"]["/ddr/config"] == rec.config
     for name in ("ddr_pursuit.Tick", "ddr_pursuit.Tick.sent", "foxglove.SceneUpdate.entities.cubes"):
         assert name in out["datatypes"]  # the fields a plot panel offers (e.g. /ddr/tick.sent.left)
+
+
+def test_foxglove_studio_decodes_the_refusals_by_reason_of_a_can_run(node_modules, run_rig, tmp_path):
+    """/ddr/inputs with messages (the plant run above has no input surface): a CAN run given unknown ids, wrong
+    lengths and an error frame; the viewer decodes every count as the record has it."""
+    from test_record_rejections import _can_record
+    path = tmp_path / "can.mcap"
+    _can_record(run_rig, path, "fox-can")
+    out = foxglove_open(node_modules, path)
+    rec = read_record(path)
+    assert out["problems"] == [] and out["decode_problems"] == [] and out["messages"] == rec.channels
+    assert out["messages"]["/ddr/inputs"] == len(rec.inputs) >= 2
+    assert out["first"]["/ddr/inputs"] == rec.inputs[0]
+    for name in ("ddr_pursuit.Inputs", "ddr_pursuit.Inputs.rejected", "ddr_pursuit.Inputs.detail"):
+        assert name in out["datatypes"]  # a plot panel offers /ddr/inputs.rejected.ignored_unknown
+    assert rec.refusals()["can bus"]["rejected"] == {"ignored_unknown": 3, "ignored_malformed": 2, "error_frames": 1}
 
 
 def _mcap_with(tmp_path, schemas: dict) -> Path:

@@ -113,7 +113,10 @@ def test_a_plant_run_is_recorded_tick_by_tick_and_both_readers_agree(tmp_path):
     assert rec.config["scenario"] == "capture-default" and rec.config["options"]["record"] == path
     raw = raw_read(Path(path).read_bytes())
     assert raw["footer"] and raw["profile"] == ""
-    assert {t for t, _, _ in raw["messages"]} == ALL_TOPICS
+    # the plant with the simulated evader has no input surface: /ddr/inputs is declared and has no message
+    # (the counts of a run that has one: tests/test_record_rejections.py)
+    assert {t for t, _, _ in raw["messages"]} == ALL_TOPICS - {TOPICS["inputs"]}
+    assert {topic for topic, _, _ in raw["channels"].values()} == ALL_TOPICS
     ticks = [json.loads(d) for t, _, d in raw["messages"] if t == TOPICS["tick"]]
     assert ticks == rec.ticks
     assert all(enc == "json" for _, enc, _ in raw["channels"].values())
