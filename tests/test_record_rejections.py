@@ -20,7 +20,7 @@ from ddr_pursuit.runtime import RunOptions, run
 from ddr_pursuit.runtime.cli import main as cli
 from ddr_pursuit.runtime.options import TargetOptions
 from ddr_pursuit.runtime.record_inputs import CAN_REFUSED, LINK_REFUSED, Surface, surfaces
-from ddr_pursuit.runtime.record_mcap import INPUTS_PERIOD_S, RunTap
+from ddr_pursuit.runtime.record_mcap import RunTap
 from ddr_pursuit.runtime.record_read import read_record
 
 
