@@ -229,6 +229,11 @@ def test_a_ros2_run_records_too(ros2_env, tmp_path):
     rec = read_record(path)
     assert rec.config["transport"] == "ros2" and len(rec.ticks) == s["record"]["ticks"] > 100
     assert rec.end()["exit_status"] == 0
+    # both ROS 2 input surfaces' refusals by reason, as the summary counts them
+    got = rec.refusals()
+    assert got["ros2 target"]["final"] and got["ros2 target"]["rejected"] == s["inputs"]["rejected"]
+    assert got["ros2 target"]["accepted"] == s["inputs"]["target_accepted"]
+    assert got["ros2 odometry"]["rejected"] == s["inputs"]["odometry_rejected"]
 
 
 def test_an_exception_in_the_loop_still_closes_the_record(run_rig, tmp_path):
