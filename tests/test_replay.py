@@ -285,3 +285,35 @@ def test_a_record_of_the_format_before_with_nulls_still_replays(tmp_path, capsys
     s = json.loads(capsys.readouterr().out)
     assert s["ticks"] == 2 and s["outcome"] == "not captured" and s["distance_m"] == {"min": None, "final": None}
     assert s["stops"]["by_reason"] == {"no_input": 2} and s["record_state"] == "complete"
+
+
+def _one_chunk_record(path, config: bytes) -> bytes:
+    """A record of one uncompressed chunk: ``config`` as the /ddr/config message, then a tick."""
+    from mcap.writer import CompressionType, Writer
+    with open(path, "wb") as f:
+        w = Writer(f, compression=CompressionType.NONE)
+        w.start()
+        sid = w.register_schema(name="c", encoding="jsonschema", data=b"{}")
+        cfg = w.register_channel(topic="/ddr/config", message_encoding="json", schema_id=sid)
+        tick = w.register_channel(topic="/ddr/tick", message_encoding="json", schema_id=sid)
+        w.add_message(cfg, log_time=0, publish_time=0, data=config)
+        w.add_message(tick, log_time=1, publish_time=1, data=b'{"t": 0.0, "mode": "track", "region": "none", '
+                      b'"reason": "ok"}')
+        w.finish()
+    return Path(path).read_bytes()
+
+
+def test_a_broken_chunk_crc_and_a_message_that_is_not_json_are_one_line_and_exit_2(tmp_path, capsys):
+    good = tmp_path / "good.mcap"
+    data = _one_chunk_record(good, b'{"scenario": "crc-check"}')
+    assert cli(["replay", str(good)]) == 0 and "crc-check" in capsys.readouterr().out
+    flipped = tmp_path / "flipped.mcap"
+    i = data.index(b"crc-check")
+    flipped.write_bytes(data[:i] + b"CRC" + data[i + 3:])  # the same length, other bytes: the chunk's CRC fails
+    assert cli(["replay", str(flipped)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "crc" in err.lower() and "Traceback" not in err, err
+    _one_chunk_record(tmp_path / "notjson.mcap", b"{not json")
+    assert cli(["replay", str(tmp_path / "notjson.mcap")]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "/ddr/config: a message that is not JSON" in err, err

@@ -51,7 +51,7 @@ def _counts(description: str, names) -> dict:
 
 
 _REFUSED = tuple(REASONS) + CAN_REFUSED + tuple(k for k in LINK_REFUSED if k not in REASONS)
-#: JSON schemas of the three channels (Foxglove and any JSON-schema tool read the fields and their meaning)
+#: JSON schemas of the four channels (Foxglove and any JSON-schema tool read the fields and their meaning)
 SCHEMAS = {
     "config": {"title": "ddr_pursuit.Config", "type": "object", "properties": {
         "version": {"type": "string"}, "transport": {"type": "string"}, "scenario": {"type": "string"},
