@@ -149,6 +149,8 @@ def test_a_can_run_records_the_bus_refusals_by_counter_as_the_summary_has_them(r
     assert "  can bus: 6 refused: 3 ignored_unknown, 2 ignored_malformed, 1 error_frames" in text, text
     lines = _status(caplog)
     assert lines[-1].endswith(" can refused=6 (ignored_unknown=3 ignored_malformed=2 error_frames=1)"), lines
+    from ddr_pursuit.runtime.report import text
+    assert "\n  can bus refused: 3 ignored_unknown, 2 ignored_malformed, 1 error_frames" in text(s)
 
 
 # -- a MAVLink link given garbage ------------------------------------------------------------------------------
@@ -160,7 +162,8 @@ def _inject_mavlink(tr, session):
 
 
 @pytest.mark.timeout(120)
-def test_a_mavlink_run_records_the_link_refusals_as_the_summary_has_them(run_rig, tmp_path, capsys):
+def test_a_mavlink_run_records_the_link_refusals_as_the_summary_has_them(run_rig, tmp_path, capsys, caplog):
+    caplog.set_level(logging.INFO, logger="ddr_pursuit.status")
     path = tmp_path / "mavlink.mcap"
     s, _ = run_rig("mavlink", scenario="fig3.8", seconds=2.0, record=str(path), at_tick=(50, _inject_mavlink))
     assert s["exit_status"] == 0, s
@@ -172,6 +175,10 @@ def test_a_mavlink_run_records_the_link_refusals_as_the_summary_has_them(run_rig
     assert final["refused"] >= 7 and final["detail"]["crc_errors"] == link["crc_errors"]
     _monotonic([m for m in rec.inputs if m["surface"] == "mavlink link"])
     assert _replay_json(path, capsys)["inputs"]["mavlink link"]["refused"] == final["refused"]
+    from ddr_pursuit.runtime.report import text
+    line = next(ln for ln in text(s).splitlines() if ln.startswith("  mavlink link refused: "))
+    assert all(f"{v} {k}" in line for k, v in final["rejected"].items()), line
+    assert f" link refused={final['refused']} (" in _status(caplog)[-1]
 
 
 # -- the writer on its own: periodic counts, the final one, a record a crash cut short ------------------------

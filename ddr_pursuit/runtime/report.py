@@ -81,6 +81,7 @@ def _extra(s: dict) -> list[str]:
     t = s.get("target")
     if isinstance(t, dict):
         lines.append(_target_line(t))
+    lines += _refused_lines(s)
     rec = s.get("record")
     if rec:
         lines.append(f"  record {rec['path']}: {rec['ticks']} ticks, {rec['dropped']} dropped"
@@ -98,6 +99,19 @@ def _target_line(t: dict) -> str:
     came = (f"{t['received']} datagrams" if "received" in t else f"{t['msgs_in']} messages" if "msgs_in" in t
             else f"{t.get('put', 0)} puts")
     return f"  target: {came}, {t.get('accepted', 0)} accepted; refused: {_reasons(t.get('rejected'))}"
+
+
+def _refused_lines(s: dict) -> list[str]:
+    """``  can bus refused: 3 ignored_unknown, 1 error_frames`` for the bus and the link, when they refused any
+    (the counters of :mod:`ddr_pursuit.runtime.record_inputs`, the record's ``/ddr/inputs`` words)."""
+    from .record_inputs import CAN_REFUSED, LINK_REFUSED
+    lines = []
+    for name, key, names in (("can bus", "bus", CAN_REFUSED), ("mavlink link", "link", LINK_REFUSED)):
+        c = s.get(key)
+        rej = {k: c[k] for k in names if c.get(k)} if isinstance(c, dict) else {}
+        if rej:
+            lines.append(f"  {name} refused: {_reasons(dict(sorted(rej.items(), key=lambda kv: (-kv[1], kv[0]))))}")
+    return lines
 
 
 def _reasons(rej) -> str:
