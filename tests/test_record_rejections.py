@@ -50,6 +50,16 @@ def _monotonic(msgs: list) -> None:
         assert m["refused"] == sum(m["rejected"].values())
 
 
+def _conforms(rec) -> None:
+    """Every /ddr/inputs message fits its channel's schema, every reason declared there by name."""
+    import jsonschema
+    from ddr_pursuit.runtime.record_format import SCHEMAS
+    check = jsonschema.Draft202012Validator(SCHEMAS["inputs"])
+    for m in rec.inputs:
+        check.validate(m)  # every member with its type (what a viewer's plot panel offers)
+        assert set(m["rejected"]) <= set(SCHEMAS["inputs"]["properties"]["rejected"]["properties"]), m
+
+
 # -- a UDP target under hostile datagrams ------------------------------------------------------------------
 def _free_port() -> int:
     with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
@@ -96,6 +106,7 @@ def test_a_udp_run_records_every_refusal_by_reason_as_the_summary_counts_them(tm
     assert final["final"] and final["rejected"] == want and final["accepted"] == s["target"]["accepted"] > 20
     assert final["refused"] == sum(want.values())
     _monotonic([m for m in rec.inputs if m["surface"] == "target udp"])
+    _conforms(rec)
     assert set(rec.refusals()) == {"target udp"}  # the plant has no bus and no link
     # replay prints them: the JSON equal to the summary's, the text one line with every reason
     r = _replay_json(path, capsys)["inputs"]["target udp"]
@@ -141,6 +152,7 @@ def test_a_can_run_records_the_bus_refusals_by_counter_as_the_summary_has_them(r
     assert final["detail"] == {"bus_off": bus["bus_off"]} and "accepted" not in final
     msgs = [m for m in rec.inputs if m["surface"] == "can bus"]
     _monotonic(msgs)
+    _conforms(rec)
     # stamped with the tick the counts were read at: none before the frames came (tick 50, t = 0.49 s), all after
     assert all(m["refused"] == 0 for m in msgs if m["t"] < 0.45) and all(m["refused"] == 6 for m in msgs
                                                                           if m["t"] > 0.6)
@@ -174,6 +186,7 @@ def test_a_mavlink_run_records_the_link_refusals_as_the_summary_has_them(run_rig
     assert final["rejected"] == {k: link.get(k, 0) for k in LINK_REFUSED if link.get(k, 0)}
     assert final["refused"] >= 7 and final["detail"]["crc_errors"] == link["crc_errors"]
     _monotonic([m for m in rec.inputs if m["surface"] == "mavlink link"])
+    _conforms(rec)
     assert _replay_json(path, capsys)["inputs"]["mavlink link"]["refused"] == final["refused"]
     from ddr_pursuit.runtime.report import text
     line = next(ln for ln in text(s).splitlines() if ln.startswith("  mavlink link refused: "))
