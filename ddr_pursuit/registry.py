@@ -14,12 +14,16 @@ and the clash is reported by :meth:`Registry.clashes`.
 from __future__ import annotations
 
 import importlib
+import logging
+from collections.abc import Iterable, Iterator
 from importlib import metadata
 from typing import Any
 
 from ddr_pursuit.controller.errors import ParameterError
 
 __all__ = ["Registry", "load_target"]
+
+_log = logging.getLogger(__name__)
 
 
 def load_target(target: str) -> Any:
@@ -55,13 +59,17 @@ class Registry:
     def _plugins(self) -> dict[str, str]:
         if self._extra is None:
             extra: dict[str, str] = {}
+            found: Iterable[metadata.EntryPoint]
             try:
                 found = metadata.entry_points(group=self.group)
             except Exception:  # a broken distribution's metadata must not end a run
                 found = ()
             for ep in found:
                 if ep.name in self._builtin or ep.name in extra:
-                    self._clashes.append(f"{self.group}: {ep.name!r} from {ep.value} ignored (already registered)")
+                    dist = getattr(getattr(ep, "dist", None), "name", None) or "?"
+                    clash = f"{self.group}: {ep.name!r} = {ep.value} (from {dist}) ignored: the name is taken"
+                    self._clashes.append(clash)
+                    _log.warning("%s", clash)  # once per registry and process: the entry points are read once
                     continue
                 extra[ep.name] = ep.value
             self._extra = extra
@@ -105,7 +113,7 @@ class Registry:
         return isinstance(name, str) and name in self.targets()
 
     # a read-mostly mapping: ``tuple(REG)``, ``REG[name]`` (the loaded object), ``REG[name] = obj`` (add)
-    def __iter__(self):
+    def __iter__(self) -> Iterator[str]:
         return iter(self.names())
 
     def __len__(self) -> int:
@@ -134,6 +142,7 @@ class Registry:
             target = self.target(name)
             try:
                 self._loaded[name] = load_target(target)
-            except (ImportError, AttributeError) as e:
-                raise ParameterError(f"{self.what} {name!r} ({target}) cannot be loaded: {e}") from None
+            except Exception as e:  # whatever a plug-in raises on import: one line naming it, never a traceback
+                why = " ".join(f"{type(e).__name__}: {e}".split())  # one line, whatever the message holds
+                raise ParameterError(f"{self.what} {name!r} ({target}) cannot be loaded: {why}") from None
         return self._loaded[name]
