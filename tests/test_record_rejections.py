@@ -53,6 +53,7 @@ def _monotonic(msgs: list) -> None:
 def _conforms(rec) -> None:
     """Every /ddr/inputs message fits its channel's schema, every reason declared there by name."""
     import jsonschema
+
     from ddr_pursuit.runtime.record_format import SCHEMAS
     check = jsonschema.Draft202012Validator(SCHEMAS["inputs"])
     for m in rec.inputs:
