@@ -453,9 +453,12 @@ class RunTap:
 
     def _write_counts(self, t: float, counts: list, final: bool) -> None:
         """One ``/ddr/inputs`` message per input surface (``counts``: name, counts) at game time ``t`` [s]."""
+        f = self._file
+        if f is None:
+            return
         log_ns = self._epoch_ns + int(t * 1e9)
         for name, c in counts:
-            self._file.add("inputs", log_ns, prune({"t": finite(t), "surface": name, "final": final, **c}))
+            f.add("inputs", log_ns, prune({"t": finite(t), "surface": name, "final": final, **c}))
 
     def _write_event(self, t: float, name: str, detail: str, value: float) -> None:
         if self._file is None or self.error:
