@@ -120,8 +120,12 @@ def test_a_udp_run_records_every_refusal_by_reason_as_the_summary_counts_them(tm
 
 
 # -- a CAN bus given frames nobody should send ---------------------------------------------------------------
-def _inject_can(channel: str):
+def _inject_can(channel: str, when: list | None = None):
+    """At a tick, frames nobody should send; ``when`` gets the game time [s] of that tick (ticks of the
+    session before the drives armed are not game ticks)."""
     def inject(tr, session):
+        if when is not None:
+            when.append(session._game_ticks * session.period_ns * 1e-9)
         with can.Bus(interface="virtual", channel=channel) as b:
             for _ in range(3):  # an id of our node that no decoder knows
                 b.send(can.Message(arbitration_id=odrive.arb_id(0, 0x1F), data=bytes(8), is_extended_id=False))
@@ -132,9 +136,9 @@ def _inject_can(channel: str):
     return inject
 
 
-def _can_record(run_rig, path, channel: str):
+def _can_record(run_rig, path, channel: str, when: list | None = None):
     s, _ = run_rig("can", bus=f"virtual:{channel}", scenario="fig3.8", seconds=2.0, record=str(path),
-                   at_tick=(50, _inject_can(channel)))
+                   at_tick=(100, _inject_can(channel, when)))
     assert s["exit_status"] == 0 and s["end"] == "time limit", s
     return s
 
@@ -144,7 +148,8 @@ def test_a_can_run_records_the_bus_refusals_by_counter_as_the_summary_has_them(r
                                                                                caplog):
     caplog.set_level(logging.INFO, logger="ddr_pursuit.status")
     path = tmp_path / "can.mcap"
-    s = _can_record(run_rig, path, "rej-can")
+    when: list = []
+    s = _can_record(run_rig, path, "rej-can", when)
     bus = s["bus"]
     assert (bus["ignored_unknown"], bus["ignored_malformed"], bus["error_frames"]) == (3, 2, 1), bus
     rec = read_record(path)
@@ -154,9 +159,11 @@ def test_a_can_run_records_the_bus_refusals_by_counter_as_the_summary_has_them(r
     msgs = [m for m in rec.inputs if m["surface"] == "can bus"]
     _monotonic(msgs)
     _conforms(rec)
-    # stamped with the tick the counts were read at: none before the frames came (tick 50, t = 0.49 s), all after
-    assert all(m["refused"] == 0 for m in msgs if m["t"] < 0.45) and all(m["refused"] == 6 for m in msgs
-                                                                          if m["t"] > 0.6)
+    # stamped with the tick the counts were read at: none before the frames came, all after (within a tick)
+    (t_in,) = when
+    assert 0.0 < t_in < 1.5
+    assert all(m["refused"] == 0 for m in msgs if m["t"] < t_in - 0.02)
+    assert all(m["refused"] == 6 for m in msgs if m["t"] > t_in + 0.02)
     assert _replay_json(path, capsys)["inputs"]["can bus"]["rejected"] == final["rejected"]
     text = _replay_text(path, capsys)
     assert "  can bus: 6 refused: 3 ignored_unknown, 2 ignored_malformed, 1 error_frames" in text, text
