@@ -113,7 +113,10 @@ def test_a_plant_run_is_recorded_tick_by_tick_and_both_readers_agree(tmp_path):
     assert rec.config["scenario"] == "capture-default" and rec.config["options"]["record"] == path
     raw = raw_read(Path(path).read_bytes())
     assert raw["footer"] and raw["profile"] == ""
-    assert {t for t, _, _ in raw["messages"]} == ALL_TOPICS
+    # the plant with the simulated evader has no input surface: /ddr/inputs is declared and has no message
+    # (the counts of a run that has one: tests/test_record_rejections.py)
+    assert {t for t, _, _ in raw["messages"]} == ALL_TOPICS - {TOPICS["inputs"]}
+    assert {topic for topic, _, _ in raw["channels"].values()} == ALL_TOPICS
     ticks = [json.loads(d) for t, _, d in raw["messages"] if t == TOPICS["tick"]]
     assert ticks == rec.ticks
     assert all(enc == "json" for _, enc, _ in raw["channels"].values())
@@ -226,6 +229,11 @@ def test_a_ros2_run_records_too(ros2_env, tmp_path):
     rec = read_record(path)
     assert rec.config["transport"] == "ros2" and len(rec.ticks) == s["record"]["ticks"] > 100
     assert rec.end()["exit_status"] == 0
+    # both ROS 2 input surfaces' refusals by reason, as the summary counts them
+    got = rec.refusals()
+    assert got["ros2 target"]["final"] and got["ros2 target"]["rejected"] == s["inputs"]["rejected"]
+    assert got["ros2 target"]["accepted"] == s["inputs"]["target_accepted"]
+    assert got["ros2 odometry"]["rejected"] == s["inputs"]["odometry_rejected"]
 
 
 def test_an_exception_in_the_loop_still_closes_the_record(run_rig, tmp_path):
