@@ -12,7 +12,7 @@ import select
 import pytest
 from hypothesis import given, settings, strategies as st
 
-from ddr_pursuit.bridge.mavlink.bridge import HALT_NO_ORIGIN, HALT_NO_POSE, HALT_NONE, HALT_NOT_ARDUPILOT, MavlinkBridge
+from ddr_pursuit.bridge.mavlink.bridge import HALT_DISARMED, HALT_NO_ORIGIN, HALT_NO_POSE, HALT_NONE, HALT_NOT_ARDUPILOT, MavlinkBridge
 from ddr_pursuit.bridge.mavlink.dialect import mavlink, new_parser
 from ddr_pursuit.bridge.mavlink.inputs import InputState
 from ddr_pursuit.bridge.mavlink.link import MavlinkLink
@@ -131,11 +131,16 @@ def test_the_bridge_halts_without_an_origin_even_with_a_pose():
     s = InputState(1, 2)
     b = MavlinkBridge.__new__(MavlinkBridge)
     b.inputs, b.hb_timeout_ns, b.pose_timeout_ns, b.require_guided = s, 10 ** 9, 10 ** 9, True
+    b.require_armed = True
     s.hb_ns = s.pos_ns = s.att_ns = 0
     s.autopilot, s.custom_mode = mavlink.MAV_AUTOPILOT_ARDUPILOTMEGA, 15
+    s.base_mode = mavlink.MAV_MODE_FLAG_SAFETY_ARMED | mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED
     assert b.halt_reason(1) == HALT_NO_ORIGIN
     s.lat0, s.lon0 = 1, 1
     assert b.halt_reason(1) == HALT_NONE
+    s.base_mode = mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED                  # disarmed: it follows nothing
+    assert b.halt_reason(1) == HALT_DISARMED
+    s.base_mode |= mavlink.MAV_MODE_FLAG_SAFETY_ARMED
     s.autopilot = mavlink.MAV_AUTOPILOT_PX4
     assert b.halt_reason(1) == HALT_NOT_ARDUPILOT
 

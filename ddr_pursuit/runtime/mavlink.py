@@ -6,7 +6,16 @@ SET_POSITION_TARGET_LOCAL_NED (the bridge's safety gates apply), the 1 Hz
 HEARTBEAT and the telemetry. :meth:`open` waits for heartbeat, pose and evader
 (``connect_timeout_s``). :meth:`stop` sends the stop setpoint and keeps stop
 setpoints flowing for ``linger_s`` so a lost datagram cannot leave the robot
-moving. With ``sil`` the simulated autopilot (``python -m ddr_pursuit.sim.autopilot``) is a
+moving.
+
+Never a silent run against a vehicle that will not move: at connect a disarmed
+vehicle, or one not in GUIDED, is refused with the reason (:class:`TransportError`,
+exit 1) unless ``arm`` asks us to switch it to GUIDED and arm it (bounded
+retries, the autopilot's pre-arm text in the refusal when it will not). During
+the run, disarming or leaving GUIDED (a pilot taking over) ends it
+(:meth:`MavlinkTransport.fault`: "halted: autopilot disarmed"), and so does any
+other halt that lasts ``halt_limit_s``: a run that cannot drive exits non-zero.
+The vehicle's limits are read at connect (:mod:`ddr_pursuit.bridge.mavlink.limits`). With ``sil`` the simulated autopilot (``python -m ddr_pursuit.sim.autopilot``) is a
 child process on UDP loopback, pointed at our ``udpin`` port; :meth:`close`
 reaps it, and its death ends the run (:meth:`fault`).
 """
@@ -20,7 +29,8 @@ import sys
 import time
 
 from ddr_pursuit import package_root
-from ddr_pursuit.bridge.mavlink.bridge import HALT_NAMES, MavlinkBridge
+from ddr_pursuit.bridge.mavlink.bridge import (HALT_DISARMED, HALT_NAMES, HALT_NONE, HALT_NOT_GUIDED,
+                                               MavlinkBridge)
 from ddr_pursuit.bridge.mavlink.link import MavlinkLink, check_url
 from ddr_pursuit.bridge.mavlink.signing import load_key
 from ddr_pursuit.controller.errors import ParameterError
@@ -33,17 +43,63 @@ __all__ = ["MavlinkTransport", "connect_wait", "refuse_autopilot"]
 
 def connect_wait(bridge: MavlinkBridge, timeout_s: float, clock=time.monotonic_ns, sleep=time.sleep,
                  alive=lambda: True) -> bool:
-    """Receive (and send heartbeats) until heartbeat, pose and evader are in; False on timeout or ``not alive()``."""
+    """Receive (and send heartbeats) until heartbeat, pose and evader are in and the vehicle's limits are
+    read (or given up on); False on timeout or ``not alive()``."""
     end = clock() + int(timeout_s * 1e9)
-    inp = bridge.inputs
+    inp, lim = bridge.inputs, bridge.limits
     while clock() < end and alive():
         now = clock()
         bridge.receive(now)
         bridge.housekeeping(now)
-        if inp.hb_ns >= 0 and inp.pose_ns >= 0 and (inp.ev_ns >= 0 or inp.evader_system == 0):
+        if (inp.hb_ns >= 0 and inp.pose_ns >= 0 and (inp.ev_ns >= 0 or inp.evader_system == 0)
+                and (lim is None or lim.settled(now))):
             return True
         sleep(0.01)
     return False
+
+
+def not_drivable(inputs, require_guided: bool) -> str | None:
+    """Why the vehicle of ``inputs`` (its last heartbeat) will not follow setpoints, or None."""
+    from ddr_pursuit.bridge.mavlink.heartbeat import is_guided, mode_name
+    if not inputs.armed:
+        return "the vehicle is disarmed"
+    if require_guided and not is_guided(inputs.autopilot, inputs.custom_mode):
+        return (f"the vehicle is in {mode_name(inputs.autopilot, inputs.vehicle_type, inputs.base_mode, inputs.custom_mode)}, "
+                "not GUIDED")
+    return None
+
+
+def arm_guided(bridge: MavlinkBridge, timeout_s: float, clock=time.monotonic_ns, sleep=time.sleep,
+               alive=lambda: True) -> str | None:
+    """Switch the autopilot to GUIDED and arm it (each asked at most once a second); None when its heartbeat
+    says so within ``timeout_s`` [s], else why not (with its last STATUSTEXT: the pre-arm check that failed)."""
+    from ddr_pursuit.bridge.mavlink.dialect import mavlink
+    from ddr_pursuit.bridge.mavlink.heartbeat import ROVER_GUIDED, is_guided
+    inp = bridge.inputs
+    sysid, compid = inp.target_system, inp.target_component
+    mode = mavlink.MAVLink_command_long_message(sysid, compid, mavlink.MAV_CMD_DO_SET_MODE, 0,
+                                                mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, ROVER_GUIDED, 0, 0, 0, 0, 0)
+    arm = mavlink.MAVLink_command_long_message(sysid, compid, mavlink.MAV_CMD_COMPONENT_ARM_DISARM, 0,
+                                               1, 0, 0, 0, 0, 0, 0)
+    end = clock() + int(timeout_s * 1e9)
+    next_ask = 0
+    while alive():
+        now = clock()
+        bridge.receive(now)
+        bridge.housekeeping(now)
+        guided = is_guided(inp.autopilot, inp.custom_mode)
+        if guided and inp.armed:
+            return None
+        if now >= end:
+            break
+        if now >= next_ask:
+            next_ask = now + 1_000_000_000
+            bridge.link.send(mode if not guided else arm)
+            if not guided:
+                bridge.link.send(arm)
+        sleep(0.01)
+    last = f" (the autopilot said: {inp.texts[-1]!r})" if inp.texts else ""
+    return f"{not_drivable(inp, True) or 'the vehicle did not answer'} after {timeout_s:g} s of asking{last}"
 
 
 def refuse_autopilot(autopilot: int) -> str | None:
@@ -85,6 +141,8 @@ class MavlinkTransport(Transport):
         self.rate_hz, self.seconds, self.seed, self.evader_name = rate_hz, seconds, seed, evader
         self.clock = clock
         self.proc: subprocess.Popen | None = None
+        self._halt_since = None          # when the current halt began [ns]
+        self.armed_by_us = False
         self.sil_summary: dict | None = None
         self.lock_timeouts = 0
         self._stopped = self._closed = False
@@ -105,7 +163,8 @@ class MavlinkTransport(Transport):
                                     require_guided=not o.allow_not_guided,
                                     require_signed_inputs=self.signed_inputs, m_value=m_value,
                                     boot_ns=self.clock(), stream_rate_hz=0.0 if o.no_stream_requests else self.rate_hz,
-                                    evader_local=o.evader_local_position)
+                                    evader_local=o.evader_local_position, read_limits=not o.ignore_vehicle_limits,
+                                    require_armed=not o.allow_disarmed)
         if self.sil:
             self.proc = self._start_sil()
         if not connect_wait(self.bridge, o.connect_timeout_s, self.clock, alive=lambda: self.fault(0) is None):
@@ -114,6 +173,21 @@ class MavlinkTransport(Transport):
         refused = refuse_autopilot(self.bridge.inputs.autopilot)
         if refused:
             raise TransportError(refused)
+        self._drivable()
+
+    def _drivable(self) -> None:
+        """Refuse a vehicle that will not follow (disarmed, not GUIDED), or make it follow with ``arm``."""
+        o, inp = self.opts, self.bridge.inputs
+        why = None if o.allow_disarmed and o.allow_not_guided else not_drivable(inp, not o.allow_not_guided)
+        if why is None or (o.allow_disarmed and why == "the vehicle is disarmed"):
+            return
+        if not o.arm:
+            raise TransportError(f"{why}: switch it to GUIDED and arm it (RC or ground station), or run with "
+                                 "--mavlink-arm to let this program do it")
+        failed = arm_guided(self.bridge, o.arm_timeout_s, self.clock, alive=lambda: self.fault(0) is None)
+        if failed:
+            raise TransportError(f"--mavlink-arm: {failed}")
+        self.armed_by_us = True
 
     def receive(self, now_ns: int) -> None:
         self.bridge.receive(now_ns)
@@ -141,9 +215,23 @@ class MavlinkTransport(Transport):
                 time.sleep(0.001)
 
     def fault(self, now_ns: int) -> str | None:
+        """A dead SIL child; a pilot's take-over (disarmed, out of GUIDED); any halt that lasted ``halt_limit_s``."""
         p = self.proc
         if p is not None and p.poll() is not None:
             return f"the simulated autopilot exited with status {p.returncode}"
+        b = getattr(self, "bridge", None)
+        if b is None or now_ns == 0:
+            return None
+        halt = b.halt
+        if halt == HALT_NONE:
+            self._halt_since = None
+            return None
+        if halt in (HALT_DISARMED, HALT_NOT_GUIDED):
+            return f"{HALT_NAMES[halt]} ({b.autopilot_mode}): the vehicle follows no setpoint"
+        if self._halt_since is None:
+            self._halt_since = now_ns
+        elif now_ns - self._halt_since >= int(self.opts.halt_limit_s * 1e9):
+            return f"{HALT_NAMES[halt]} for {self.opts.halt_limit_s:g} s"
         return None
 
     def truth(self) -> tuple | None:
@@ -204,6 +292,9 @@ class MavlinkTransport(Transport):
                          msgs_out_per_s=round(st.msgs_out / run_s, 1) if run_s > 0 else None),
             "lockstep_timeouts": self.lock_timeouts if self.lockstep else None,
             "streams": b.streams.as_dict() if b is not None and b.streams is not None else None,
+            "vehicle_limits": b.limits.as_dict() if b is not None and b.limits is not None else None,
+            "setpoints_clipped": dict(b.setpoint.clipped) if b is not None else None,
+            "armed_by_us": self.armed_by_us,
         }
         if self.sil_summary is not None:
             out["sil"] = self.sil_summary

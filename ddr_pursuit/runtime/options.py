@@ -93,7 +93,10 @@ class MavlinkOptions:
     ``connect_timeout_s`` [s] for heartbeat + pose + evader; ``linger_s`` [s] of stop setpoints after
     the stop edge; ``lockstep_wait_s`` [s] per lockstep tick; ``no_stream_requests``: do not send
     SET_MESSAGE_INTERVAL (streams configured on the autopilot); ``evader_local_position``: also take the
-    evader's LOCAL_POSITION_NED (only if both vehicles share one EKF origin)."""
+    evader's LOCAL_POSITION_NED (only if both vehicles share one EKF origin); ``arm``: switch the vehicle to
+    GUIDED and arm it at connect (else a disarmed / not-GUIDED vehicle is refused), within ``arm_timeout_s``
+    [s]; ``allow_disarmed``: connect to a disarmed vehicle anyway (bring-up); a halt lasting
+    ``halt_limit_s`` [s] ends the run; ``ignore_vehicle_limits``: do not read / clip to WP_SPEED, ATC_*."""
 
     url: str = "udpin:127.0.0.1:14550"
     target_sysid: int = 1
@@ -111,6 +114,11 @@ class MavlinkOptions:
     lockstep_wait_s: float = 2.0
     no_stream_requests: bool = False
     evader_local_position: bool = False
+    arm: bool = False
+    arm_timeout_s: float = 30.0
+    allow_disarmed: bool = False
+    halt_limit_s: float = 5.0
+    ignore_vehicle_limits: bool = False
 
 
 @dataclass(frozen=True)

@@ -13,6 +13,9 @@ Behaviour copied from ArduPilot Rover (``GCS_MAVLink_Rover.cpp``, ``mode_guided.
   FOLLOW-mode target would be;
 * SIL only: the controller's STATUSTEXT "ddr: stopped" (its stop edge) freezes the
   world, so the ground-truth summary covers exactly the controlled run;
+* SET_MESSAGE_INTERVAL above 80 % of the loop rate (``loop_hz``; Rover 50 Hz) is DENIED with
+  ArduPilot's STATUSTEXT; PARAM_REQUEST_READ of the limits the bridge reads
+  (WP_SPEED, CRUISE_SPEED, ATC_*, SCHED_LOOP_RATE) is answered with PARAM_VALUE;
 * signing like ArduPilot's ``GCS_MAVLINK::accept_unsigned_callback``: with a key,
   every unsigned (or badly signed) message is dropped except RADIO_STATUS,
   and the drops are counted.
@@ -154,7 +157,7 @@ class SimAutopilot:
                  seed: int = 0, rate_hz: float = 100.0, stream_hz: float = STOCK_STREAM_HZ,
                  mode: int = mavlink.ROVER_MODE_GUIDED, origin=DEFAULT_ORIGIN,
                  wait_first_command: bool = True, wp_speed: float = WP_SPEED,
-                 secure_channel: bool = False) -> None:
+                 secure_channel: bool = False, loop_hz: float | None = None) -> None:
         """Configure-time: the link, the stock-Rover settings and the evader (a flat list of the
         state the message handlers share, hence its length)."""
         from .evaders import make_evader
@@ -183,6 +186,11 @@ class SimAutopilot:
         self.dt = 1.0 / float(rate_hz)
         self.stream_hz = float(stream_hz)
         self.wp_speed = float(wp_speed)
+        # ArduPilot streams at most at 0.8 x its loop rate; by default the loop is fast enough for the physics rate
+        self.loop_hz = float(loop_hz) if loop_hz else 1.25 * float(rate_hz)
+        #: what PARAM_REQUEST_READ answers (0 on an ATC_* limit: none, as in ArduPilot)
+        self.params = {"SCHED_LOOP_RATE": self.loop_hz, "WP_SPEED": self.wp_speed, "CRUISE_SPEED": self.wp_speed,
+                       "ATC_STR_RAT_MAX": 0.0, "ATC_STR_ACC_MAX": 0.0, "ATC_ACCEL_MAX": 0.0, "ATC_DECEL_MAX": 0.0}
         every = self._every(stream_hz)
         # ticks between two sends of each (system, message); 0: not sent
         self.intervals = {(sysid, _LPN): every, (sysid, _ATT): every, (sysid, _GPI): every,
@@ -257,6 +265,9 @@ class SimAutopilot:
         if mid == mavlink.MAVLINK_MSG_ID_REQUEST_DATA_STREAM:
             self._request_data_stream(m)
             return
+        if mid == mavlink.MAVLINK_MSG_ID_PARAM_REQUEST_READ:
+            self._param_read(m)
+            return
         if mid == mavlink.MAVLINK_MSG_ID_SET_GPS_GLOBAL_ORIGIN:
             if m.target_system in (0, self.sysid):
                 self.origin = (m.latitude, m.longitude)
@@ -294,8 +305,11 @@ class SimAutopilot:
         result = mavlink.MAV_RESULT_UNSUPPORTED
         if m.command == mavlink.MAV_CMD_SET_MESSAGE_INTERVAL:
             key = (sysid, int(m.param1))
-            if key in self.intervals:
-                us = int(m.param2)
+            us = int(m.param2)
+            if sysid == self.sysid and us > 0 and us * self.loop_hz * 4.0 < 5e6:  # > 0.8 x loop rate (GCS_Common.cpp): too fast
+                self._text(f"Requested rate for message ID {int(m.param1)} too fast. Increase SCHED_LOOP_RATE")
+                result = mavlink.MAV_RESULT_DENIED
+            elif key in self.intervals:
                 # 0: default rate; -1: stop; else at least 1 ms (ArduPilot set_message_interval)
                 every = (self._every(self.stream_hz) if us == 0 else 0 if us == -1
                          else max(1, int(round(max(us, 1000) * 1e-6 / self.dt))))
@@ -311,6 +325,18 @@ class SimAutopilot:
         self.commands[m.command] = self.commands.get(m.command, 0) + 1
         self._send(mav, mavlink.MAVLink_command_ack_message(m.command, result, 0, 0, m.get_srcSystem(),
                                                             m.get_srcComponent()))
+
+    def _param_read(self, m) -> None:
+        """PARAM_REQUEST_READ by name: one PARAM_VALUE; an unknown name is not answered (as ArduPilot)."""
+        name = str(m.param_id)
+        if m.target_system != self.sysid or name not in self.params:
+            return
+        names = list(self.params)
+        self._send(self.mav, mavlink.MAVLink_param_value_message(
+            name.encode(), float(self.params[name]), mavlink.MAV_PARAM_TYPE_REAL32, len(names), names.index(name)))
+
+    def _text(self, text: str) -> None:
+        self._send(self.mav, mavlink.MAVLink_statustext_message(mavlink.MAV_SEVERITY_INFO, text[:50].encode(), 0, 0))
 
     def _request_data_stream(self, m) -> None:
         """REQUEST_DATA_STREAM resets the stream's messages to its rate (how a GCS undoes SET_MESSAGE_INTERVAL)."""

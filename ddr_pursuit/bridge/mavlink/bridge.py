@@ -15,7 +15,12 @@ differential offboard mode does not follow a turn rate), no EKF origin (Rover's
 Guided drops every setpoint without one), no pose for ``pose_timeout_s`` or (with
 ``require_guided``) the autopilot not in GUIDED -> the setpoint is
 zero velocity and zero yaw rate, with one STATUSTEXT on each halt and resume
-edge. :meth:`stop` sends the stop setpoint once (the deactivate edge).
+edge; so is a disarmed vehicle (HEARTBEAT base_mode), which follows nothing.
+:meth:`stop` sends the stop setpoint once (the deactivate edge).
+
+The vehicle's limits (:mod:`.limits`) are read at connect with PARAM_REQUEST_READ
+(``read_limits``); the setpoint writer clips to them and the stream requests
+respect the autopilot's loop rate once it is known.
 """
 from __future__ import annotations
 
@@ -29,18 +34,21 @@ from ddr_pursuit.controller.wheels import CONTROL_NAMES
 from .dialect import mavlink
 from .heartbeat import HeartbeatSender, is_guided, mode_name
 from .inputs import NEVER, InputState
+from .limits import VehicleLimits
 from .link import check_id
 from .setpoint import SetpointWriter
 from .streams import StreamRequests
 from .telemetry import SEV_CRITICAL, SEV_NOTICE, Telemetry
 
 __all__ = ["MavlinkBridge", "HALT_NONE", "HALT_NO_HEARTBEAT", "HALT_NO_POSE", "HALT_NOT_GUIDED", "HALT_NO_ORIGIN",
-           "HALT_NOT_ARDUPILOT", "HALT_NAMES"]
+           "HALT_NOT_ARDUPILOT", "HALT_DISARMED", "HALT_NAMES"]
 
 HALT_NONE, HALT_NO_HEARTBEAT, HALT_NO_POSE, HALT_NOT_GUIDED, HALT_NO_ORIGIN, HALT_NOT_ARDUPILOT = 0, 1, 2, 3, 4, 5
+HALT_DISARMED = 6
 HALT_NAMES = ("none", "autopilot heartbeat lost", "pose lost", "autopilot not in guided",
               "no EKF origin (Guided drops setpoints without one)",
-              "not ArduPilot (no profile for this autopilot; PX4 turns velocity into speed + heading)")
+              "not ArduPilot (no profile for this autopilot; PX4 turns velocity into speed + heading)",
+              "autopilot disarmed")
 _REGION_TEXT_MIN_NS = 1_000_000_000  # bang-bang regions can chatter: at most 1 text/s
 
 
@@ -92,13 +100,18 @@ class MavlinkBridge:
         evader's GLOBAL_POSITION_INT with SET_MESSAGE_INTERVAL [Hz] (0: ask nothing).
     evader_local : bool
         Also take the evader's LOCAL_POSITION_NED (only if both share one EKF origin).
+    read_limits : bool
+        Read the vehicle's limits (WP_SPEED, ATC_*, SCHED_LOOP_RATE) and clip setpoints to them.
+    require_armed : bool
+        Halt while the autopilot's heartbeat says disarmed.
     """
 
     def __init__(self, link, controller, robot: RobotParams, *, target_system: int = 1,
                  target_component: int = 1, evader_system: int = 2, heartbeat_timeout_s: float = 3.0,
                  pose_timeout_s: float = 0.5, require_guided: bool = True,
                  require_signed_inputs: bool = False, telemetry_period_s: float = 0.5,
-                 m_value=None, boot_ns: int = 0, stream_rate_hz: float = 50.0, evader_local: bool = False) -> None:
+                 m_value=None, boot_ns: int = 0, stream_rate_hz: float = 50.0, evader_local: bool = False,
+                 read_limits: bool = True, require_armed: bool = True) -> None:
         # every id checked here, so neither a setpoint nor the stop can fail to pack later
         target_system = check_id("target_system", target_system, 1)
         target_component = check_id("target_component", target_component)
@@ -112,6 +125,9 @@ class MavlinkBridge:
         self.hb_timeout_ns = _check_timeout("heartbeat_timeout_s", heartbeat_timeout_s)
         self.pose_timeout_ns = _check_timeout("pose_timeout_s", pose_timeout_s)
         self.require_guided = bool(require_guided)
+        self.require_armed = bool(require_armed)
+        self.limits = VehicleLimits(target_system, target_component) if read_limits else None
+        self._loop_rate_told = False
         self.streams = None
         if stream_rate_hz:
             rate = float(stream_rate_hz)
@@ -124,8 +140,8 @@ class MavlinkBridge:
             self.streams = StreamRequests(want, rate)
         self.inputs = InputState(target_system, evader_system, self.stats, require_signed_inputs,
                                  parser=link.mav, policy=link.policy, target_component=target_component,
-                                 streams=self.streams, evader_local=evader_local)
-        self.setpoint = SetpointWriter(robot, int(target_system), int(target_component))
+                                 streams=self.streams, evader_local=evader_local, limits=self.limits)
+        self.setpoint = SetpointWriter(robot, int(target_system), int(target_component), limits=self.limits)
         self.heartbeat = HeartbeatSender()
         self.telemetry = Telemetry(link.send, _check_timeout("telemetry_period_s", telemetry_period_s))
         self.m_value = m_value
@@ -182,6 +198,8 @@ class MavlinkBridge:
         p = inp.pose_ns
         if p == NEVER or now_ns - p > self.pose_timeout_ns:
             return HALT_NO_POSE
+        if self.require_armed and not inp.armed:
+            return HALT_DISARMED
         if self.require_guided and not is_guided(inp.autopilot, inp.custom_mode):
             return HALT_NOT_GUIDED
         return HALT_NONE
@@ -218,7 +236,15 @@ class MavlinkBridge:
         if hb is not None:
             self.link.send(hb)
             st.heartbeats_out += 1
-        if self.streams is not None:
+        lim = self.limits
+        if lim is not None and self.inputs.hb_ns != NEVER:  # after the first heartbeat: a udpin link has a peer
+            req = lim.due(now_ns)
+            if req is not None:
+                self.link.send(req)
+            if not self._loop_rate_told and lim.loop_hz is not None and self.streams is not None:
+                self._loop_rate_told = True
+                self.streams.set_loop_rate(lim.loop_hz)
+        if self.streams is not None and self.inputs.hb_ns != NEVER:  # before it, a request could go nowhere
             req = self.streams.due(now_ns, need_origin=self.inputs.lat0 is None)
             if req is not None:
                 self.link.send(req)

@@ -59,6 +59,8 @@ _FT = mavlink.MAVLINK_MSG_ID_FOLLOW_TARGET
 _ORIGIN = mavlink.MAVLINK_MSG_ID_GPS_GLOBAL_ORIGIN
 _BAD = mavlink.MAVLINK_MSG_ID_BAD_DATA
 _ACK = mavlink.MAVLINK_MSG_ID_COMMAND_ACK
+_PARAM = mavlink.MAVLINK_MSG_ID_PARAM_VALUE
+_TEXT = mavlink.MAVLINK_MSG_ID_STATUSTEXT
 _MIN_PACKET = mavlink.HEADER_LEN_V1 + 2  # the parser's initial expected_length
 _UNKNOWN = mavlink.MAVLINK_MSG_ID_UNKNOWN
 #: heartbeats from these vehicle types are never "the autopilot"
@@ -107,11 +109,11 @@ class InputState:
                  "x", "y", "theta", "pos_ns", "att_ns", "ex", "ey", "ev_ns",
                  "hb_ns", "custom_mode", "base_mode", "autopilot", "vehicle_type",
                  "lat0", "lon0", "_own_ned", "_last_ms", "_last_rx", "_ev_local_ns", "streams", "evader_local",
-                 "evader_local_ignored")
+                 "evader_local_ignored", "limits", "texts")
 
     def __init__(self, target_system: int = 1, evader_system: int = 0, stats: LinkStats | None = None,
                  require_signed_inputs: bool = False, parser=None, policy=None, target_component: int = 1,
-                 streams=None, evader_local: bool = True) -> None:
+                 streams=None, evader_local: bool = True, limits=None) -> None:
         self.target_system = int(target_system)
         self.target_component = int(target_component)
         self.evader_system = int(evader_system)
@@ -134,8 +136,15 @@ class InputState:
         self.streams = streams             # StreamRequests or None: arrivals and COMMAND_ACKs go there
         self.evader_local = bool(evader_local)
         self.evader_local_ignored = 0      # evader LOCAL_POSITION_NED refused (its own EKF origin) [-]
+        self.limits = limits               # VehicleLimits or None: the autopilot's PARAM_VALUEs go there
+        self.texts = []                    # the autopilot's last STATUSTEXTs (at most 8; pre-arm reasons)
 
     # -- derived --------------------------------------------------------------------------
+    @property
+    def armed(self) -> bool:
+        """The autopilot's last heartbeat said armed (MAV_MODE_FLAG_SAFETY_ARMED)."""
+        return bool(self.base_mode & mavlink.MAV_MODE_FLAG_SAFETY_ARMED)
+
     @property
     def pose_ns(self) -> int:
         """Stamp of the whole pose: the older of position and attitude [ns]."""
@@ -251,7 +260,17 @@ class InputState:
             self._apply_evader(m, mid, now_ns)
 
     def _apply_own(self, m, mid: int, now_ns: int) -> None:
-        if mid == _LPN:
+        if mid == _PARAM:
+            if self.limits is not None:
+                self.limits.on_param(str(m.param_id), float(m.param_value))
+        elif mid == _TEXT:
+            text = str(m.text)
+            if self.streams is not None:
+                self.streams.on_text(text)
+            self.texts.append(text)
+            if len(self.texts) > 8:
+                del self.texts[0]
+        elif mid == _LPN:
             if _finite(m.x, m.y) and self._fresh(m, mid, m.time_boot_ms, now_ns):
                 self.x, self.y = ned_to_plane(m.x, m.y)
                 self.pos_ns = now_ns

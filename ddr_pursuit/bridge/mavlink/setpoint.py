@@ -12,6 +12,14 @@ Mapping (documented in docs/notes/mavlink.md):
 The wheel pair is first scaled by one common factor into ``|u| <= vp_max``
 (keeps the path curvature), and a non-finite input becomes a stop: a setpoint
 is never non-finite or out of range.
+
+The vehicle's own limits (:class:`~.limits.VehicleLimits`, read at connect) are
+applied last, so nothing is sent that the autopilot would clip: ``|vx| <= WP_SPEED``,
+``|yaw_rate| <= ATC_STR_RAT_MAX``, the yaw rate changed by at most
+``ATC_STR_ACC_MAX * dt`` and the speed by ``ATC_ACCEL_MAX * dt`` (``ATC_DECEL_MAX``
+towards zero) per setpoint, ``dt`` from the setpoints' ``time_boot_ms``. Every
+clip is counted by kind (``clipped``). The stop setpoint is never slewed: zero
+goes out at once, and the vehicle brakes at its own limit.
 """
 from __future__ import annotations
 
@@ -54,9 +62,9 @@ class SetpointWriter:
     the stop setpoint's included, can then never fail on them.
     """
 
-    __slots__ = ("robot", "msg", "last_vx", "last_yaw_rate")
+    __slots__ = ("robot", "msg", "last_vx", "last_yaw_rate", "limits", "clipped", "_last_ms")
 
-    def __init__(self, robot: RobotParams, target_system: int, target_component: int = 1) -> None:
+    def __init__(self, robot: RobotParams, target_system: int, target_component: int = 1, limits=None) -> None:
         self.robot = robot
         sysid = check_id("target_system", target_system)
         compid = check_id("target_component", target_component)
@@ -65,10 +73,42 @@ class SetpointWriter:
             0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
         self.last_vx = 0.0
         self.last_yaw_rate = 0.0
+        self.limits = limits        # VehicleLimits or None
+        self.clipped = {"speed": 0, "turn_rate": 0, "accel": 0, "turn_accel": 0}
+        self._last_ms = None
 
     def fill(self, w_left: float, w_right: float, time_boot_ms: int):
         """Fill the message from wheel rates [rad/s]; ``time_boot_ms`` [ms]. Returns it."""
         vx, yr, mask = wheels_to_body(w_left, w_right, self.robot)
+        if self.limits is not None:
+            vx, yr = self._clip(vx, yr, time_boot_ms)
+            mask = TYPE_MASK_YAWRATE if vx == 0.0 and yr != 0.0 else TYPE_MASK_VEL_YAWRATE
+        self._last_ms = time_boot_ms
+        return self._put(vx, yr, mask, time_boot_ms)
+
+    def _clip(self, vx: float, yr: float, t_ms: int) -> tuple[float, float]:
+        """(vx [m/s], yaw_rate [rad/s]) inside the vehicle's limits, slewed from the last setpoint."""
+        lim, c = self.limits, self.clipped
+        v_max, r_max = lim.speed_max, lim.turn_rate_max
+        if v_max is not None and abs(vx) > v_max:
+            vx = math.copysign(v_max, vx)
+            c["speed"] += 1
+        if r_max is not None and abs(yr) > r_max:
+            yr = math.copysign(r_max, yr)
+            c["turn_rate"] += 1
+        dt = 0.0 if self._last_ms is None else min(max((t_ms - self._last_ms) * 1e-3, 0.0), 0.5)
+        last = self.last_vx
+        a = lim.decel_max if abs(vx) < abs(last) or vx * last < 0.0 else lim.accel_max
+        if a is not None and abs(vx - last) > a * dt:
+            vx = last + math.copysign(a * dt, vx - last)
+            c["accel"] += 1
+        ra = lim.turn_accel_max
+        if ra is not None and abs(yr - self.last_yaw_rate) > ra * dt:
+            yr = self.last_yaw_rate + math.copysign(ra * dt, yr - self.last_yaw_rate)
+            c["turn_accel"] += 1
+        return vx + 0.0, yr + 0.0
+
+    def _put(self, vx: float, yr: float, mask: int, time_boot_ms: int):
         m = self.msg
         m.time_boot_ms = time_boot_ms & 0xFFFFFFFF
         m.type_mask = mask
@@ -78,5 +118,6 @@ class SetpointWriter:
         return m
 
     def fill_stop(self, time_boot_ms: int):
-        """Zero velocity and zero yaw rate (the stop setpoint)."""
-        return self.fill(0.0, 0.0, time_boot_ms)
+        """Zero velocity and zero yaw rate (the stop setpoint), at once: never slewed."""
+        self._last_ms = time_boot_ms
+        return self._put(0.0, 0.0, TYPE_MASK_VEL_YAWRATE, time_boot_ms)

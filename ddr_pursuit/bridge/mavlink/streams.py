@@ -1,61 +1,101 @@
-"""Asking the autopilot for the streams the loop needs, and checking it delivers them.
+"""Asking the autopilot for the streams the loop needs at what it grants, and checking they arrive.
 
 ArduPilot Rover streams LOCAL_POSITION_NED, ATTITUDE and GLOBAL_POSITION_INT at
 1 Hz by default (SRn_POSITION / SRn_EXTRA1 = 1), far below any pose timeout of the
-loop. :class:`StreamRequests` sends MAV_CMD_SET_MESSAGE_INTERVAL (511) for each
-message the loop reads, one at a time (an ACK names the command, not the message),
-re-sends a request that is not ACCEPTED within ``ack_timeout_ns``, and measures
-the arrival rate of every message over ``window_ns``. A rate below
-``min_fraction`` of the requested one is reported (``low``) and the request is
-sent again: a ground station on the same link may have reset it with
-REQUEST_DATA_STREAM. While no EKF origin is known it also asks for
-GPS_GLOBAL_ORIGIN with MAV_CMD_REQUEST_MESSAGE (512).
+loop. :class:`StreamRequests` asks for every message the loop reads with
+MAV_CMD_SET_MESSAGE_INTERVAL (511). An ACK names the command, not the message, so
+one request per target system is outstanding at a time; an unanswered one is given
+up after ``ack_timeout_ns`` and the next stream is asked, so one refusal never
+blocks the others (all streams are requested within a few round trips).
+
+Refusals: ArduPilot denies (MAV_RESULT_DENIED, and a STATUSTEXT "Requested rate for
+message ID N too fast") any rate above 80 % of its main loop rate (SCHED_LOOP_RATE;
+Rover 50 Hz -> at most 40 Hz). The stream then falls back to the autopilot's limit
+when the loop rate is known (:meth:`StreamRequests.set_loop_rate`), else to 40 Hz,
+then halves per further refusal down to ``floor_hz``: what is granted is what the
+loop gets.
+
+No storm: every stream is re-asked at most ``max_requests`` times in a run, each
+re-request at least ``backoff_ns`` after the previous one, doubled every time (a
+refusal makes ArduPilot broadcast a STATUSTEXT on every link). A stream is done
+once its arrivals reach ``min_fraction`` of the rate asked, acknowledged or not:
+a follow target (system 2) usually never answers, and its arrivals verify it. A
+verified stream that drops below that (a ground station reset it with
+REQUEST_DATA_STREAM) is asked again, inside the same budget. While no EKF origin is
+known it also asks for GPS_GLOBAL_ORIGIN (MAV_CMD_REQUEST_MESSAGE, 512), with the
+same doubling backoff.
 
 Preallocated messages and counters: :meth:`due` and :meth:`note` allocate nothing
 in steady state.
 """
 from __future__ import annotations
 
+import math
+import re
+
 from .dialect import mavlink
 
-__all__ = ["StreamRequests", "Stream", "CMD_SET_MESSAGE_INTERVAL", "CMD_REQUEST_MESSAGE"]
+__all__ = ["StreamRequests", "Stream", "CMD_SET_MESSAGE_INTERVAL", "CMD_REQUEST_MESSAGE", "ARDUPILOT_STREAM_FRACTION"]
 
 CMD_SET_MESSAGE_INTERVAL = mavlink.MAV_CMD_SET_MESSAGE_INTERVAL  # 511
 CMD_REQUEST_MESSAGE = mavlink.MAV_CMD_REQUEST_MESSAGE            # 512
 _ACCEPTED = mavlink.MAV_RESULT_ACCEPTED
+_REFUSED = (mavlink.MAV_RESULT_DENIED, mavlink.MAV_RESULT_FAILED, mavlink.MAV_RESULT_TEMPORARILY_REJECTED)
 _ORIGIN = mavlink.MAVLINK_MSG_ID_GPS_GLOBAL_ORIGIN
+#: ArduPilot sends a stream at most at this fraction of its main loop rate (GCS_Common.cpp) [-]
+ARDUPILOT_STREAM_FRACTION = 0.8
+#: the fallback when the loop rate is unknown: Rover's 50 Hz loop x 0.8 [Hz]
+_DEFAULT_LIMIT_HZ = 40.0
+_TOO_FAST = re.compile(r"message ID (\d+) too fast")
+_NEVER = -1
 
 
 class Stream:
     """One requested message from one system: its request and what arrived [-].
 
-    ``result``: last COMMAND_ACK result (-1: none yet); ``rate_hz``: arrival rate
-    measured over the last full window [Hz] (-1.0: not measured yet).
+    ``rate_hz``: the rate asked now [Hz] (lowered after a refusal); ``wanted_hz``: the first
+    ask [Hz]; ``result``: last COMMAND_ACK result (-1: none yet); ``measured_hz``: arrival rate
+    over the last full window [Hz] (-1.0: not measured yet); ``requests``, ``refusals`` [-];
+    ``verified``: the arrivals reached the rate asked at least once since the last request.
     """
 
-    __slots__ = ("system", "component", "msg_id", "rate_hz", "command", "result", "count",
-                 "measured_hz", "requests")
+    __slots__ = ("system", "component", "msg_id", "rate_hz", "wanted_hz", "command", "result", "count",
+                 "measured_hz", "requests", "refusals", "next_ns", "backoff_ns", "verified", "asked", "window_start")
 
-    def __init__(self, system: int, component: int, msg_id: int, rate_hz: float) -> None:
-        self.system, self.component, self.msg_id, self.rate_hz = system, component, msg_id, rate_hz
+    def __init__(self, system: int, component: int, msg_id: int, rate_hz: float, backoff_ns: int) -> None:
+        self.system, self.component, self.msg_id = system, component, msg_id
+        self.rate_hz = self.wanted_hz = rate_hz
         self.command = mavlink.MAVLink_command_long_message(
-            system, component, CMD_SET_MESSAGE_INTERVAL, 0, float(msg_id), 1e6 / rate_hz, 0, 0, 0, 0, 0)
+            system, component, CMD_SET_MESSAGE_INTERVAL, 0, float(msg_id), 0, 0, 0, 0, 0, 0)
+        self.set_rate(rate_hz)
         self.result = -1
         self.count = 0
         self.measured_hz = -1.0
         self.requests = 0
+        self.refusals = 0
+        self.next_ns = _NEVER      # earliest next request [ns] (NEVER: now)
+        self.backoff_ns = backoff_ns
+        self.verified = False
+        self.asked = False         # a request is out for this stream and not settled
+        self.window_start = _NEVER  # start of the running measurement window [ns]
+
+    def set_rate(self, hz: float) -> None:
+        """Ask ``hz`` [Hz] from now on (interval rounded up to a whole microsecond: never faster)."""
+        self.rate_hz = hz
+        self.command.param2 = float(math.ceil(1e6 / hz - 1e-6))
 
     @property
     def name(self) -> str:
         return mavlink.mavlink_map[self.msg_id].msgname
 
     def as_dict(self) -> dict:
-        return {"system": self.system, "message": self.name, "requested_hz": self.rate_hz,
-                "ack": self.result, "measured_hz": round(self.measured_hz, 1), "requests": self.requests}
+        return {"system": self.system, "message": self.name, "wanted_hz": self.wanted_hz,
+                "requested_hz": round(self.rate_hz, 3), "ack": self.result, "measured_hz": round(self.measured_hz, 1),
+                "requests": self.requests, "refusals": self.refusals, "verified": self.verified}
 
 
 class StreamRequests:
-    """SET_MESSAGE_INTERVAL requests for ``streams`` and their verification.
+    """SET_MESSAGE_INTERVAL requests for ``streams`` and their verification (see the module doc).
 
     Parameters
     ----------
@@ -64,24 +104,45 @@ class StreamRequests:
     rate_hz : float
         The rate wanted for each [Hz] (the loop's rate).
     ack_timeout_ns, window_ns : int
-        Re-send an unanswered request after [ns]; rate measurement window [ns].
+        Give up waiting for an ACK after [ns]; rate measurement window [ns].
     min_fraction : float
-        A measured rate under ``min_fraction * rate_hz`` is too low [-].
+        A measured rate under ``min_fraction * rate`` asked is too low [-].
+    max_requests : int
+        Requests per stream in a whole run, the first one included [-].
+    backoff_ns : int
+        Least time between two requests of one stream, doubled after each [ns].
+    floor_hz : float
+        Refusals never lower a stream below this [Hz].
     """
 
     def __init__(self, streams, rate_hz: float, *, ack_timeout_ns: int = 500_000_000,
-                 window_ns: int = 2_000_000_000, min_fraction: float = 0.8) -> None:
-        self.streams = [Stream(s, c, m, float(rate_hz)) for s, c, m in streams]
+                 window_ns: int = 2_000_000_000, min_fraction: float = 0.8, max_requests: int = 6,
+                 backoff_ns: int = 1_000_000_000, floor_hz: float = 2.0) -> None:
+        self.streams = [Stream(s, c, m, float(rate_hz), int(backoff_ns)) for s, c, m in streams]
         self.ack_timeout_ns, self.window_ns, self.min_fraction = int(ack_timeout_ns), int(window_ns), min_fraction
-        self._pending = -1          # index of the stream whose ACK we wait for
-        self._sent_ns = 0
-        self._window_start = None
-        self._origin_ns = None
-        s0 = self.streams[0] if self.streams else Stream(1, 1, 0, 1.0)
+        self.max_requests, self.floor_hz = int(max_requests), float(floor_hz)
+        self.limit_hz = None        # the autopilot's stream limit, once its loop rate is known [Hz]
+        self.too_fast_texts = 0     # "Requested rate ... too fast" STATUSTEXTs seen [-]
+        self._pending: dict = {}    # system -> (stream index, sent [ns]) awaiting its ACK
+        self._origin_next = _NEVER
+        self._origin_backoff = int(backoff_ns)
+        self.origin_requests = 0
+        s0 = self.streams[0] if self.streams else Stream(1, 1, 0, 1.0, 0)
         self._origin_req = mavlink.MAVLink_command_long_message(
             s0.system, s0.component, CMD_REQUEST_MESSAGE, 0, float(_ORIGIN), 0, 0, 0, 0, 0, 0)
 
     # -- in -------------------------------------------------------------------------------
+    def set_loop_rate(self, loop_hz: float) -> None:
+        """The autopilot's main loop rate (SCHED_LOOP_RATE) [Hz]: its stream limit follows; asks above it
+        are lowered before they are refused."""
+        if not (math.isfinite(loop_hz) and loop_hz > 0.0):
+            return
+        self.limit_hz = ARDUPILOT_STREAM_FRACTION * loop_hz
+        for s in self.streams:
+            if s.system == self.streams[0].system and s.rate_hz > self.limit_hz and not s.verified:
+                s.set_rate(self.limit_hz)
+                s.next_ns = _NEVER if not s.asked else s.next_ns
+
     def note(self, system: int, msg_id: int) -> None:
         """One message ``msg_id`` arrived from ``system``."""
         for s in self.streams:
@@ -89,72 +150,128 @@ class StreamRequests:
                 s.count += 1
                 return
 
+    def on_text(self, text: str) -> None:
+        """A STATUSTEXT from the autopilot: ArduPilot names the message of a refused rate."""
+        m = _TOO_FAST.search(text)
+        if m is not None:
+            self.too_fast_texts += 1
+
     def on_ack(self, system: int, command: int, result: int) -> None:
         """A COMMAND_ACK from ``system`` arrived."""
-        i = self._pending
-        if command != CMD_SET_MESSAGE_INTERVAL or i < 0:
+        if command != CMD_SET_MESSAGE_INTERVAL:
             return
-        s = self.streams[i]
-        if s.system == system:
-            s.result = int(result)
-            self._pending = -1
+        p = self._pending.pop(system, None)
+        if p is None:
+            return
+        s = self.streams[p[0]]
+        s.result = int(result)
+        s.asked = False
+        if result in _REFUSED:
+            s.refusals += 1
+            self._fall_back(s)
+
+    def _fall_back(self, s: Stream) -> None:
+        """A refused rate: the autopilot's limit if known and lower, else 40 Hz, else half; at once."""
+        lim = self.limit_hz
+        if lim is not None and lim < s.rate_hz:
+            new = lim
+        elif s.rate_hz > _DEFAULT_LIMIT_HZ:
+            new = _DEFAULT_LIMIT_HZ
+        else:
+            new = 0.5 * s.rate_hz
+        if new >= self.floor_hz:
+            s.set_rate(new)
+            s.next_ns = _NEVER  # a lower rate is a new question: no backoff for it
 
     # -- out ------------------------------------------------------------------------------
     def due(self, now_ns: int, need_origin: bool = False):
         """The next request to send at ``now_ns`` [ns], or None."""
         self._measure(now_ns)
-        if need_origin and (self._origin_ns is None or now_ns - self._origin_ns >= 1_000_000_000):
-            self._origin_ns = now_ns
+        if need_origin and (self._origin_next == _NEVER or now_ns >= self._origin_next):
+            self._origin_next = now_ns + self._origin_backoff
+            self._origin_backoff = min(2 * self._origin_backoff, 8_000_000_000)
+            self.origin_requests += 1
             return self._origin_req
-        if self._pending >= 0 and now_ns - self._sent_ns < self.ack_timeout_ns:
-            return None
+        for sysid, (i, sent) in list(self._pending.items()):
+            if now_ns - sent >= self.ack_timeout_ns:   # unanswered: settle it, let the next one go
+                del self._pending[sysid]
+                self.streams[i].asked = False
         for i, s in enumerate(self.streams):
-            if s.result != _ACCEPTED or self._low(s):
-                if i == self._pending and now_ns - self._sent_ns < self.ack_timeout_ns:
-                    return None
-                self._pending, self._sent_ns = i, now_ns
-                s.requests += 1
-                if self._low(s):
-                    s.measured_hz = -1.0  # measure afresh after the new request
-                return s.command
-        self._pending = -1
+            if s.system in self._pending or s.asked or not self._wants_request(s, now_ns):
+                continue
+            self._pending[s.system] = (i, now_ns)
+            s.asked = True
+            s.requests += 1
+            s.next_ns = now_ns + s.backoff_ns
+            s.backoff_ns = min(2 * s.backoff_ns, 16_000_000_000)
+            s.verified = False
+            s.measured_hz = -1.0  # measure afresh after the request, over a whole window
+            s.count = 0
+            s.window_start = now_ns
+            return s.command
         return None
+
+    def _wants_request(self, s: Stream, now_ns: int) -> bool:
+        if s.requests >= self.max_requests or (s.next_ns != _NEVER and now_ns < s.next_ns):
+            return False
+        if s.requests == 0:
+            return True
+        if s.verified:
+            return self._low(s)     # verified, then dropped: a ground station reset it
+        if s.result in _REFUSED:
+            return s.next_ns == _NEVER  # a fallback rate to ask (else the floor was reached: stop)
+        return s.measured_hz >= 0.0 and self._low(s)  # one full window after the request, still low
 
     def _low(self, s: Stream) -> bool:
         return 0.0 <= s.measured_hz < self.min_fraction * s.rate_hz
 
     def _measure(self, now_ns: int) -> None:
-        w0 = self._window_start
-        if w0 is None:
-            self._window_start = now_ns
-            return
-        span = now_ns - w0
-        if span < self.window_ns:
-            return
+        """Close every stream's window that is ``window_ns`` old (each starts at its latest request)."""
         for s in self.streams:
+            w0 = s.window_start
+            if w0 == _NEVER:
+                s.window_start, s.count = now_ns, 0
+                continue
+            span = now_ns - w0
+            if span < self.window_ns:
+                continue
             s.measured_hz = s.count * 1e9 / span
             s.count = 0
-        self._window_start = now_ns
+            s.window_start = now_ns
+            if not self._low(s):
+                s.verified = True
 
     # -- verdict --------------------------------------------------------------------------
     @property
     def verified(self) -> bool:
-        """Every request ACCEPTED and every measured rate reached."""
-        return all(s.result == _ACCEPTED and s.measured_hz >= self.min_fraction * s.rate_hz for s in self.streams)
+        """Every stream arrived at (``min_fraction`` of) the rate asked in the last window."""
+        return all(s.verified and not self._low(s) for s in self.streams)
+
+    @property
+    def requests(self) -> int:
+        """SET_MESSAGE_INTERVAL requests sent in all [-]."""
+        return sum(s.requests for s in self.streams)
 
     def problems(self) -> list[str]:
-        """One sentence per stream that is not (yet) as requested."""
+        """One sentence per stream that is not (yet) as wanted."""
         out = []
         for s in self.streams:
-            if s.result not in (-1, _ACCEPTED):
-                out.append(f"{s.name} from system {s.system}: SET_MESSAGE_INTERVAL refused (result {s.result})")
+            if s.verified and not self._low(s):
+                if s.rate_hz < s.wanted_hz:
+                    out.append(f"{s.name} from system {s.system}: {s.rate_hz:g} Hz granted, {s.wanted_hz:g} Hz "
+                               f"wanted ({s.refusals} refused)")
+                continue
+            if s.result in _REFUSED:
+                out.append(f"{s.name} from system {s.system}: SET_MESSAGE_INTERVAL refused (result {s.result}) at "
+                           f"{s.rate_hz:g} Hz")
             elif s.result == -1:
                 out.append(f"{s.name} from system {s.system}: SET_MESSAGE_INTERVAL not acknowledged")
-            elif self._low(s):
+            if self._low(s):
                 out.append(f"{s.name} from system {s.system}: {s.measured_hz:.1f} Hz measured, "
                            f"{s.rate_hz:g} Hz requested")
         return out
 
     def as_dict(self) -> dict:
-        return {"verified": self.verified, "streams": [s.as_dict() for s in self.streams],
+        return {"verified": self.verified, "requests": self.requests, "too_fast_texts": self.too_fast_texts,
+                "limit_hz": self.limit_hz, "streams": [s.as_dict() for s in self.streams],
                 "problems": self.problems()}

@@ -45,7 +45,8 @@ def _options(rf, sil: bool) -> MavlinkOptions:
                           signing_key_file=v["mavlink.signing_key_file"] or None,
                           allow_unsigned_inputs=v["mavlink.allow_unsigned_inputs"], peer=v["mavlink.peer"] or None,
                           heartbeat_timeout_s=v["mavlink.heartbeat_timeout"], pose_timeout_s=v["mavlink.pose_timeout"],
-                          connect_timeout_s=v["mavlink.connect_timeout"], allow_not_guided=True)
+                          connect_timeout_s=v["mavlink.connect_timeout"], allow_not_guided=True,
+                          allow_disarmed=True)
 
 
 def _transport(rf, sil: bool, sim_args) -> MavlinkTransport:

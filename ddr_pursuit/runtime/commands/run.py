@@ -106,6 +106,16 @@ def add_arguments(parser) -> None:
                    help="alias of --rate for MAVLink (at most 1000 Hz)")
     m.add_argument("--connect-timeout", type=bounded(0, 3600, "s", lo_open=True), default=20.0,
                    help="give up if no heartbeat + pose + evader within this time [s] (default 20)")
+    m.add_argument("--mavlink-arm", action="store_true",
+                   help="switch the vehicle to GUIDED and arm it at connect (default: refuse a disarmed or "
+                        "not-GUIDED vehicle with the reason)")
+    m.add_argument("--mavlink-arm-timeout", type=bounded(0, 600, "s", lo_open=True), default=30.0,
+                   help="--mavlink-arm: give up after this long [s] (default 30; the EKF may need it)")
+    m.add_argument("--halt-limit", type=bounded(0, 3600, "s", lo_open=True), default=5.0,
+                   help="end the run (exit 1) when a halt (pose, heartbeat, origin lost) lasts this long [s] "
+                        "(default 5)")
+    m.add_argument("--ignore-vehicle-limits", action="store_true",
+                   help="do not read the vehicle's WP_SPEED / ATC_* limits nor clip setpoints to them")
     _add_ros2_arguments(parser)
     _mark_defaults(parser)
 
@@ -291,7 +301,9 @@ def options(args):
                              signing_key_file=args.signing_key_file, require_signed_inputs=args.require_signed_inputs,
                              allow_unsigned_inputs=args.allow_unsigned_inputs, peer=args.mavlink_peer,
                              heartbeat_timeout_s=args.heartbeat_timeout, pose_timeout_s=args.pose_timeout,
-                             allow_not_guided=args.allow_not_guided, connect_timeout_s=args.connect_timeout)
+                             allow_not_guided=args.allow_not_guided, connect_timeout_s=args.connect_timeout,
+                             arm=args.mavlink_arm, arm_timeout_s=args.mavlink_arm_timeout,
+                             halt_limit_s=args.halt_limit, ignore_vehicle_limits=args.ignore_vehicle_limits)
     extra = {"ros2": _ros2_options(args)} if transport == "ros2" else {}
     fields.setdefault("scenario", args.scenario)
     if args.on_capture != "end":
