@@ -23,3 +23,6 @@ def can_bus_spec() -> str:
 def virtual_bus_spec() -> str:
     """Always a fresh python-can virtual channel: for in-process fault injection (error frames, noise)."""
     return f"virtual:ddr-hil-{uuid.uuid4().hex[:10]}"
+
+
+from hil_tests.sitl import sitl, sitl_session  # noqa: E402,F401  (the ArduPilot Rover SITL fixtures)

@@ -370,3 +370,29 @@ class Sitl:
         self.arm_guided(timeout)
         self.set_param("SIM_SPEEDUP", 1.0)
         self.wait_still()
+
+
+# -- pytest -------------------------------------------------------------------------------------------
+@pytest.fixture(scope="session")
+def sitl_session():
+    """One SITL per test session, booted and armed in GUIDED (about 5-15 s of wall time); always killed."""
+    firmware_or_skip()
+    s = Sitl()
+    try:
+        s.ready()
+        yield s
+    finally:
+        s.close()
+
+
+@pytest.fixture
+def sitl(sitl_session):
+    """The session's SITL, armed, in GUIDED, at rest, real time, no target published."""
+    s = sitl_session
+    s.target = None
+    if s.proc.poll() is not None:
+        pytest.fail(f"SITL died: {s.tail()}")
+    s.arm_guided(30.0)
+    s.wait_still()
+    yield s
+    s.target = None

@@ -18,8 +18,9 @@ loop gets.
 No storm: every stream is re-asked at most ``max_requests`` times in a run, each
 re-request at least ``backoff_ns`` after the previous one, doubled every time (a
 refusal makes ArduPilot broadcast a STATUSTEXT on every link). A stream is done
-once its arrivals reach ``min_fraction`` of the rate asked, acknowledged or not:
-a follow target (system 2) usually never answers, and its arrivals verify it. A
+once its arrivals reach ``min_fraction`` of the rate granted (ACCEPTED). A sender
+that never acknowledges (a follow target, system 2, usually does not take commands)
+is asked twice at most, and its arrivals verify it when they reach ``need_hz``. A
 verified stream that drops below that (a ground station reset it with
 REQUEST_DATA_STREAM) is asked again, inside the same budget. While no EKF origin is
 known it also asks for GPS_GLOBAL_ORIGIN (MAV_CMD_REQUEST_MESSAGE, 512), with the
@@ -113,14 +114,16 @@ class StreamRequests:
         Least time between two requests of one stream, doubled after each [ns].
     floor_hz : float
         Refusals never lower a stream below this [Hz].
+    need_hz : float
+        The least rate the loop can use [Hz]: what verifies a stream whose sender never acknowledges.
     """
 
     def __init__(self, streams, rate_hz: float, *, ack_timeout_ns: int = 500_000_000,
                  window_ns: int = 2_000_000_000, min_fraction: float = 0.8, max_requests: int = 6,
-                 backoff_ns: int = 1_000_000_000, floor_hz: float = 2.0) -> None:
+                 backoff_ns: int = 1_000_000_000, floor_hz: float = 2.0, need_hz: float = 5.0) -> None:
         self.streams = [Stream(s, c, m, float(rate_hz), int(backoff_ns)) for s, c, m in streams]
         self.ack_timeout_ns, self.window_ns, self.min_fraction = int(ack_timeout_ns), int(window_ns), min_fraction
-        self.max_requests, self.floor_hz = int(max_requests), float(floor_hz)
+        self.max_requests, self.floor_hz, self.need_hz = int(max_requests), float(floor_hz), float(need_hz)
         self.limit_hz = None        # the autopilot's stream limit, once its loop rate is known [Hz]
         self.too_fast_texts = 0     # "Requested rate ... too fast" STATUSTEXTs seen [-]
         self._pending: dict = {}    # system -> (stream index, sent [ns]) awaiting its ACK
@@ -220,10 +223,15 @@ class StreamRequests:
             return self._low(s)     # verified, then dropped: a ground station reset it
         if s.result in _REFUSED:
             return s.next_ns == _NEVER  # a fallback rate to ask (else the floor was reached: stop)
+        if s.result == -1 and s.requests >= 2:
+            return False            # it does not answer commands: asking again will not help
         return s.measured_hz >= 0.0 and self._low(s)  # one full window after the request, still low
 
     def _low(self, s: Stream) -> bool:
-        return 0.0 <= s.measured_hz < self.min_fraction * s.rate_hz
+        """Measured, and below what verifies it: ``min_fraction`` of the rate granted, or ``need_hz`` from a
+        sender that never acknowledged."""
+        want = self.need_hz if s.result == -1 else self.min_fraction * s.rate_hz
+        return 0.0 <= s.measured_hz < want
 
     def _measure(self, now_ns: int) -> None:
         """Close every stream's window that is ``window_ns`` old (each starts at its latest request)."""

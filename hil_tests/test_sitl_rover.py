@@ -1,0 +1,255 @@
+"""The project against ArduPilot Rover's real firmware (SITL, skid-steer, stock parameters; hil_tests/sitl.py).
+
+Ground truth is the simulator's own SIMSTATE (position, yaw rate) read by a ground station on SERIAL0;
+the controller meets the autopilot on SERIAL1 over UDP as on a robot, and the target is a second vehicle
+(system 2) whose GLOBAL_POSITION_INT ArduPilot routes to it. Runs are ``ddr-pursuit run`` processes at
+the default rate (what a stock Rover must be driven with). The controller runs on the wall clock (an
+autopilot does not wait), SITL at real time; what is asserted is what the clock cannot break: granted
+rates, counts, verdicts, errors measured on the vehicle's own clock, with bounds stated and measured
+numbers printed (``-s``).
+"""
+import json
+import math
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import pytest
+
+from hil_tests.sitl import ROOT, mavlink
+
+pytestmark = [pytest.mark.sitl, pytest.mark.timeout(300)]
+
+VP, VE, L = 1.5, 0.5, 1.0          # the robot file's speed [m/s], the target's [m/s], capture radius [m]
+TURN_MAX = math.radians(120.0)     # stock ATC_STR_RAT_MAX [rad/s]
+
+
+def robot_file(tmp_path, port: int, seconds: float = 25.0) -> str:
+    """A Rover robot file whose wheel model is the vehicle's: Vp = 1.5 m/s, b = Vp / ATC_STR_RAT_MAX."""
+    b = VP / TURN_MAX
+    text = f"""[robot]
+wheel_radius = 0.1
+track_width = {2 * b:.4f}
+gear_ratio = 1.0
+max_motor_speed = {VP / 0.1:g}
+
+[game]
+mode = "capture"
+evader_speed = {VE}
+capture_radius = {L}
+seconds = {seconds}
+
+[output]
+transport = "mavlink"
+
+[mavlink]
+url = "udpin:127.0.0.1:{port}"
+connect_timeout = 20.0
+"""
+    path = tmp_path / "rover.toml"
+    path.write_text(text)
+    return str(path)
+
+
+def start_run(path: str, *extra: str) -> subprocess.Popen:
+    env = dict(os.environ, PYTHONPATH=ROOT + os.pathsep + os.environ.get("PYTHONPATH", ""))
+    return subprocess.Popen([sys.executable, "-m", "ddr_pursuit", "run", "--config", path, "--json", "--no-plot",
+                             *extra], cwd=ROOT, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+
+
+def finish(p: subprocess.Popen, timeout: float = 120.0):
+    try:
+        out, err = p.communicate(timeout=timeout)
+    except subprocess.TimeoutExpired:
+        p.kill()
+        out, err = p.communicate()
+    lines = out.strip().splitlines()
+    try:
+        summary = json.loads(lines[-1]) if lines else {}
+    except ValueError:
+        summary = {}
+    return p.returncode, summary, err
+
+
+class Fleeing:
+    """A target ``dist`` [m] from the rover at ``bearing`` [rad, NED] off its heading, still until the rover moves,
+    then going straight away from where the rover started at ``speed`` [m/s]. Pure in the vehicle's time [s]."""
+
+    def __init__(self, sitl, dist: float, bearing: float, speed: float) -> None:
+        tr = sitl.truth[-1]
+        a = tr.yaw + bearing
+        self.sitl, self.speed = sitl, speed
+        self.n0, self.e0 = tr.north + dist * math.cos(a), tr.east + dist * math.sin(a)
+        self.dn, self.de = math.cos(a), math.sin(a)
+        self.t_go = None
+
+    def __call__(self, t: float):
+        if self.t_go is None and self.sitl.speed(4) > 0.1:
+            self.t_go = t
+        return self.at(t)
+
+    def at(self, t: float):
+        d = 0.0 if self.t_go is None else max(t - self.t_go, 0.0) * self.speed
+        return self.n0 + d * self.dn, self.e0 + d * self.de
+
+
+def true_capture(sitl, target: Fleeing):
+    """(capture time after the rover first moved [s] or None, least true distance [m]) from SIMSTATE."""
+    best, t_cap = math.inf, None
+    for x in sitl.truth_since(target.t_go if target.t_go is not None else math.inf):
+        n, e = target.at(x.t)
+        d = math.hypot(x.north - n, x.east - e)
+        best = min(best, d)
+        if d <= L and t_cap is None:
+            t_cap = x.t - target.t_go
+    return t_cap, best
+
+
+# -- streams: the default rate drives a stock Rover -------------------------------------------------------
+def test_streams_are_granted_at_the_rovers_limit_without_a_request_storm(sitl, tmp_path):
+    sitl.target = Fleeing(sitl, 30.0, 0.0, 0.0)              # far and still: nothing decides the run early
+    texts_before = sum("too fast" in t for _, t in sitl.texts)
+    rc, s, err = finish(start_run(robot_file(tmp_path, sitl.udp_port, seconds=6.0)))
+    assert rc == 0, (s, err[-2000:])
+    st = {(x["system"], x["message"]): x for x in s["streams"]["streams"]}
+    print("streams:", json.dumps(s["streams"]), "limits:", json.dumps(s["vehicle_limits"]))
+    for key in ((1, "LOCAL_POSITION_NED"), (1, "ATTITUDE")):
+        x = st[key]
+        assert x["wanted_hz"] == 100.0 and x["requested_hz"] <= 40.0   # 100 Hz refused; 0.8 x SCHED_LOOP_RATE
+        assert x["ack"] == mavlink.MAV_RESULT_ACCEPTED and x["verified"]
+        assert x["measured_hz"] >= 32.0                               # what arrives is what was granted
+        assert x["requests"] <= 2                                     # one refusal, one fallback
+    ev = st[(2, "GLOBAL_POSITION_INT")]
+    assert ev["verified"] and ev["requests"] <= 2                     # no ACK from a target: arrivals verify it
+    assert s["streams"]["requests"] <= 6                              # the whole run, all streams
+    assert sum("too fast" in t for _, t in sitl.texts) - texts_before <= 3   # not a flood on the ground station
+    lim = s["vehicle_limits"]
+    assert lim["missing"] == [] and lim["loop_hz"] == 50.0
+    assert lim["turn_rate_max"] == pytest.approx(TURN_MAX, rel=1e-6) and lim["accel_max"] == 1.0
+    assert s["halts"] == 0, s["halt_reason"]
+
+
+# -- setpoints: commanded vs achieved, from the simulator's truth -------------------------------------------
+def _follow(sitl, steps, rate_hz: float = 40.0):
+    """Send ``steps`` [(v [m/s], omega CCW [rad/s], seconds)] through the bridge's setpoint writer (the
+    vehicle's limits read first); returns [(commanded vx, commanded yaw rate NED, truth samples of the
+    last half of the step)]."""
+    from ddr_pursuit.bridge.mavlink.bridge import MavlinkBridge
+    from ddr_pursuit.bridge.mavlink.link import MavlinkLink
+    from ddr_pursuit.controller.params import RobotParams
+    from ddr_pursuit.runtime.bringup.mavlink_steps import _NoController
+    from ddr_pursuit.runtime.mavlink import connect_wait
+
+    robot = RobotParams(vp_max=3.0, b=0.2, r=1.0)
+    out = []
+    with MavlinkLink(f"udpin:127.0.0.1:{sitl.udp_port}") as link:
+        b = MavlinkBridge(link, _NoController(), robot, evader_system=0, stream_rate_hz=rate_hz)
+        assert connect_wait(b, 20.0)
+        assert b.limits.complete, b.limits.missing
+        for v, omega, secs in steps:
+            wl, wr = (v - omega * robot.b) / robot.r, (v + omega * robot.b) / robot.r
+            t_start = sitl.boot_s
+            end = time.monotonic() + secs
+            while time.monotonic() < end:
+                now = time.monotonic_ns()
+                b.receive(now)
+                b.write_outputs(now, wl, wr)
+                time.sleep(1.0 / rate_hz)
+            half = [x for x in sitl.truth_since(t_start) if x.t >= t_start + 0.5 * secs]
+            out.append((b.setpoint.last_vx, b.setpoint.last_yaw_rate, half))
+        b.stop(time.monotonic_ns())
+    return out
+
+
+def _speed(samples) -> float:
+    a, z = samples[0], samples[-1]
+    return math.hypot(z.north - a.north, z.east - a.east) / (z.t - a.t)
+
+
+def test_setpoints_are_followed_within_bounds_and_never_beyond_the_vehicles_limits(sitl):
+    steps = [(1.0, 0.0, 4.0), (1.0, 1.0, 4.0), (0.0, 3.0, 4.0), (1.5, -0.5, 4.0), (0.0, 0.0, 3.0)]
+    res = _follow(sitl, steps)
+    rows = []
+    for (v, omega, _), (vx, yr, half) in zip(steps, res):
+        got_v = _speed(half)
+        got_r = sum(x.yaw_rate for x in half) / len(half)
+        rows.append((v, omega, vx, -yr, got_v, -got_r))
+        assert abs(yr) <= TURN_MAX + 1e-9                             # clipped by us, not by the vehicle
+        assert abs(got_v - abs(vx)) <= 0.15                           # speed error, steady state [m/s]
+        assert abs(got_r - yr) <= 0.15                                # yaw-rate error, steady state [rad/s]
+    print("v, omega wanted | commanded | achieved:", [tuple(round(x, 3) for x in r) for r in rows])
+    assert rows[2][3] == pytest.approx(TURN_MAX)                      # the 3 rad/s pivot went out as 2.09
+
+
+# -- capture of a moving target, judged by the simulator ---------------------------------------------------------
+def test_a_fleeing_target_is_captured_and_the_simulator_agrees(sitl, tmp_path):
+    target = Fleeing(sitl, 6.0, math.radians(50.0), VE)
+    sitl.target = target
+    rc, s, err = finish(start_run(robot_file(tmp_path, sitl.udp_port, seconds=30.0)))
+    t_true, d_min = true_capture(sitl, target)
+    print(f"capture: controller {s.get('capture_time')} s ({s.get('outcome')}), truth {t_true} s after the "
+          f"rover moved, least true distance {d_min:.2f} m, clipped {s.get('setpoints_clipped')}, "
+          f"halts {s.get('halts')}")
+    assert rc == 0 and s["outcome"] == "captured", (s, err[-2000:])
+    assert t_true is not None and d_min <= L                        # the simulator saw the capture too ...
+    assert abs(s["capture_time"] - t_true) <= 1.0                   # ... at about the same time [s]
+    assert s["halts"] == 0 and s["streams"]["verified"]
+
+
+# -- SIGTERM at speed ------------------------------------------------------------------------------------------------
+def test_sigterm_at_speed_stops_the_rover_at_its_deceleration_limit(sitl, tmp_path):
+    target = Fleeing(sitl, 12.0, 0.0, 1.4)                          # fast and far: the rover runs at full speed
+    sitl.target = target
+    p = start_run(robot_file(tmp_path, sitl.udp_port, seconds=30.0))
+    try:
+        sitl.wait(lambda: sitl.speed(4) >= 1.2, 30.0, "the rover at speed")
+        t_sig, v_sig = sitl.boot_s, sitl.speed(4)
+        tr = sitl.truth[-1]
+        p.send_signal(signal.SIGTERM)
+        rc, s, err = finish(p, 30.0)
+    finally:
+        if p.poll() is None:
+            p.kill()
+            p.wait()
+    sitl.wait(lambda: sitl.boot_s > t_sig + 4.0, 20.0, "4 s of vehicle time after the signal")
+    after = sitl.truth_since(t_sig)
+    still = next((x for i, x in enumerate(after[4:], 4) if _speed(after[i - 4:i + 1]) < 0.05), None)
+    assert rc == 128 + signal.SIGTERM, (rc, err[-2000:])
+    assert still is not None
+    stop_s = still.t - t_sig
+    dist = math.hypot(still.north - tr.north, still.east - tr.east)
+    print(f"SIGTERM at {v_sig:.2f} m/s: stopped after {stop_s:.2f} s and {dist:.2f} m (vehicle time)")
+    # decelerating at ATC_DECEL_MAX (= ATC_ACCEL_MAX = 1 m/s^2) takes v / 1 s; plus the speed loop's settling
+    assert stop_s <= v_sig / 1.0 + 1.0
+    assert stop_s < 3.0                                             # well before GUIDED's own 3 s timeout
+
+
+# -- a vehicle that will not drive -------------------------------------------------------------------------------
+def test_a_disarmed_rover_is_refused_and_armed_on_request(sitl, tmp_path):
+    sitl.target = Fleeing(sitl, 30.0, 0.0, 0.0)
+    sitl.disarm()
+    path = robot_file(tmp_path, sitl.udp_port, seconds=3.0)
+    rc, s, err = finish(start_run(path))
+    print("refused:", s.get("error"))
+    assert rc == 1 and "disarmed" in s["error"] and "--mavlink-arm" in s["error"]
+    assert not sitl.armed
+    rc, s, err = finish(start_run(path, "--mavlink-arm"))
+    assert rc == 0 and s["armed_by_us"] is True, (s, err[-2000:])
+    assert sitl.armed and sitl.mode == mavlink.ROVER_MODE_GUIDED
+
+
+def test_disarming_during_the_run_ends_it_with_the_reason(sitl, tmp_path):
+    sitl.target = Fleeing(sitl, 25.0, 0.0, 0.8)
+    p = start_run(robot_file(tmp_path, sitl.udp_port, seconds=30.0))
+    try:
+        sitl.wait(lambda: sitl.speed(4) >= 0.5, 30.0, "the rover moving")
+        sitl.disarm()
+        rc, s, err = finish(p, 30.0)
+    finally:
+        if p.poll() is None:
+            p.kill()
+            p.wait()
+    print("ended:", s.get("end"), s.get("halt_reason"))
+    assert rc == 1 and "disarmed" in json.dumps(s), (s, err[-2000:])
