@@ -98,7 +98,8 @@ def _claim_instance():
 
 @dataclass
 class Truth:
-    """One SIMSTATE: the simulator's own state. ``t`` vehicle boot time [s]; ``north, east`` [m] from HOME;
+    """One SIMSTATE: the simulator's own state. ``t`` vehicle boot time [s] (of the last ATTITUDE before it,
+    40 Hz: within 25 ms); ``north, east`` [m] from HOME;
     ``yaw`` NED [rad]; ``yaw_rate`` NED, clockwise-positive [rad/s]."""
 
     t: float
@@ -248,25 +249,27 @@ class Sitl:
                 m = conn.recv_match(blocking=False)
 
     def _publish_target(self, evmav) -> None:
-        t = self.boot_s
-        n, e = self.target(t)
+        """The target where it is at the vehicle's time, stamped with the target's own clock (strictly rising)."""
+        n, e = self.target(self.boot_s)
         lat, lon = ll_from(n, e, self.lat0, self.lon0)
-        evmav.global_position_int_send(int(t * 1000) & 0xFFFFFFFF, lat, lon, 584000, 0, 0, 0, 0, 65535)
+        own_ms = time.monotonic_ns() // 1_000_000
+        evmav.global_position_int_send(own_ms & 0xFFFFFFFF, lat, lon, 584000, 0, 0, 0, 0, 65535)
 
     def _handle(self, m) -> None:
         kind = m.get_type()
         with self._cv:
             self.seen[kind] = self.seen.get(kind, 0) + 1
-            if hasattr(m, "time_boot_ms") and m.get_srcSystem() == 1:
+            autopilot = m.get_srcSystem() == 1 and m.get_srcComponent() == 1  # not the controller's (1, 191)
+            if hasattr(m, "time_boot_ms") and autopilot:
                 self.boot_s = m.time_boot_ms * 1e-3
-            if kind == "HEARTBEAT" and m.get_srcSystem() == 1 and m.get_srcComponent() == 1:
+            if kind == "HEARTBEAT" and autopilot:
                 self.heartbeat = m
             elif kind == "SIMSTATE":
                 n, e = ne_from(m.lat, m.lng, self.lat0, self.lon0)
                 self.truth.append(Truth(self.boot_s, n, e, m.yaw, m.zgyro))
             elif kind == "PARAM_VALUE":
                 self.params[m.param_id] = m.param_value
-            elif kind == "STATUSTEXT":
+            elif kind == "STATUSTEXT" and autopilot:
                 self.texts.append((self.boot_s, m.text))
             elif kind == "COMMAND_ACK":
                 self.acks.append(m)
@@ -367,6 +370,7 @@ class Sitl:
         """Boot to armed + GUIDED at the boot speedup, then real time, SIMSTATE at 40 Hz, at rest."""
         self.wait(lambda: self.heartbeat is not None, 30.0, "first heartbeat")
         self.stream(mavlink.MAVLINK_MSG_ID_SIMSTATE, 40.0)
+        self.stream(mavlink.MAVLINK_MSG_ID_ATTITUDE, 40.0)   # the vehicle's clock (time_boot_ms) at 40 Hz here
         self.arm_guided(timeout)
         self.set_param("SIM_SPEEDUP", 1.0)
         self.wait_still()

@@ -3,7 +3,7 @@
 Ground truth is the simulator's own SIMSTATE (position, yaw rate) read by a ground station on SERIAL0;
 the controller meets the autopilot on SERIAL1 over UDP as on a robot, and the target is a second vehicle
 (system 2) whose GLOBAL_POSITION_INT ArduPilot routes to it. Runs are ``ddr-pursuit run`` processes at
-the default rate (what a stock Rover must be driven with). The controller runs on the wall clock (an
+the default rate (what a stock Rover must be driven with: 40 Hz against a real autopilot). The controller runs on the wall clock (an
 autopilot does not wait), SITL at real time; what is asserted is what the clock cannot break: granted
 rates, counts, verdicts, errors measured on the vehicle's own clock, with bounds stated and measured
 numbers printed (``-s``).
@@ -75,7 +75,8 @@ def finish(p: subprocess.Popen, timeout: float = 120.0):
 
 class Fleeing:
     """A target ``dist`` [m] from the rover at ``bearing`` [rad, NED] off its heading, still until the rover moves,
-    then going straight away from where the rover started at ``speed`` [m/s]. Pure in the vehicle's time [s]."""
+    then going straight away from where the rover started at ``speed`` [m/s] (from the instant it first moved or
+    turned: when the game started). Pure in the vehicle's time [s]."""
 
     def __init__(self, sitl, dist: float, bearing: float, speed: float) -> None:
         tr = sitl.truth[-1]
@@ -86,7 +87,7 @@ class Fleeing:
         self.t_go = None
 
     def __call__(self, t: float):
-        if self.t_go is None and self.sitl.speed(4) > 0.1:
+        if self.t_go is None and (self.sitl.speed(4) > 0.1 or abs(self.sitl.truth[-1].yaw_rate) > 0.2):
             self.t_go = t
         return self.at(t)
 
@@ -117,10 +118,10 @@ def test_streams_are_granted_at_the_rovers_limit_without_a_request_storm(sitl, t
     print("streams:", json.dumps(s["streams"]), "limits:", json.dumps(s["vehicle_limits"]))
     for key in ((1, "LOCAL_POSITION_NED"), (1, "ATTITUDE")):
         x = st[key]
-        assert x["wanted_hz"] == 100.0 and x["requested_hz"] <= 40.0   # 100 Hz refused; 0.8 x SCHED_LOOP_RATE
+        assert x["wanted_hz"] == 40.0 and x["requested_hz"] == 40.0    # 0.8 x SCHED_LOOP_RATE
         assert x["ack"] == mavlink.MAV_RESULT_ACCEPTED and x["verified"]
         assert x["measured_hz"] >= 32.0                               # what arrives is what was granted
-        assert x["requests"] <= 2                                     # one refusal, one fallback
+        assert x["requests"] == 1 and x["refusals"] == 0
     ev = st[(2, "GLOBAL_POSITION_INT")]
     assert ev["verified"] and ev["requests"] <= 2                     # no ACK from a target: arrivals verify it
     assert s["streams"]["requests"] <= 6                              # the whole run, all streams
@@ -155,11 +156,12 @@ def _follow(sitl, steps, rate_hz: float = 40.0):
             while time.monotonic() < end:
                 now = time.monotonic_ns()
                 b.receive(now)
-                b.write_outputs(now, wl, wr)
+                link.send(b.setpoint.fill(wl, wr, (now - b.boot_ns) // 1_000_000))
+                b.housekeeping(now)
                 time.sleep(1.0 / rate_hz)
             half = [x for x in sitl.truth_since(t_start) if x.t >= t_start + 0.5 * secs]
             out.append((b.setpoint.last_vx, b.setpoint.last_yaw_rate, half))
-        b.stop(time.monotonic_ns())
+        link.send(b.setpoint.fill_stop(0))
     return out
 
 

@@ -352,9 +352,18 @@ def open(transport: MavlinkTransport, controller, scenario, games) -> None:  # n
     transport.open(controller, m_value=spec(scenario.game).m_value(scenario, games))
 
 
+#: a real autopilot on UDP/TCP: ArduPilot Rover streams at most 40 Hz (0.8 x its 50 Hz loop) [Hz]
+AUTOPILOT_RATE_HZ = 40.0
+
+
 def default_rate(opts) -> float:
-    """100 Hz on UDP/TCP; 25 Hz on a serial radio (57600 baud carries ~5.7 kB/s: 100 Hz of setpoints does not fit)."""
-    return 100.0 if opts.mavlink.url.startswith(("udp", "tcp")) else 25.0
+    """The loop rate [Hz]: 100 against the simulated autopilot; 40 against a real one on UDP/TCP (what a stock
+    Rover streams: faster ticks only repeat 40 Hz poses, and on Rover SITL a 100 Hz loop let the capture law
+    chatter between its turn regions and never drive, docs/notes/mavlink.md); 25 on a serial radio (57600
+    baud carries ~5.7 kB/s)."""
+    if not opts.mavlink.url.startswith(("udp", "tcp")):
+        return 25.0
+    return 100.0 if opts.sil else AUTOPILOT_RATE_HZ
 
 
 def ready_seconds(opts) -> float:

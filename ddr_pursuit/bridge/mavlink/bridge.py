@@ -148,6 +148,7 @@ class MavlinkBridge:
         self.boot_ns = int(boot_ns)
         self.halt = HALT_NO_HEARTBEAT
         self.halts = 0                 # halt edges [-]
+        self._sp_due_ns = None         # next setpoint at the autopilot's rate [ns]
         self._halt_texted = -1
         self._put_pose_ns = NEVER
         self._put_ev_ns = NEVER
@@ -214,20 +215,38 @@ class MavlinkBridge:
         st = self.stats
         t_ms = (now - self.boot_ns) // 1_000_000
         halt = self.halt_reason(now)
-        if halt != self.halt:
+        edge = halt != self.halt
+        if edge:
             self._halt_edge(halt)
-        if halt != HALT_NONE:
-            msg = self.setpoint.fill_stop(t_ms)
-            st.stops_out += 1
+        if not edge and not self._setpoint_due(now):
+            st.setpoints_held += 1
         else:
-            if left is None or right is None:
-                w = self.controller.wheel_cmd
-                left, right = w[0], w[1]
-            msg = self.setpoint.fill(left, right, t_ms)
-        self.link.send(msg)
-        st.setpoints_out += 1
+            if halt != HALT_NONE:
+                msg = self.setpoint.fill_stop(t_ms)
+                st.stops_out += 1
+            else:
+                if left is None or right is None:
+                    w = self.controller.wheel_cmd
+                    left, right = w[0], w[1]
+                msg = self.setpoint.fill(left, right, t_ms)
+            self.link.send(msg)
+            st.setpoints_out += 1
         self.housekeeping(now)
         self._telemetry(now, t_ms)
+
+    def _setpoint_due(self, now_ns: int) -> bool:
+        """At most one setpoint per period of the autopilot's stream limit (0.8 x its loop rate, once read):
+        ArduPilot reads its links once per loop, so setpoints faster than that queue up and arrive late."""
+        lim = self.limits
+        hz = lim.loop_hz if lim is not None else None
+        if hz is None:
+            return True
+        period = int(1e9 / (0.8 * hz))
+        due = self._sp_due_ns
+        if due is not None and now_ns < due - period // 4:  # a quarter period early is on time (tick jitter)
+            return False
+        self._sp_due_ns = due + period if due is not None and now_ns - due < period else now_ns + period
+        return True
 
     def housekeeping(self, now_ns: int) -> None:
         """The heartbeat and the next stream / origin request, when due at ``now_ns`` [ns]."""
