@@ -166,8 +166,11 @@ def _follow(sitl, steps, rate_hz: float = 40.0):
 
 
 def _speed(samples) -> float:
-    a, z = samples[0], samples[-1]
-    return math.hypot(z.north - a.north, z.east - a.east) / (z.t - a.t)
+    """Mean ground speed along the path (not the chord: turns) [m/s], from every 5th sample (SIMSTATE positions
+    are whole 1e-7 deg, 1.1 cm: summed over 25 ms steps their rounding would add up)."""
+    pts = samples[::5] + ([samples[-1]] if (len(samples) - 1) % 5 else [])
+    path = sum(math.hypot(b.north - a.north, b.east - a.east) for a, b in zip(pts, pts[1:]))
+    return path / (pts[-1].t - pts[0].t)
 
 
 def test_setpoints_are_followed_within_bounds_and_never_beyond_the_vehicles_limits(sitl):
@@ -178,10 +181,11 @@ def test_setpoints_are_followed_within_bounds_and_never_beyond_the_vehicles_limi
         got_v = _speed(half)
         got_r = sum(x.yaw_rate for x in half) / len(half)
         rows.append((v, omega, vx, -yr, got_v, -got_r))
-        assert abs(yr) <= TURN_MAX + 1e-9                             # clipped by us, not by the vehicle
-        assert abs(got_v - abs(vx)) <= 0.15                           # speed error, steady state [m/s]
-        assert abs(got_r - yr) <= 0.15                                # yaw-rate error, steady state [rad/s]
     print("v, omega wanted | commanded | achieved:", [tuple(round(x, 3) for x in r) for r in rows])
+    for v, omega, vx, cmd_omega, got_v, got_omega in rows:
+        assert abs(cmd_omega) <= TURN_MAX + 1e-9                      # clipped by us, not by the vehicle
+        assert abs(got_v - abs(vx)) <= 0.15                           # speed error, steady state [m/s]
+        assert abs(got_omega - cmd_omega) <= 0.15                     # yaw-rate error, steady state [rad/s]
     assert rows[2][3] == pytest.approx(TURN_MAX)                      # the 3 rad/s pivot went out as 2.09
 
 
