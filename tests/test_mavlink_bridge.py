@@ -230,7 +230,9 @@ def test_signed_link_rejects_unsigned_commands_and_signs_everything(rig):
             b.receive(20 * 20 * MS)
     finally:
         rogue.close()
-    assert b.stats.rejected_unsigned == 60
+    # every rogue message refused: by the signing policy, or (once the autopilot's heartbeat locked the peer)
+    # dropped unread as a datagram from another address
+    assert b.stats.rejected_unsigned + b.stats.foreign_datagrams == 60 and b.stats.foreign_datagrams > 0
     sp = setpoints(p)
     assert len(sp) == 20 and all(m.get_signed() for m in sp)   # verified by the peer's own key check
     assert b.halt == HALT_NONE                                  # the signed peer's telemetry went through

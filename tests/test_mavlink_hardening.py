@@ -436,3 +436,66 @@ def test_fuzzed_datagrams_never_raise_nor_make_an_out_of_range_setpoint(dgrams, 
     FUZZ_TALLY["bad_setpoints"] += len(bad)
     assert not bad
     assert link.sent[-1][:3] == (0.0, 0.0, 0.0)   # the stop
+
+
+# -- issue 23 item 2: the udpin peer is locked, the socket exclusive -----------------------------------------
+def test_a_relayed_signed_heartbeat_neither_moves_the_peer_nor_makes_the_original_a_replay():
+    """A relay copies the autopilot's genuine signed heartbeat and sends it from its own port just before the
+    original. The peer stays the autopilot's, every setpoint (and the stop) goes there, the original is taken."""
+    ap, relay = _udp(), _udp()
+    link = MavlinkLink("udpin:127.0.0.1:0", key=KEY)
+    dest = ("127.0.0.1", link.local_port)
+    tx = signer()
+    try:
+        b = _bridge(link)
+        ap.sendto(_hb(0).pack(tx), dest)                     # the connect: the peer locks on the autopilot
+        _pump(b, 0)
+        assert link.peer == ap.getsockname()
+        for k in range(1, 20):
+            genuine = _hb(0).pack(tx)
+            relay.sendto(genuine, dest)                      # the copy first ...
+            ap.sendto(genuine, dest)                         # ... then the original
+            _pump(b, k * 20_000_000)
+        b.stop(20 * 20_000_000)
+        time.sleep(0.05)
+        assert link.peer == ap.getsockname()
+        assert _received(relay) == 0 and _received(ap) >= 20
+        assert b.stats.foreign_datagrams == 19 and b.stats.replays == 0
+        assert b.stats.heartbeats_in == 20                   # every original accepted
+    finally:
+        link.close()
+        ap.close()
+        relay.close()
+
+
+def test_a_configured_peer_is_the_only_address_read():
+    ap, other = _udp(), _udp()
+    link = MavlinkLink("udpin:127.0.0.1:0", peer="localhost:%d" % ap.getsockname()[1])   # a name, resolved once
+    dest = ("127.0.0.1", link.local_port)
+    try:
+        b = _bridge(link)
+        for k in range(5):
+            other.sendto(_hb(0).pack(signer(key=None)), dest)
+            _pump(b, k * 20_000_000)
+        assert b.stats.heartbeats_in == 0 and b.stats.foreign_datagrams == 5
+        ap.sendto(_hb(0).pack(signer(key=None)), dest)
+        _pump(b, 5 * 20_000_000)
+        assert b.stats.heartbeats_in == 1
+    finally:
+        link.close()
+        ap.close()
+        other.close()
+
+
+@pytest.mark.parametrize("option", [socket.SO_REUSEADDR, socket.SO_REUSEPORT])
+def test_the_listening_socket_is_exclusive(option):
+    """pymavlink binds udpin with SO_REUSEADDR: a second socket with it could take the autopilot's datagrams."""
+    link = MavlinkLink("udpin:127.0.0.1:0")
+    thief = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    try:
+        thief.setsockopt(socket.SOL_SOCKET, option, 1)
+        with pytest.raises(OSError):
+            thief.bind(("127.0.0.1", link.local_port))
+    finally:
+        thief.close()
+        link.close()

@@ -13,17 +13,28 @@ would let injected junk stall a tick's draining.
 Who a listening link answers (``udpin``/``udp``): pymavlink's ``mavudp`` sends
 every datagram to *every* address that ever sent it one, so one spoofed
 datagram per source port multiplies our output (amplification) and hands the
-setpoint stream to anyone. Here the link sends only to its *peer*: the
-configured ``peer`` (``HOST:PORT``), else the source address of the latest
-datagram that brought an accepted autopilot heartbeat (:meth:`MavlinkLink.confirm_peer`,
-called by the bridge; on a signed link that heartbeat had to be signed). Until
-then nothing is sent. Following the latest heartbeat keeps the link working
-when the autopilot restarts on a new source port.
+setpoint stream to anyone. Here the link sends only to its *peer*, locked once:
+the configured ``peer`` (``HOST:PORT``, resolved at open), else the source of the
+first datagram that brought an accepted autopilot heartbeat
+(:meth:`MavlinkLink.confirm_peer`, called by the bridge; on a signed link that
+heartbeat had to be signed). Until then nothing is sent. Once locked, the peer
+never moves, and datagrams from any other address are dropped unread
+(``foreign_datagrams``): a relay re-sending a genuine signed heartbeat from
+another port can neither take the setpoint stream nor make the original look
+like a replay. An autopilot that restarts on a new source port is therefore not
+followed (heartbeat lost, the run halts); pin its port with ``peer`` if it
+changes. Run behind a router (mavlink-router, MAVProxy), every message comes from
+the router's one address.
+
+The listening socket is exclusive: bound without SO_REUSEADDR (pymavlink sets
+it), so no other socket can bind the same port and take the autopilot's
+datagrams.
 """
 from __future__ import annotations
 
 import operator
 import re
+import socket
 
 from ddr_pursuit.controller.errors import ParameterError
 
@@ -73,6 +84,25 @@ def check_url(url: str) -> str:
     return url
 
 
+def _exclusive_udp(host: str, port: int) -> socket.socket:
+    """A non-blocking UDP socket bound to ``host:port`` without SO_REUSEADDR / SO_REUSEPORT (exclusive)."""
+    s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    try:
+        s.bind((host, port))
+    except OSError:
+        s.close()
+        raise
+    s.set_inheritable(False)
+    s.setblocking(False)
+    return s
+
+
+def _resolve(peer: tuple[str, int]) -> tuple[str, int]:
+    """(host, port) -> (IPv4 address, port), as received datagrams name their source."""
+    info = socket.getaddrinfo(peer[0], peer[1], socket.AF_INET, socket.SOCK_DGRAM)
+    return info[0][4][0], info[0][4][1]
+
+
 class MavlinkLink:
     """One MAVLink 2 connection, context-managed; ``close()`` is idempotent.
 
@@ -119,9 +149,20 @@ class MavlinkLink:
             dev, b = url.split(",", 1)
             baud = int(b)
         try:
-            self.conn = mavutil.mavlink_connection(dev, baud=baud, source_system=int(source_system),
-                                                   source_component=int(source_component))
+            if listening:  # a sending mavudp (it binds nothing), then our own exclusive socket
+                host, port = url.split(":", 1)[1].rsplit(":", 1)
+                self.conn = mavutil.mavlink_connection(f"udpout:{host}:{port}", source_system=int(source_system),
+                                                       source_component=int(source_component))
+                self.conn.port.close()
+                self.conn.port = _exclusive_udp(host, int(port))
+                self.conn.fd = self.conn.port.fileno()
+            else:
+                self.conn = mavutil.mavlink_connection(dev, baud=baud, source_system=int(source_system),
+                                                       source_component=int(source_component))
+            fixed = _resolve(fixed) if fixed is not None else None
         except (OSError, ValueError) as e:
+            if getattr(self, "conn", None) is not None:
+                self.conn.close()
             raise ParameterError(f"--mavlink {url!r}: cannot open: {e}") from None
         self.url = url
         self.datagram = url.startswith("udp")  # one recv = one whole datagram of whole packets
@@ -180,14 +221,19 @@ class MavlinkLink:
                 return
             except OSError:
                 return  # e.g. ECONNREFUSED from an earlier send: nothing to read now
+            peer = self.peer
+            if peer is not None and addr[:2] != peer:
+                self.stats.foreign_datagrams += 1  # not the locked peer: never parsed (see the module doc)
+                continue
             self._rx_addr = addr
             if data:
                 yield data
 
     def confirm_peer(self) -> None:
-        """The datagram read last brought an accepted autopilot heartbeat: answer its source from now on."""
-        if self.listening and not self.fixed_peer and self._rx_addr is not None:
-            self.peer = self._rx_addr
+        """The datagram read last brought an accepted autopilot heartbeat: lock the peer on its source,
+        once (a later heartbeat from elsewhere never arrives here: it is dropped unread)."""
+        if self.listening and self.peer is None and self._rx_addr is not None:
+            self.peer = self._rx_addr[:2]
 
     def write(self, buf) -> None:
         """The byte sink of a listening link's encoder: one datagram to the peer, or nothing."""

@@ -17,14 +17,15 @@ class LinkStats:
     timestamp (both also land in one of the two ``rejected_*`` counters or in
     ``accepted_unsigned``). ``replays_dropped`` counts unsigned samples whose
     sender time jumped back without the sender having gone quiet (a replay, not
-    a reboot); ``unsent_no_peer`` messages a listening link had nobody to send to; ``setpoints_held``
+    a reboot); ``unsent_no_peer`` messages a listening link had nobody to send to; ``foreign_datagrams``
+    datagrams from an address other than the locked peer (dropped unread); ``setpoints_held``
     ticks that sent no setpoint because the autopilot's rate (0.8 x its loop rate) was reached.
     """
 
     __slots__ = ("msgs_in", "msgs_out", "bytes_in", "bytes_out", "bad_data", "crc_errors",
                  "rejected_unsigned", "accepted_unsigned", "unknown_msgs", "stale_dropped",
                  "unsigned_inputs_ignored", "rejected_inputs", "bad_signatures", "replays",
-                 "replays_dropped", "unsent_no_peer", "setpoints_out", "setpoints_held", "stops_out", "heartbeats_out",
+                 "replays_dropped", "unsent_no_peer", "foreign_datagrams", "setpoints_out", "setpoints_held", "stops_out", "heartbeats_out",
                  "heartbeats_in", "telemetry_out", "statustext_out")
 
     def __init__(self) -> None:
