@@ -4,11 +4,15 @@ Through the run's own :class:`ddr_pursuit.runtime.mavlink.MavlinkTransport` (``-
 simulated Rover as a child process on loopback): a heartbeat from the autopilot, an
 ArduPilot (PX4 refused as the run refuses it), a Rover vehicle type, GUIDED mode, armed,
 an EKF origin, the streams the loop reads at its rate after SET_MESSAGE_INTERVAL
-(measured), the target's position if a target system is configured, and the stop
-setpoints at the end. Wall-clock time: an autopilot does not wait for us.
+(measured), the target's position if a target system is configured, the vehicle's
+own limits (WP_SPEED, ATC_*, SCHED_LOOP_RATE: :func:`limit_warnings` names each that
+costs capture time against the robot file's model, with the value to set; they
+are warnings, the run clips its setpoints to them) and the stop setpoints at the
+end. Wall-clock time: an autopilot does not wait for us.
 """
 from __future__ import annotations
 
+import math
 import time
 
 from ddr_pursuit.bridge.mavlink.dialect import mavlink
@@ -20,9 +24,10 @@ from ddr_pursuit.runtime.options import MavlinkOptions
 
 from .checks import FAIL, PASS, SKIP, Check
 
-__all__ = ["run_mavlink", "CHECK_NAMES", "ROVER_TYPES"]
+__all__ = ["run_mavlink", "CHECK_NAMES", "ROVER_TYPES", "limit_warnings"]
 
-CHECK_NAMES = ("heartbeat", "autopilot", "vehicle_type", "mode", "armed", "ekf_origin", "streams", "target", "stop")
+CHECK_NAMES = ("heartbeat", "autopilot", "vehicle_type", "mode", "armed", "ekf_origin", "streams", "target", "limits",
+               "stop")
 #: the vehicle types ArduPilot Rover reports
 ROVER_TYPES = (mavlink.MAV_TYPE_GROUND_ROVER, mavlink.MAV_TYPE_SURFACE_BOAT)
 
@@ -51,7 +56,7 @@ def _options(rf, sil: bool) -> MavlinkOptions:
 
 def _transport(rf, sil: bool, sim_args) -> MavlinkTransport:
     opts = _options(rf, sil)
-    rate = rf["game.rate"] or (100.0 if opts.url.startswith(("udp", "tcp")) else 25.0)  # as run's default_rate
+    rate = rf["game.rate"] or ((100.0 if sil else 40.0) if opts.url.startswith(("udp", "tcp")) else 25.0)  # run's
     t = MavlinkTransport(opts, rf.scenario(), sil=sil, lockstep=False, rate_hz=rate, seconds=120.0)
     t.sil_extra_args = tuple(sim_args)
     return t
@@ -65,6 +70,7 @@ def run_mavlink(rf, *, sil: bool, say=lambda text: None, sim_args=(), settle_s: 
     """
     say("connecting to the autopilot")
     t = _transport(rf, sil, sim_args)
+    t.say = say
     try:
         try:
             t.open(_NoController())
@@ -91,7 +97,8 @@ def _settle(t, seconds: float) -> None:
         b.receive(now)
         b.housekeeping(now)
         inp = b.inputs
-        if inp.hb_ns != NEVER and inp.lat0 is not None and (b.streams is None or b.streams.verified):
+        if (inp.hb_ns != NEVER and inp.lat0 is not None and (b.streams is None or b.streams.verified)
+                and (b.limits is None or b.limits.settled(now))):
             return
         time.sleep(0.01)
 
@@ -105,6 +112,7 @@ def _verdicts(t, rf, connect_error) -> list:
                       "mavlink.url (udpin: is it the port the router forwards to?), mavlink.target_sysid / "
                       "target_compid, the link's baud rate")] + [
             Check(n, "-", "-", SKIP, "not reached: no heartbeat") for n in CHECK_NAMES[1:-1]] + [_stop(t)]
+    say = getattr(t, "say", lambda text: None)
     out = [Check("heartbeat", f"system {sysid}, {b.stats.heartbeats_in} received", f"HEARTBEAT from system {sysid}",
                  PASS)]
     refused = refuse_autopilot(inp.autopilot)
@@ -129,8 +137,52 @@ def _verdicts(t, rf, connect_error) -> list:
         out += [_streams(b), _target(b, rf)]
     else:  # Rover sends no local position, and no target can be placed, without an origin
         out += [Check(n, "-", "-", SKIP, "not measurable without an EKF origin") for n in ("streams", "target")]
+    out.append(_limits(b, rf, say))
     out.append(_stop(t))
     return out
+
+
+def limit_warnings(lim, vp: float, b: float, rate_hz: float) -> list[str]:
+    """One sentence per vehicle limit that costs capture time against a robot of speed ``vp`` [m/s] and half
+    track ``b`` [m] (the law's turn rate ``vp / b``) run at ``rate_hz`` [Hz], with the parameter value to set."""
+    out = []
+    if lim.speed_max is not None and lim.speed_max < vp:
+        out.append(f"WP_SPEED = {lim.speed_max:g} m/s: Guided clamps the speed below the robot file's "
+                   f"{vp:g} m/s; set WP_SPEED = {vp:g}")
+    w = vp / b
+    if lim.turn_rate_max is not None and lim.turn_rate_max < w - 1e-9:
+        out.append(f"ATC_STR_RAT_MAX = {math.degrees(lim.turn_rate_max):g} deg/s: the law turns at up to "
+                   f"{w:.2f} rad/s, clipped to {lim.turn_rate_max:.2f}; set ATC_STR_RAT_MAX = "
+                   f"{math.ceil(math.degrees(w)):g} if the vehicle can, else track_width = "
+                   f"{2 * vp / lim.turn_rate_max:.3f} (the wheel model the vehicle has)")
+    if lim.accel_max is not None and vp / lim.accel_max > 0.5:
+        out.append(f"ATC_ACCEL_MAX = {lim.accel_max:g} m/s^2: {vp / lim.accel_max:.2f} s to reach {vp:g} m/s "
+                   f"(the law assumes at once); set ATC_ACCEL_MAX = {math.ceil(2 * vp):g} if the motors allow")
+    if lim.decel_max is not None and vp / lim.decel_max > 0.5:
+        d = lim.values.get("ATC_DECEL_MAX", 0.0)
+        out.append(f"ATC_DECEL_MAX = {d:g}{' (= ATC_ACCEL_MAX)' if not d else ''}: a stop from {vp:g} m/s takes "
+                   f"{vp / lim.decel_max:.2f} s and {vp * vp / (2 * lim.decel_max):.2f} m; set ATC_DECEL_MAX = "
+                   f"{math.ceil(2 * vp):g}")
+    if lim.loop_hz is not None and 0.8 * lim.loop_hz < rate_hz - 1e-9:
+        out.append(f"SCHED_LOOP_RATE = {lim.loop_hz:g} Hz: streams at most {0.8 * lim.loop_hz:g} Hz, under the "
+                   f"{rate_hz:g} Hz loop; set SCHED_LOOP_RATE = {math.ceil(rate_hz / 0.8):g} or game.rate = "
+                   f"{0.8 * lim.loop_hz:g}")
+    return out
+
+
+def _limits(b, rf, say) -> Check:
+    lim = b.limits
+    if lim is None or not lim.values:
+        return Check("limits", "none read", "PARAM_VALUE of WP_SPEED, ATC_*, SCHED_LOOP_RATE", SKIP,
+                     "the autopilot answered no PARAM_REQUEST_READ: the run cannot clip to its limits")
+    prm = rf.scenario().params
+    warn = limit_warnings(lim, prm.vp_max, prm.b, b.streams.streams[0].wanted_hz if b.streams else 40.0)
+    for w in warn:
+        say(f"warning: {w}")
+    shown = ", ".join(f"{k} {v:g}" for k, v in lim.values.items())
+    missing = f"; not answered: {', '.join(lim.missing)}" if lim.missing else ""
+    return Check("limits", shown + missing, "read back (the run clips its setpoints to them)", PASS,
+                 " | ".join(warn))
 
 
 def _streams(b) -> Check:
