@@ -47,7 +47,7 @@ from .plant import DDRPlant, PlantConfig  # noqa: E402
 mavlink = mavutil.mavlink
 
 __all__ = ["SimAutopilot", "main", "rover_setpoint", "DEFAULT_ORIGIN", "GUIDED_TIMEOUT_S", "WP_SPEED",
-           "STOCK_STREAM_HZ"]
+           "STOCK_STREAM_HZ", "STOCK_LIMITS"]
 
 #: EKF origin of the simulated world [1e-7 deg] (ArduPilot SITL's default CMAC field).
 DEFAULT_ORIGIN = (-353632620, 1491652370)
@@ -57,6 +57,10 @@ _M_PER_E7 = 0.011131884502145034
 WP_SPEED = 2.0
 #: Rover's default stream rate of SRn_POSITION / SRn_EXTRA1 [Hz]
 STOCK_STREAM_HZ = 1.0
+#: a stock Rover's attitude-control limits and loop rate (the skid-steer autotest parameters, as read from
+#: ArduPilot Rover SITL: hil_tests/test_sitl_calibration.py compares this model with it)
+STOCK_LIMITS = {"SCHED_LOOP_RATE": 50.0, "WP_SPEED": 3.0, "CRUISE_SPEED": 3.0, "ATC_STR_RAT_MAX": 120.0,
+                "ATC_STR_ACC_MAX": 120.0, "ATC_ACCEL_MAX": 1.0, "ATC_DECEL_MAX": 0.0}
 _FRAMES = (mavlink.MAV_FRAME_LOCAL_NED, mavlink.MAV_FRAME_LOCAL_OFFSET_NED, mavlink.MAV_FRAME_BODY_NED,
            mavlink.MAV_FRAME_BODY_OFFSET_NED)
 _BODY_FRAMES = (mavlink.MAV_FRAME_BODY_NED, mavlink.MAV_FRAME_BODY_OFFSET_NED)
@@ -147,6 +151,12 @@ class SimAutopilot:
         With a key: accept all unsigned traffic (ArduPilot's channel 0, USB).
     mode : int
         Initial ArduPilot Rover custom mode (15 = GUIDED).
+    limits : dict, optional
+        Rover parameters (as :data:`STOCK_LIMITS`) to behave by: the speed slews at ATC_ACCEL_MAX /
+        ATC_DECEL_MAX (0: the accel limit), the turn rate is clipped to ATC_STR_RAT_MAX and slews at
+        ATC_STR_ACC_MAX [deg/s, deg/s^2], streams at most 0.8 x SCHED_LOOP_RATE, |v| <= WP_SPEED; and
+        PARAM_REQUEST_READ answers them. None: an ideal vehicle (no ATC limits, a loop fast enough for
+        the physics rate).
     wait_first_command : bool
         Hold the world (rover and evader) still until the first accepted setpoint
         that commands motion, so the game starts when the controller does (after
@@ -157,7 +167,7 @@ class SimAutopilot:
                  seed: int = 0, rate_hz: float = 100.0, stream_hz: float = STOCK_STREAM_HZ,
                  mode: int = mavlink.ROVER_MODE_GUIDED, origin=DEFAULT_ORIGIN,
                  wait_first_command: bool = True, wp_speed: float = WP_SPEED,
-                 secure_channel: bool = False, loop_hz: float | None = None) -> None:
+                 secure_channel: bool = False, loop_hz: float | None = None, limits: dict | None = None) -> None:
         """Configure-time: the link, the stock-Rover settings and the evader (a flat list of the
         state the message handlers share, hence its length)."""
         from .evaders import make_evader
@@ -185,12 +195,19 @@ class SimAutopilot:
         self.origin = origin
         self.dt = 1.0 / float(rate_hz)
         self.stream_hz = float(stream_hz)
-        self.wp_speed = float(wp_speed)
         # ArduPilot streams at most at 0.8 x its loop rate; by default the loop is fast enough for the physics rate
         self.loop_hz = float(loop_hz) if loop_hz else 1.25 * float(rate_hz)
         #: what PARAM_REQUEST_READ answers (0 on an ATC_* limit: none, as in ArduPilot)
-        self.params = {"SCHED_LOOP_RATE": self.loop_hz, "WP_SPEED": self.wp_speed, "CRUISE_SPEED": self.wp_speed,
+        self.params = {"SCHED_LOOP_RATE": self.loop_hz, "WP_SPEED": float(wp_speed), "CRUISE_SPEED": float(wp_speed),
                        "ATC_STR_RAT_MAX": 0.0, "ATC_STR_ACC_MAX": 0.0, "ATC_ACCEL_MAX": 0.0, "ATC_DECEL_MAX": 0.0}
+        if limits:
+            self.params.update({k: float(v) for k, v in limits.items()})
+            self.loop_hz = self.params["SCHED_LOOP_RATE"]
+        self.wp_speed = self.params["WP_SPEED"]
+        p = self.params
+        self._acc, self._dec = p["ATC_ACCEL_MAX"], p["ATC_DECEL_MAX"] or p["ATC_ACCEL_MAX"]
+        self._rate_max, self._rate_acc = math.radians(p["ATC_STR_RAT_MAX"]), math.radians(p["ATC_STR_ACC_MAX"])
+        self._v_out = self._w_out = 0.0   # the speed / turn rate the attitude control puts out [m/s, rad/s]
         every = self._every(stream_hz)
         # ticks between two sends of each (system, message); 0: not sent
         self.intervals = {(sysid, _LPN): every, (sysid, _ATT): every, (sysid, _GPI): every,
@@ -370,8 +387,23 @@ class SimAutopilot:
             v, omega = self.vx, -max(-lim, min(lim, 4.0 * err))
         else:
             v, omega = self.vx, -self.yaw_rate
+        v, omega = self._attitude_control(v, omega, dt)
         u1, u2 = unicycle_to_rims(v, omega, prm.b)
         self.plant.set_rim_command(u1, u2)
+
+    def _attitude_control(self, v: float, omega: float, dt: float) -> tuple[float, float]:
+        """Rover's ATC limits on the target (v [m/s], omega [rad/s]): the turn rate clipped, both slewed
+        (a limit of 0 is none, as in ArduPilot)."""
+        if self._rate_max > 0.0:
+            omega = max(-self._rate_max, min(self._rate_max, omega))
+        last = self._v_out
+        a = self._dec if abs(v) < abs(last) or v * last < 0.0 else self._acc
+        if a > 0.0:
+            v = last + max(-a * dt, min(a * dt, v - last))
+        if self._rate_acc > 0.0:
+            omega = self._w_out + max(-self._rate_acc * dt, min(self._rate_acc * dt, omega - self._w_out))
+        self._v_out, self._w_out = v, omega
+        return v, omega
 
     def coast(self) -> None:
         """One period of the world after the game was decided: the robot follows its setpoints and the
