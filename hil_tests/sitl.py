@@ -376,6 +376,41 @@ class Sitl:
         self.wait_still()
 
 
+# -- driving a vehicle through the bridge's setpoint writer -----------------------------------------------
+def drive_steps(link, steps, rate_hz: float = 40.0, on_step=lambda: None) -> list:
+    """Send ``steps`` [(v [m/s], omega CCW [rad/s], seconds [s])] to the autopilot behind ``link`` through the
+    bridge's setpoint writer (the vehicle's limits read first, so nothing goes out that it would clip), at
+    ``rate_hz`` on the wall clock. ``on_step()`` is called as each step starts. Returns (the vehicle's own view
+    of its pose as the bridge received it: [(our time [s], x [m], y [m], theta [rad])] (controller frame),
+    [(vx [m/s], yaw rate NED [rad/s]) last commanded] per step)."""
+    from ddr_pursuit.bridge.mavlink.bridge import MavlinkBridge
+    from ddr_pursuit.controller.params import RobotParams
+    from ddr_pursuit.runtime.bringup.mavlink_steps import _NoController
+    from ddr_pursuit.runtime.mavlink import connect_wait
+
+    robot = RobotParams(vp_max=3.0, b=0.2, r=1.0)
+    b = MavlinkBridge(link, _NoController(), robot, evader_system=0, stream_rate_hz=rate_hz,
+                      boot_ns=time.monotonic_ns())
+    assert connect_wait(b, 20.0), "no heartbeat + pose from the autopilot"
+    assert b.limits.complete, b.limits.missing
+    inp, trace, commanded = b.inputs, [], []
+    for v, omega, secs in steps:
+        wl, wr = (v - omega * robot.b) / robot.r, (v + omega * robot.b) / robot.r
+        on_step()
+        end = time.monotonic() + secs
+        while time.monotonic() < end:
+            now = time.monotonic_ns()
+            b.receive(now)
+            link.send(b.setpoint.fill(wl, wr, (now - b.boot_ns) // 1_000_000))
+            b.housekeeping(now)
+            if inp.pose_ns >= 0:
+                trace.append((inp.pose_ns * 1e-9, inp.x, inp.y, inp.theta))
+            time.sleep(1.0 / rate_hz)
+        commanded.append((b.setpoint.last_vx, b.setpoint.last_yaw_rate))
+    link.send(b.setpoint.fill_stop(0))
+    return trace, commanded
+
+
 # -- pytest -------------------------------------------------------------------------------------------
 @pytest.fixture(scope="session")
 def sitl_session():

@@ -18,7 +18,7 @@ import time
 
 import pytest
 
-from hil_tests.sitl import ROOT, mavlink
+from hil_tests.sitl import ROOT, drive_steps, mavlink
 
 pytestmark = [pytest.mark.sitl, pytest.mark.timeout(300)]
 
@@ -134,34 +134,17 @@ def test_streams_are_granted_at_the_rovers_limit_without_a_request_storm(sitl, t
 
 # -- setpoints: commanded vs achieved, from the simulator's truth -------------------------------------------
 def _follow(sitl, steps, rate_hz: float = 40.0):
-    """Send ``steps`` [(v [m/s], omega CCW [rad/s], seconds)] through the bridge's setpoint writer (the
-    vehicle's limits read first); returns [(commanded vx, commanded yaw rate NED, truth samples of the
-    last half of the step)]."""
-    from ddr_pursuit.bridge.mavlink.bridge import MavlinkBridge
+    """``steps`` through the bridge's setpoint writer to the SITL; returns [(commanded vx, commanded yaw rate
+    NED, truth samples of the last half of the step)] (see :func:`hil_tests.sitl.drive_steps`)."""
     from ddr_pursuit.bridge.mavlink.link import MavlinkLink
-    from ddr_pursuit.controller.params import RobotParams
-    from ddr_pursuit.runtime.bringup.mavlink_steps import _NoController
-    from ddr_pursuit.runtime.mavlink import connect_wait
 
-    robot = RobotParams(vp_max=3.0, b=0.2, r=1.0)
     out = []
     with MavlinkLink(f"udpin:127.0.0.1:{sitl.udp_port}") as link:
-        b = MavlinkBridge(link, _NoController(), robot, evader_system=0, stream_rate_hz=rate_hz)
-        assert connect_wait(b, 20.0)
-        assert b.limits.complete, b.limits.missing
-        for v, omega, secs in steps:
-            wl, wr = (v - omega * robot.b) / robot.r, (v + omega * robot.b) / robot.r
-            t_start = sitl.boot_s
-            end = time.monotonic() + secs
-            while time.monotonic() < end:
-                now = time.monotonic_ns()
-                b.receive(now)
-                link.send(b.setpoint.fill(wl, wr, (now - b.boot_ns) // 1_000_000))
-                b.housekeeping(now)
-                time.sleep(1.0 / rate_hz)
-            half = [x for x in sitl.truth_since(t_start) if x.t >= t_start + 0.5 * secs]
-            out.append((b.setpoint.last_vx, b.setpoint.last_yaw_rate, half))
-        link.send(b.setpoint.fill_stop(0))
+        marks = []
+        _, commanded = drive_steps(link, steps, rate_hz, on_step=lambda: marks.append(sitl.boot_s))
+        marks.append(sitl.boot_s)
+    for (vx, yr), t0, t1 in zip(commanded, marks, marks[1:]):
+        out.append((vx, yr, [x for x in sitl.truth_since(t0 + 0.5 * (t1 - t0)) if x.t < t1]))
     return out
 
 
