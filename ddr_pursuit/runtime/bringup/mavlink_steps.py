@@ -171,7 +171,7 @@ def limit_warnings(lim, vp: float, b: float, rate_hz: float) -> list[str]:
 
 
 def _limits(b, rf, say) -> Check:
-    lim = b.limits
+    lim = getattr(b, "limits", None)
     if lim is None or not lim.values:
         return Check("limits", "none read", "PARAM_VALUE of WP_SPEED, ATC_*, SCHED_LOOP_RATE", SKIP,
                      "the autopilot answered no PARAM_REQUEST_READ: the run cannot clip to its limits")
