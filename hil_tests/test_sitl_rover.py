@@ -3,8 +3,9 @@
 Ground truth is the simulator's own SIMSTATE (position, yaw rate) read by a ground station on SERIAL0;
 the controller meets the autopilot on SERIAL1 over UDP as on a robot, and the target is a second vehicle
 (system 2) whose GLOBAL_POSITION_INT ArduPilot routes to it. Runs are ``ddr-pursuit run`` processes at
-the default rate (what a stock Rover must be driven with: 40 Hz against a real autopilot). The controller runs on the wall clock (an
-autopilot does not wait), SITL at real time; what is asserted is what the clock cannot break: granted
+the default rate (what a stock Rover must be driven with: 40 Hz against a real autopilot). The controller
+runs on the wall clock (an autopilot does not wait), SITL at real time; what is asserted is what the clock
+cannot break: granted
 rates, counts, verdicts, errors measured on the vehicle's own clock, with bounds stated and measured
 numbers printed (``-s``).
 """

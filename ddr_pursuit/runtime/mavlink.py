@@ -15,7 +15,9 @@ retries, the autopilot's pre-arm text in the refusal when it will not). During
 the run, disarming or leaving GUIDED (a pilot taking over) ends it
 (:meth:`MavlinkTransport.fault`: "halted: autopilot disarmed"), and so does any
 other halt that lasts ``halt_limit_s``: a run that cannot drive exits non-zero.
-The vehicle's limits are read at connect (:mod:`ddr_pursuit.bridge.mavlink.limits`). With ``sil`` the simulated autopilot (``python -m ddr_pursuit.sim.autopilot``) is a
+The vehicle's limits are read at connect (:mod:`ddr_pursuit.bridge.mavlink.limits`).
+
+With ``sil`` the simulated autopilot (``python -m ddr_pursuit.sim.autopilot``) is a
 child process on UDP loopback, pointed at our ``udpin`` port; :meth:`close`
 reaps it, and its death ends the run (:meth:`fault`).
 """
@@ -64,8 +66,8 @@ def not_drivable(inputs, require_guided: bool) -> str | None:
     if not inputs.armed:
         return "the vehicle is disarmed"
     if require_guided and not is_guided(inputs.autopilot, inputs.custom_mode):
-        return (f"the vehicle is in {mode_name(inputs.autopilot, inputs.vehicle_type, inputs.base_mode, inputs.custom_mode)}, "
-                "not GUIDED")
+        mode = mode_name(inputs.autopilot, inputs.vehicle_type, inputs.base_mode, inputs.custom_mode)
+        return f"the vehicle is in {mode}, not GUIDED"
     return None
 
 

@@ -323,7 +323,8 @@ class SimAutopilot:
         if m.command == mavlink.MAV_CMD_SET_MESSAGE_INTERVAL:
             key = (sysid, int(m.param1))
             us = int(m.param2)
-            if sysid == self.sysid and us > 0 and us * self.loop_hz * 4.0 < 5e6:  # > 0.8 x loop rate (GCS_Common.cpp): too fast
+            # faster than 0.8 x the loop rate (GCS_Common.cpp): too fast
+            if sysid == self.sysid and us > 0 and us * self.loop_hz * 4.0 < 5e6:
                 self._text(f"Requested rate for message ID {int(m.param1)} too fast. Increase SCHED_LOOP_RATE")
                 result = mavlink.MAV_RESULT_DENIED
             elif key in self.intervals:

@@ -25,7 +25,8 @@ class LinkStats:
     __slots__ = ("msgs_in", "msgs_out", "bytes_in", "bytes_out", "bad_data", "crc_errors",
                  "rejected_unsigned", "accepted_unsigned", "unknown_msgs", "stale_dropped",
                  "unsigned_inputs_ignored", "rejected_inputs", "bad_signatures", "replays",
-                 "replays_dropped", "unsent_no_peer", "foreign_datagrams", "setpoints_out", "setpoints_held", "stops_out", "heartbeats_out",
+                 "replays_dropped", "unsent_no_peer", "foreign_datagrams", "setpoints_out", "setpoints_held",
+                 "stops_out", "heartbeats_out",
                  "heartbeats_in", "telemetry_out", "statustext_out")
 
     def __init__(self) -> None:
