@@ -49,6 +49,7 @@ BOOT_SPEEDUP = 10.0
 INSTANCES = range(40, 100)
 _M_PER_E7 = 0.011131884502145034                 # ArduPilot's LOCATION_SCALING_FACTOR [m / 1e-7 deg]
 GUIDED = mavlink.ROVER_MODE_GUIDED
+LPN = mavlink.MAVLINK_MSG_ID_LOCAL_POSITION_NED
 
 
 def firmware_or_skip() -> str:
@@ -147,6 +148,7 @@ class Sitl:
         self.truth: list[Truth] = []       # SIMSTATE, in order
         self.params: dict = {}
         self.texts: list[tuple[float, str]] = []
+        self.controller_texts: list[tuple[float, str]] = []  # (vehicle time [s], text) of "ddr: ..." texts
         self.acks: list = []
         self.target = None                 # callable boot time [s] -> (north, east) [m] from HOME, or None
         self.target_hz = 40.0
@@ -271,6 +273,8 @@ class Sitl:
                 self.params[m.param_id] = m.param_value
             elif kind == "STATUSTEXT" and autopilot:
                 self.texts.append((self.boot_s, m.text))
+            elif kind == "STATUSTEXT" and m.get_srcSystem() == 1:   # the controller's, routed by ArduPilot
+                self.controller_texts.append((self.boot_s, m.text))
             elif kind == "COMMAND_ACK":
                 self.acks.append(m)
             elif kind == "COMMAND_LONG" and m.target_system == 2:
@@ -381,7 +385,9 @@ def drive_steps(link, steps, rate_hz: float = 40.0, on_step=lambda: None) -> lis
     """Send ``steps`` [(v [m/s], omega CCW [rad/s], seconds [s])] to the autopilot behind ``link`` through the
     bridge's setpoint writer (the vehicle's limits read first, so nothing goes out that it would clip), at
     ``rate_hz`` on the wall clock. ``on_step()`` is called as each step starts. Returns (the vehicle's own view
-    of its pose as the bridge received it: [(our time [s], x [m], y [m], theta [rad])] (controller frame),
+    of its pose as the bridge received it: [(the vehicle's time [s] of the position, x [m], y [m], theta [rad],
+    index of the step it arrived in)] (controller frame; the vehicle's own clock, so a CPU-starved simulator
+    is measured in its own time),
     [(vx [m/s], yaw rate NED [rad/s]) last commanded] per step)."""
     from ddr_pursuit.bridge.mavlink.bridge import MavlinkBridge
     from ddr_pursuit.controller.params import RobotParams
@@ -394,7 +400,7 @@ def drive_steps(link, steps, rate_hz: float = 40.0, on_step=lambda: None) -> lis
     assert connect_wait(b, 20.0), "no heartbeat + pose from the autopilot"
     assert b.limits.complete, b.limits.missing
     inp, trace, commanded = b.inputs, [], []
-    for v, omega, secs in steps:
+    for i, (v, omega, secs) in enumerate(steps):
         wl, wr = (v - omega * robot.b) / robot.r, (v + omega * robot.b) / robot.r
         on_step()
         end = time.monotonic() + secs
@@ -403,8 +409,9 @@ def drive_steps(link, steps, rate_hz: float = 40.0, on_step=lambda: None) -> lis
             b.receive(now)
             link.send(b.setpoint.fill(wl, wr, (now - b.boot_ns) // 1_000_000))
             b.housekeeping(now)
-            if inp.pose_ns >= 0:
-                trace.append((inp.pose_ns * 1e-9, inp.x, inp.y, inp.theta))
+            t_ms = inp._last_ms.get((inp.target_system, inp.target_component, LPN))
+            if inp.pose_ns >= 0 and t_ms is not None and (not trace or t_ms * 1e-3 > trace[-1][0]):
+                trace.append((t_ms * 1e-3, inp.x, inp.y, inp.theta, i))
             time.sleep(1.0 / rate_hz)
         commanded.append((b.setpoint.last_vx, b.setpoint.last_yaw_rate))
     link.send(b.setpoint.fill_stop(0))

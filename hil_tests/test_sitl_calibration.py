@@ -29,20 +29,20 @@ capture_radius = 1.0
 
 
 def response(trace, steps):
-    """Per step: (steady speed [m/s], steady yaw rate CCW [rad/s], rise time 10-90 % of speed, of yaw rate [s])
-    from the reported pose [(t, x, y, theta)], every 4th sample (40 Hz -> 0.1 s)."""
-    pts = trace[::4]
-    t0 = pts[0][0]
-    rows, start = [], t0
-    for v, omega, secs in steps:
-        seg = [p for p in pts if start <= p[0] < start + secs]
+    """Per step: (steady speed [m/s], steady yaw rate CCW [rad/s], 10-90 % rise time of speed, of yaw rate [s])
+    from the reported pose [(vehicle time, x, y, theta, step)], every 4th sample (40 Hz -> 0.1 s), on the
+    vehicle's own clock (a CPU-starved simulator is measured in its own time, not ours)."""
+    rows = []
+    for i in range(len(steps)):
+        seg = [p for p in trace if p[4] == i][::4]
+        start, end = seg[0][0], seg[-1][0]
         rates = []
         for a, b in zip(seg, seg[1:]):
             dt = b[0] - a[0]
             if dt > 0:
                 rates.append((a[0] - start, math.hypot(b[1] - a[1], b[2] - a[2]) / dt,
                               math.remainder(b[3] - a[3], 2 * math.pi) / dt))
-        late = [r for r in rates if r[0] >= 0.5 * secs]
+        late = [r for r in rates if r[0] >= 0.5 * (end - start)]
         sv = sum(r[1] for r in late) / len(late)
         sw = sum(r[2] for r in late) / len(late)
 
@@ -53,7 +53,6 @@ def response(trace, steps):
             hi = next((r[0] for r in rates if abs(r[k]) >= 0.9 * abs(final)), None)
             return None if lo is None or hi is None else hi - lo
         rows.append((sv, sw, rise(1, sv), rise(2, sw)))
-        start += secs
     return rows
 
 

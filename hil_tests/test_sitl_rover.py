@@ -98,14 +98,14 @@ class Fleeing:
 
 
 def true_capture(sitl, target: Fleeing):
-    """(capture time after the rover first moved [s] or None, least true distance [m]) from SIMSTATE."""
+    """(the vehicle's time of the first true capture [s] or None, least true distance [m]) from SIMSTATE."""
     best, t_cap = math.inf, None
     for x in sitl.truth_since(target.t_go if target.t_go is not None else math.inf):
         n, e = target.at(x.t)
         d = math.hypot(x.north - n, x.east - e)
         best = min(best, d)
         if d <= L and t_cap is None:
-            t_cap = x.t - target.t_go
+            t_cap = x.t
     return t_cap, best
 
 
@@ -177,14 +177,18 @@ def test_setpoints_are_followed_within_bounds_and_never_beyond_the_vehicles_limi
 def test_a_fleeing_target_is_captured_and_the_simulator_agrees(sitl, tmp_path):
     target = Fleeing(sitl, 6.0, math.radians(50.0), VE)
     sitl.target = target
-    rc, s, err = finish(start_run(robot_file(tmp_path, sitl.udp_port, seconds=30.0)))
+    n_texts = len(sitl.controller_texts)
+    rc, s, err = finish(start_run(robot_file(tmp_path, sitl.udp_port, seconds=45.0)))
     t_true, d_min = true_capture(sitl, target)
-    print(f"capture: controller {s.get('capture_time')} s ({s.get('outcome')}), truth {t_true} s after the "
-          f"rover moved, least true distance {d_min:.2f} m, clipped {s.get('setpoints_clipped')}, "
-          f"halts {s.get('halts')}")
+    # the controller's decision on the vehicle's clock: its stop text, sent on the decided tick, routed to us
+    t_ctrl = next((t for t, text in sitl.controller_texts[n_texts:] if text == "ddr: stopped"), None)
+    print(f"capture: controller {s.get('capture_time')} s ({s.get('outcome')}), truth "
+          f"{None if t_true is None else round(t_true - target.t_go, 2)} s after the rover moved; decided at "
+          f"vehicle time {t_ctrl}, true capture at {t_true}; least true distance {d_min:.2f} m, clipped "
+          f"{s.get('setpoints_clipped')}, halts {s.get('halts')}")
     assert rc == 0 and s["outcome"] == "captured", (s, err[-2000:])
     assert t_true is not None and d_min <= L                        # the simulator saw the capture too ...
-    assert abs(s["capture_time"] - t_true) <= 1.0                   # ... at about the same time [s]
+    assert t_ctrl is not None and abs(t_ctrl - t_true) <= 0.5       # ... when the controller did [s]
     assert s["halts"] == 0 and s["streams"]["verified"]
 
 
@@ -192,9 +196,9 @@ def test_a_fleeing_target_is_captured_and_the_simulator_agrees(sitl, tmp_path):
 def test_sigterm_at_speed_stops_the_rover_at_its_deceleration_limit(sitl, tmp_path):
     target = Fleeing(sitl, 12.0, 0.0, 1.4)                          # fast and far: the rover runs at full speed
     sitl.target = target
-    p = start_run(robot_file(tmp_path, sitl.udp_port, seconds=30.0))
+    p = start_run(robot_file(tmp_path, sitl.udp_port, seconds=90.0))
     try:
-        sitl.wait(lambda: sitl.speed(4) >= 1.2, 30.0, "the rover at speed")
+        sitl.wait(lambda: sitl.speed(4) >= 1.2, 80.0, "the rover at speed")
         t_sig, v_sig = sitl.boot_s, sitl.speed(4)
         tr = sitl.truth[-1]
         p.send_signal(signal.SIGTERM)
@@ -232,9 +236,9 @@ def test_a_disarmed_rover_is_refused_and_armed_on_request(sitl, tmp_path):
 
 def test_disarming_during_the_run_ends_it_with_the_reason(sitl, tmp_path):
     sitl.target = Fleeing(sitl, 25.0, 0.0, 0.8)
-    p = start_run(robot_file(tmp_path, sitl.udp_port, seconds=30.0))
+    p = start_run(robot_file(tmp_path, sitl.udp_port, seconds=90.0))
     try:
-        sitl.wait(lambda: sitl.speed(4) >= 0.5, 30.0, "the rover moving")
+        sitl.wait(lambda: sitl.speed(4) >= 0.5, 80.0, "the rover moving")
         sitl.disarm()
         rc, s, err = finish(p, 30.0)
     finally:

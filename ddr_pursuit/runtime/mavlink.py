@@ -165,7 +165,10 @@ class MavlinkTransport(Transport):
                                     require_guided=not o.allow_not_guided,
                                     require_signed_inputs=self.signed_inputs, m_value=m_value,
                                     boot_ns=self.clock(), stream_rate_hz=0.0 if o.no_stream_requests else self.rate_hz,
-                                    evader_local=o.evader_local_position, read_limits=not o.ignore_vehicle_limits,
+                                    # the SIL is one world (one EKF origin): its evader's float local position,
+                                    # not GLOBAL_POSITION_INT's 1.1 cm steps (issue 23 item 9)
+                                    evader_local=o.evader_local_position or self.sil,
+                                    read_limits=not o.ignore_vehicle_limits,
                                     require_armed=not o.allow_disarmed)
         if self.sil:
             self.proc = self._start_sil()

@@ -137,6 +137,8 @@ class MavlinkBridge:
                     (target_system, target_component, mavlink.MAVLINK_MSG_ID_ATTITUDE)]
             if evader_system:
                 want.append((evader_system, 1, mavlink.MAVLINK_MSG_ID_GLOBAL_POSITION_INT))
+                if evader_local:  # taken first when it comes: ask for it at the rate too
+                    want.append((evader_system, 1, mavlink.MAVLINK_MSG_ID_LOCAL_POSITION_NED))
             self.streams = StreamRequests(want, rate)
         self.inputs = InputState(target_system, evader_system, self.stats, require_signed_inputs,
                                  parser=link.mav, policy=link.policy, target_component=target_component,
