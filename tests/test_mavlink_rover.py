@@ -28,13 +28,14 @@ LPN, ATT, GPI = 32, 30, 33
 class Rig:
     """A bridge (controller activated) and a simulated Rover, stepped together."""
 
-    def __init__(self, stream_rate_hz=100.0, **sim_kw):
+    def __init__(self, stream_rate_hz=100.0, bridge_kw=None, **sim_kw):
         self.sc = get("fig3.8")
         self.link = MavlinkLink("udpin:127.0.0.1:0", source_system=1)
         self.sim = SimAutopilot(f"udpout:127.0.0.1:{self.link.local_port}", self.sc, **sim_kw)
         self.controller = build_controller(self.sc)
         self.controller.activate()
-        self.bridge = MavlinkBridge(self.link, self.controller, self.sc.params.robot, stream_rate_hz=stream_rate_hz)
+        self.bridge = MavlinkBridge(self.link, self.controller, self.sc.params.robot, stream_rate_hz=stream_rate_hz,
+                                    **(bridge_kw or {}))
         self.now = 0
         self.halts = []
 
@@ -200,3 +201,27 @@ def test_rover_setpoint_properties(mask, vx, vy, yaw, rate, frame):
         assert speed >= 0.0
     if not (mask & 0x0400) and not (mask & 0x0800):
         pytest.fail("velocity/yaw/yaw rate all used must be dropped")
+
+
+def test_in_one_world_the_evader_is_read_at_float_precision_not_in_gps_steps(rig):
+    """Issue 23 item 9: in the SIL (one world, one EKF origin) the bridge takes the evader's LOCAL_POSITION_NED,
+    asked at the loop rate like the rest; GLOBAL_POSITION_INT's 1e-7 deg (1.1 cm) steps had let the controller
+    judge a capture the simulated world missed by under a millimetre (1 of 6 loaded wall-clock runs)."""
+    r = rig(bridge_kw={"evader_local": True}).run(2.0)
+    assert (2, LPN) in {(s.system, s.msg_id) for s in r.bridge.streams.streams}
+    assert r.sim.intervals[(2, LPN)] == 1                               # raised from the stock 1 Hz
+    body = r.sim.body
+    assert r.bridge.inputs.ex == pytest.approx(body.x, abs=0.02)         # the latest published, a tick old
+    assert r.bridge.inputs.ex != round(r.bridge.inputs.ex, 2) or r.bridge.inputs.ey != round(r.bridge.inputs.ey, 2)
+
+
+@pytest.mark.parametrize("sil", [True, False])
+def test_a_sil_run_reads_the_evader_locally_a_real_one_does_not(sil):
+    from ddr_pursuit.runtime.mavlink import MavlinkTransport
+    from ddr_pursuit.runtime.options import MavlinkOptions
+    t = MavlinkTransport(MavlinkOptions(url="udpin:127.0.0.1:0"), get("fig6.13"), sil=sil, lockstep=False,
+                         rate_hz=100.0, seconds=1.0)
+    try:
+        assert t.evader_local is sil      # a real target's local position is about its own EKF origin
+    finally:
+        t.close()

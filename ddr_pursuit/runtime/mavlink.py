@@ -139,6 +139,9 @@ class MavlinkTransport(Transport):
         if opts.require_signed_inputs and opts.allow_unsigned_inputs:
             raise ParameterError("--require-signed-inputs and --allow-unsigned-inputs contradict each other")
         self.signed_inputs = self.key is not None and not opts.allow_unsigned_inputs
+        # the SIL is one world (one EKF origin): its evader's float local position, not GLOBAL_POSITION_INT's
+        # 1.1 cm steps, which let the controller judge a capture the world missed (issue 23 item 9)
+        self.evader_local = bool(opts.evader_local_position or sil)
         self.opts, self.scenario, self.sil, self.lockstep = opts, scenario, sil, lockstep
         self.rate_hz, self.seconds, self.seed, self.evader_name = rate_hz, seconds, seed, evader
         self.clock = clock
@@ -165,9 +168,7 @@ class MavlinkTransport(Transport):
                                     require_guided=not o.allow_not_guided,
                                     require_signed_inputs=self.signed_inputs, m_value=m_value,
                                     boot_ns=self.clock(), stream_rate_hz=0.0 if o.no_stream_requests else self.rate_hz,
-                                    # the SIL is one world (one EKF origin): its evader's float local position,
-                                    # not GLOBAL_POSITION_INT's 1.1 cm steps (issue 23 item 9)
-                                    evader_local=o.evader_local_position or self.sil,
+                                    evader_local=self.evader_local,
                                     read_limits=not o.ignore_vehicle_limits,
                                     require_armed=not o.allow_disarmed)
         if self.sil:
