@@ -59,6 +59,7 @@ def _transport(rf, sil: bool, sim_args) -> MavlinkTransport:
     rate = rf["game.rate"] or ((100.0 if sil else 40.0) if opts.url.startswith(("udp", "tcp")) else 25.0)  # run's
     t = MavlinkTransport(opts, rf.scenario(), sil=sil, lockstep=False, rate_hz=rate, seconds=120.0)
     t.sil_extra_args = tuple(sim_args)
+    t.evader_local = False  # the target as a real one is read (GLOBAL_POSITION_INT), also against the SIL
     return t
 
 
