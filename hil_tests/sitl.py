@@ -213,7 +213,7 @@ class Sitl:
         self._lock.close()
         shutil.rmtree(self.dir, ignore_errors=True)
 
-    def __enter__(self) -> "Sitl":
+    def __enter__(self) -> Sitl:
         return self
 
     def __exit__(self, *exc) -> None:

@@ -46,14 +46,17 @@ def response(trace, steps):
         sv = sum(r[1] for r in late) / len(late)
         sw = sum(r[2] for r in late) / len(late)
 
-        def rise(k, final):
-            if abs(final) < 0.2:
-                return None
-            lo = next((r[0] for r in rates if abs(r[k]) >= 0.1 * abs(final)), None)
-            hi = next((r[0] for r in rates if abs(r[k]) >= 0.9 * abs(final)), None)
-            return None if lo is None or hi is None else hi - lo
-        rows.append((sv, sw, rise(1, sv), rise(2, sw)))
+        rows.append((sv, sw, _rise(rates, 1, sv), _rise(rates, 2, sw)))
     return rows
+
+
+def _rise(rates, k: int, final: float):
+    """10-90 % rise time [s] of column ``k`` of ``rates`` towards ``final`` (None for a step to about 0)."""
+    if abs(final) < 0.2:
+        return None
+    lo = next((r[0] for r in rates if abs(r[k]) >= 0.1 * abs(final)), None)
+    hi = next((r[0] for r in rates if abs(r[k]) >= 0.9 * abs(final)), None)
+    return None if lo is None or hi is None else hi - lo
 
 
 def test_the_simulated_rover_answers_a_command_sequence_as_the_real_firmware_does(sitl):

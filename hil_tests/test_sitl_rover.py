@@ -15,7 +15,6 @@ import os
 import signal
 import subprocess
 import sys
-import time
 
 import pytest
 
@@ -166,7 +165,7 @@ def test_setpoints_are_followed_within_bounds_and_never_beyond_the_vehicles_limi
         got_r = sum(x.yaw_rate for x in half) / len(half)
         rows.append((v, omega, vx, -yr, got_v, -got_r))
     print("v, omega wanted | commanded | achieved:", [tuple(round(x, 3) for x in r) for r in rows])
-    for v, omega, vx, cmd_omega, got_v, got_omega in rows:
+    for _v, _omega, vx, cmd_omega, got_v, got_omega in rows:
         assert abs(cmd_omega) <= TURN_MAX + 1e-9                      # clipped by us, not by the vehicle
         assert abs(got_v - abs(vx)) <= 0.15                           # speed error, steady state [m/s]
         assert abs(got_omega - cmd_omega) <= 0.15                     # yaw-rate error, steady state [rad/s]

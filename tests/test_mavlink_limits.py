@@ -7,7 +7,8 @@ ATC_STR_RAT_MAX 120 deg/s, ATC_ACCEL_MAX 1 m/s^2, ATC_DECEL_MAX 0 (= the accel l
 import math
 
 import pytest
-from hypothesis import given, settings, strategies as st
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from ddr_pursuit.bridge.mavlink.dialect import mavlink
 from ddr_pursuit.bridge.mavlink.limits import PARAMS, VehicleLimits
