@@ -137,7 +137,7 @@ class InputState:
         self.evader_local = bool(evader_local)
         self.evader_local_ignored = 0      # evader LOCAL_POSITION_NED refused (its own EKF origin) [-]
         self.limits = limits               # VehicleLimits or None: the autopilot's PARAM_VALUEs go there
-        self.texts = []                    # the autopilot's last STATUSTEXTs (at most 8; pre-arm reasons)
+        self.texts: list[str] = []         # the autopilot's last STATUSTEXTs (at most 8; pre-arm reasons)
 
     # -- derived --------------------------------------------------------------------------
     @property

@@ -27,7 +27,7 @@ _ROUNDS_NS = (0, 1_000_000_000, 2_000_000_000, 4_000_000_000)  # after the first
 _GIVE_UP_NS = 5_000_000_000  # answers to the last round may come until then [ns]
 
 
-def _positive(v: float) -> float | None:
+def _positive(v: float | None) -> float | None:
     return v if v is not None and math.isfinite(v) and v > 0.0 else None
 
 
@@ -44,7 +44,7 @@ class VehicleLimits:
         self.values: dict = {}  # parameter name -> value as the autopilot sent it
         self._msgs = [mavlink.MAVLink_param_request_read_message(target_system, target_component, n.encode(), -1)
                       for n in PARAMS]
-        self._first_ns = None
+        self._first_ns: int | None = None
         self._round = 0
         self._next = 0           # index of the next message of this round
         self.requests = 0

@@ -100,7 +100,7 @@ def _exclusive_udp(host: str, port: int) -> socket.socket:
 def _resolve(peer: tuple[str, int]) -> tuple[str, int]:
     """(host, port) -> (IPv4 address, port), as received datagrams name their source."""
     info = socket.getaddrinfo(peer[0], peer[1], socket.AF_INET, socket.SOCK_DGRAM)
-    return info[0][4][0], info[0][4][1]
+    return str(info[0][4][0]), int(info[0][4][1])
 
 
 class MavlinkLink:

@@ -124,7 +124,7 @@ class StreamRequests:
         self.streams = [Stream(s, c, m, float(rate_hz), int(backoff_ns)) for s, c, m in streams]
         self.ack_timeout_ns, self.window_ns, self.min_fraction = int(ack_timeout_ns), int(window_ns), min_fraction
         self.max_requests, self.floor_hz, self.need_hz = int(max_requests), float(floor_hz), float(need_hz)
-        self.limit_hz = None        # the autopilot's stream limit, once its loop rate is known [Hz]
+        self.limit_hz: float | None = None  # the autopilot's stream limit, once its loop rate is known [Hz]
         self.too_fast_texts = 0     # "Requested rate ... too fast" STATUSTEXTs seen [-]
         self._pending: dict = {}    # system -> (stream index, sent [ns]) awaiting its ACK
         self._origin_next = _NEVER
@@ -140,10 +140,10 @@ class StreamRequests:
         are lowered before they are refused."""
         if not (math.isfinite(loop_hz) and loop_hz > 0.0):
             return
-        self.limit_hz = ARDUPILOT_STREAM_FRACTION * loop_hz
+        lim = self.limit_hz = ARDUPILOT_STREAM_FRACTION * loop_hz
         for s in self.streams:
-            if s.system == self.streams[0].system and s.rate_hz > self.limit_hz and not s.verified:
-                s.set_rate(self.limit_hz)
+            if s.system == self.streams[0].system and s.rate_hz > lim and not s.verified:
+                s.set_rate(lim)
                 s.next_ns = _NEVER if not s.asked else s.next_ns
 
     def note(self, system: int, msg_id: int) -> None:
