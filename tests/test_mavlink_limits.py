@@ -164,3 +164,22 @@ def test_a_rate_reset_by_a_ground_station_is_asked_again_with_backoff():
         if k % 25 == 0:
             req.note(1, LPN)
     assert 1 <= n <= 5 and not req.verified                                # re-asked, then given up: no storm
+
+
+def test_bringup_against_a_stock_rover_warns_with_the_values_to_set():
+    """The simulated Rover with its stock limits (the ones SITL reports): bringup reads them back, passes, and
+    names each that costs capture time; its streams pass after the refusal of 100 Hz."""
+    from ddr_pursuit.runtime.bringup.checks import PASS
+    from ddr_pursuit.runtime.bringup.session import run_bringup
+    from ddr_pursuit.runtime.robotfile import loads
+
+    text = open("examples/ardupilot-rover.toml").read().replace("connect_timeout = 30.0", "connect_timeout = 5.0")
+    said = []
+    checks = {c.name: c for c in run_bringup(loads(text, source="rover.toml"), sil=True, say=said.append,
+                                             sim_args=["--stock-limits"])["checks"]}
+    lim = checks["limits"]
+    assert lim.verdict == PASS and "ATC_STR_RAT_MAX 120" in lim.measured
+    assert "ATC_ACCEL_MAX = 1 m/s^2" in lim.hint and "set ATC_DECEL_MAX = 3" in lim.hint
+    assert "ATC_STR_RAT_MAX" not in lim.hint                  # the example's wheel model is the vehicle's
+    assert any(s.startswith("warning: ATC_ACCEL_MAX") for s in said)
+    assert checks["streams"].verdict == PASS     # granted after the refusal (the SIL sends 40 Hz as every 2nd tick)

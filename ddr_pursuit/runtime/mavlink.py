@@ -146,7 +146,7 @@ class MavlinkTransport(Transport):
         self.rate_hz, self.seconds, self.seed, self.evader_name = rate_hz, seconds, seed, evader
         self.clock = clock
         self.proc: subprocess.Popen | None = None
-        self._halt_since = None          # when the current halt began [ns]
+        self._halt_since: int | None = None  # when the current halt began [ns]
         self.armed_by_us = False
         self.sil_summary: dict | None = None
         self.lock_timeouts = 0

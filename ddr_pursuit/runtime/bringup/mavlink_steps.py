@@ -71,7 +71,6 @@ def run_mavlink(rf, *, sil: bool, say=lambda text: None, sim_args=(), settle_s: 
     """
     say("connecting to the autopilot")
     t = _transport(rf, sil, sim_args)
-    t.say = say
     try:
         try:
             t.open(_NoController())
@@ -82,7 +81,7 @@ def run_mavlink(rf, *, sil: bool, say=lambda text: None, sim_args=(), settle_s: 
             raise TransportError(why or "the MAVLink bridge did not start")
         say("waiting for the stream rates and the EKF origin")
         _settle(t, settle_s)
-        return _verdicts(t, rf, why)
+        return _verdicts(t, rf, why, say)
     finally:
         t.stop(0)
         t.close()
@@ -104,7 +103,7 @@ def _settle(t, seconds: float) -> None:
         time.sleep(0.01)
 
 
-def _verdicts(t, rf, connect_error) -> list:
+def _verdicts(t, rf, connect_error, say=lambda text: None) -> list:
     b = t.bridge
     inp = b.inputs
     sysid = rf["mavlink.target_sysid"]
@@ -113,7 +112,6 @@ def _verdicts(t, rf, connect_error) -> list:
                       "mavlink.url (udpin: is it the port the router forwards to?), mavlink.target_sysid / "
                       "target_compid, the link's baud rate")] + [
             Check(n, "-", "-", SKIP, "not reached: no heartbeat") for n in CHECK_NAMES[1:-1]] + [_stop(t)]
-    say = getattr(t, "say", lambda text: None)
     out = [Check("heartbeat", f"system {sysid}, {b.stats.heartbeats_in} received", f"HEARTBEAT from system {sysid}",
                  PASS)]
     refused = refuse_autopilot(inp.autopilot)
