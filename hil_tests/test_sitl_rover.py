@@ -109,19 +109,23 @@ def true_capture(sitl, target: Fleeing):
 
 
 # -- streams: the default rate drives a stock Rover -------------------------------------------------------
-def test_streams_are_granted_at_the_rovers_limit_without_a_request_storm(sitl, tmp_path):
+@pytest.mark.parametrize("rate", [None, 100.0])
+def test_streams_are_granted_at_the_rovers_limit_without_a_request_storm(sitl, tmp_path, rate):
+    """The default (40 Hz against an autopilot) is granted as asked; 100 Hz is refused once per stream and
+    falls back to what Rover grants, 0.8 x SCHED_LOOP_RATE = 40 Hz."""
     sitl.target = Fleeing(sitl, 30.0, 0.0, 0.0)              # far and still: nothing decides the run early
     texts_before = sum("too fast" in t for _, t in sitl.texts)
-    rc, s, err = finish(start_run(robot_file(tmp_path, sitl.udp_port, seconds=6.0)))
+    extra = () if rate is None else ("--mavlink-rate", repr(rate))
+    rc, s, err = finish(start_run(robot_file(tmp_path, sitl.udp_port, seconds=6.0), *extra))
     assert rc == 0, (s, err[-2000:])
     st = {(x["system"], x["message"]): x for x in s["streams"]["streams"]}
     print("streams:", json.dumps(s["streams"]), "limits:", json.dumps(s["vehicle_limits"]))
     for key in ((1, "LOCAL_POSITION_NED"), (1, "ATTITUDE")):
         x = st[key]
-        assert x["wanted_hz"] == 40.0 and x["requested_hz"] == 40.0    # 0.8 x SCHED_LOOP_RATE
+        assert x["wanted_hz"] == (rate or 40.0) and x["requested_hz"] == 40.0   # 0.8 x SCHED_LOOP_RATE
         assert x["ack"] == mavlink.MAV_RESULT_ACCEPTED and x["verified"]
         assert x["measured_hz"] >= 32.0                               # what arrives is what was granted
-        assert x["requests"] == 1 and x["refusals"] == 0
+        assert (x["requests"], x["refusals"]) == ((1, 0) if rate is None else (2, 1))   # one refusal at most
     ev = st[(2, "GLOBAL_POSITION_INT")]
     assert ev["verified"] and ev["requests"] <= 2                     # no ACK from a target: arrivals verify it
     assert s["streams"]["requests"] <= 6                              # the whole run, all streams
@@ -217,6 +221,35 @@ def test_sigterm_at_speed_stops_the_rover_at_its_deceleration_limit(sitl, tmp_pa
     # decelerating at ATC_DECEL_MAX (= ATC_ACCEL_MAX = 1 m/s^2) takes v / 1 s; plus the speed loop's settling
     assert stop_s <= v_sig / 1.0 + 1.0
     assert stop_s < 3.0                                             # well before GUIDED's own 3 s timeout
+
+
+def test_after_sigkill_only_the_vehicles_own_guided_timeout_stops_it(sitl, tmp_path):
+    """Nothing of ours is left to send the stop: Rover coasts on its last setpoint for its fixed 3 s Guided
+    timeout, then brakes at ATC_DECEL_MAX (docs/notes/mavlink.md, SIGKILL)."""
+    sitl.target = Fleeing(sitl, 12.0, 0.0, 1.4)
+    n_texts = len(sitl.texts)
+    p = start_run(robot_file(tmp_path, sitl.udp_port, seconds=90.0))
+    try:
+        sitl.wait(lambda: sitl.speed(4) >= 1.2, 80.0, "the rover at speed")
+        t_sig, v_sig = sitl.boot_s, sitl.speed(4)
+        tr = sitl.truth[-1]
+        p.kill()
+        p.wait()
+    finally:
+        if p.poll() is None:
+            p.kill()
+            p.wait()
+    sitl.wait(lambda: sitl.boot_s > t_sig + 7.0, 20.0, "7 s of vehicle time after the kill")
+    after = sitl.truth_since(t_sig)
+    still = next((x for i, x in enumerate(after[4:], 4) if _speed(after[i - 4:i + 1]) < 0.05), None)
+    timeout_text = next((t for t, text in sitl.texts[n_texts:] if "target not received" in text), None)
+    assert still is not None and timeout_text is not None
+    stop_s = still.t - t_sig
+    dist = math.hypot(still.north - tr.north, still.east - tr.east)
+    print(f"SIGKILL at {v_sig:.2f} m/s: Guided timeout after {timeout_text - t_sig:.2f} s, stopped after "
+          f"{stop_s:.2f} s and {dist:.2f} m (vehicle time)")
+    assert 2.5 <= timeout_text - t_sig <= 3.5                       # the 3 s timeout, nothing earlier
+    assert stop_s <= 3.0 + v_sig / 1.0 + 1.0
 
 
 # -- a vehicle that will not drive -------------------------------------------------------------------------------
