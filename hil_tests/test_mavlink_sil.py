@@ -193,6 +193,9 @@ def test_cli_run_mavlink_sil_json(capsys):
     ["--mavlink", "udpin:127.0.0.1:0", "--sil", "--signing-key-file", "/nonexistent/key"],
     ["--mavlink", "udpin:127.0.0.1:0", "--sil", "--mavlink-rate", "0.1"],
     ["--mavlink", "udpin:127.0.0.1:0", "--sil", "--require-signed-inputs"],   # nothing to check them with
+    ["--mavlink", "udpin:127.0.0.1:0", "--sil", "--mavlink-origin=91,0"],      # no such latitude
+    ["--mavlink", "udpin:127.0.0.1:0", "--sil", "--mavlink-origin=nan,0"],
+    ["--mavlink", "udpin:127.0.0.1:0", "--sil", "--mavlink-origin=1,2,3"],
 ])
 def test_cli_bad_input_is_exit_2(capsys, argv):
     from ddr_pursuit.runtime.cli import main
@@ -291,3 +294,18 @@ def test_the_simulated_rovers_unsigned_exceptions_are_ardupilots():
     assert not p(None, mavlink.MAVLINK_MSG_ID_HEARTBEAT) and p.rejected == 2
     ch0 = _ArduSigning(channel0=True)
     assert ch0(None, mavlink.MAVLINK_MSG_ID_SET_POSITION_TARGET_LOCAL_NED) and ch0.rejected == 0
+
+
+# -- an autopilot without an EKF origin (indoors, no GPS) ------------------------------------------------------
+@pytest.mark.parametrize("origin", [None, "-35.3632620,149.1652370"])
+def test_no_ekf_origin_is_named_at_connect_or_set_with_mavlink_origin(capsys, monkeypatch, origin):
+    from ddr_pursuit.runtime.mavlink import MavlinkTransport
+    monkeypatch.setattr(MavlinkTransport, "sil_extra_args", ("--no-origin",))
+    extra = [f"--mavlink-origin={origin}"] if origin else []   # "=": a negative latitude is not an option
+    rc, s = run_json(capsys, "--mavlink", "udpin:127.0.0.1:0", "--scenario", "fig6.13", "--seconds", "8",
+                     "--lockstep", "--connect-timeout", "4", *extra)
+    if origin is None:
+        assert rc == 1 and s["error"].startswith("no EKF origin") and "--mavlink-origin" in s["error"]
+    else:
+        assert rc == 0 and s["outcome"] == "captured" and s["sil"]["outcome"] == "captured"
+        assert s["sil"]["autopilot"]["setpoints_accepted"] > 100

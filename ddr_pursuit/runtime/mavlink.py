@@ -44,20 +44,47 @@ __all__ = ["MavlinkTransport", "connect_wait", "refuse_autopilot"]
 
 
 def connect_wait(bridge: MavlinkBridge, timeout_s: float, clock=time.monotonic_ns, sleep=time.sleep,
-                 alive=lambda: True) -> bool:
+                 alive=lambda: True, origin=None) -> bool:
     """Receive (and send heartbeats) until heartbeat, pose and evader are in and the vehicle's limits are
-    read (or given up on); False on timeout or ``not alive()``."""
+    read (or given up on); False on timeout or ``not alive()``. ``origin`` (lat, lon) [deg]: set the EKF
+    origin (SET_GPS_GLOBAL_ORIGIN, once a second) while the autopilot has none."""
     end = clock() + int(timeout_s * 1e9)
     inp, lim = bridge.inputs, bridge.limits
+    set_origin, next_origin = _origin_message(inp, origin), 0
     while clock() < end and alive():
         now = clock()
         bridge.receive(now)
         bridge.housekeeping(now)
+        if set_origin is not None and inp.lat0 is None and inp.hb_ns >= 0 and now >= next_origin:
+            next_origin = now + 1_000_000_000
+            bridge.link.send(set_origin)
         if (inp.hb_ns >= 0 and inp.pose_ns >= 0 and (inp.ev_ns >= 0 or inp.evader_system == 0)
                 and (lim is None or lim.settled(now))):
             return True
         sleep(0.01)
     return False
+
+
+def _origin_message(inputs, origin):
+    """SET_GPS_GLOBAL_ORIGIN for the autopilot of ``inputs`` at ``origin`` (lat, lon) [deg], or None."""
+    if origin is None:
+        return None
+    from ddr_pursuit.bridge.mavlink.dialect import mavlink
+    lat, lon = origin
+    return mavlink.MAVLink_set_gps_global_origin_message(inputs.target_system, int(round(lat * 1e7)),
+                                                         int(round(lon * 1e7)), 0, 0)
+
+
+def missing_at_connect(inputs) -> str:
+    """What of heartbeat, EKF origin, pose and target had not arrived (the connect timeout's reason)."""
+    if inputs.hb_ns < 0:
+        return "no autopilot heartbeat"
+    if inputs.lat0 is None:
+        return ("no EKF origin (Rover sends no local position and drops setpoints without one: wait for a GPS "
+                "fix, or set it: --mavlink-origin LAT,LON)")
+    if inputs.pose_ns < 0:
+        return "no pose (LOCAL_POSITION_NED + ATTITUDE)"
+    return f"no target position from system {inputs.evader_system}"
 
 
 def not_drivable(inputs, require_guided: bool) -> str | None:
@@ -173,8 +200,9 @@ class MavlinkTransport(Transport):
                                     require_armed=not o.allow_disarmed)
         if self.sil:
             self.proc = self._start_sil()
-        if not connect_wait(self.bridge, o.connect_timeout_s, self.clock, alive=lambda: self.fault(0) is None):
-            why = self.fault(0) or f"no autopilot heartbeat + pose + evader within {o.connect_timeout_s:g} s"
+        if not connect_wait(self.bridge, o.connect_timeout_s, self.clock, alive=lambda: self.fault(0) is None,
+                            origin=o.origin):
+            why = self.fault(0) or f"{missing_at_connect(self.bridge.inputs)} within {o.connect_timeout_s:g} s"
             raise TransportError(why)
         refused = refuse_autopilot(self.bridge.inputs.autopilot)
         if refused:

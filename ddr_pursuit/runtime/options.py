@@ -96,7 +96,8 @@ class MavlinkOptions:
     evader's LOCAL_POSITION_NED (only if both vehicles share one EKF origin); ``arm``: switch the vehicle to
     GUIDED and arm it at connect (else a disarmed / not-GUIDED vehicle is refused), within ``arm_timeout_s``
     [s]; ``allow_disarmed``: connect to a disarmed vehicle anyway (bring-up); a halt lasting
-    ``halt_limit_s`` [s] ends the run; ``ignore_vehicle_limits``: do not read / clip to WP_SPEED, ATC_*."""
+    ``halt_limit_s`` [s] ends the run; ``ignore_vehicle_limits``: do not read / clip to WP_SPEED, ATC_*;
+    ``origin`` (lat, lon) [deg]: set the EKF origin at connect if the autopilot has none (indoors)."""
 
     url: str = "udpin:127.0.0.1:14550"
     target_sysid: int = 1
@@ -119,6 +120,7 @@ class MavlinkOptions:
     allow_disarmed: bool = False
     halt_limit_s: float = 5.0
     ignore_vehicle_limits: bool = False
+    origin: tuple | None = None
 
 
 @dataclass(frozen=True)

@@ -28,6 +28,7 @@ from __future__ import annotations
 
 import argparse
 import importlib.util
+import math
 import os
 import sys
 
@@ -114,6 +115,9 @@ def add_arguments(parser) -> None:
     m.add_argument("--halt-limit", type=bounded(0, 3600, "s", lo_open=True), default=5.0,
                    help="end the run (exit 1) when a halt (pose, heartbeat, origin lost) lasts this long [s] "
                         "(default 5)")
+    m.add_argument("--mavlink-origin", metavar="LAT,LON", type=_lat_lon, default=None,
+                   help="set the autopilot's EKF origin here at connect if it has none (indoors, no GPS) [deg]; "
+                        "a southern latitude with '=': --mavlink-origin=-35.36,149.17")
     m.add_argument("--ignore-vehicle-limits", action="store_true",
                    help="do not read the vehicle's WP_SPEED / ATC_* limits nor clip setpoints to them")
     _add_ros2_arguments(parser)
@@ -141,6 +145,17 @@ def _add_robot_arguments(parser) -> None:
                    help="logging level on stderr (default warning; info adds a status line about once a second)")
     g.add_argument("--record", metavar="PATH.mcap", type=_mcap_path, default="",
                    help="write a run record of every tick (MCAP; `ddr-pursuit replay PATH.mcap` reads it)")
+
+
+def _lat_lon(text: str) -> tuple[float, float]:
+    """argparse type: ``LAT,LON`` [deg], finite, in range."""
+    try:
+        lat, lon = (float(p) for p in text.split(","))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r}: expected LAT,LON in degrees") from None
+    if not (math.isfinite(lat) and math.isfinite(lon) and -90.0 <= lat <= 90.0 and -180.0 <= lon <= 180.0):
+        raise argparse.ArgumentTypeError(f"{text!r}: latitude in -90..90, longitude in -180..180 [deg]")
+    return lat, lon
 
 
 def _mcap_path(text: str) -> str:
@@ -303,7 +318,8 @@ def options(args):
                              heartbeat_timeout_s=args.heartbeat_timeout, pose_timeout_s=args.pose_timeout,
                              allow_not_guided=args.allow_not_guided, connect_timeout_s=args.connect_timeout,
                              arm=args.mavlink_arm, arm_timeout_s=args.mavlink_arm_timeout,
-                             halt_limit_s=args.halt_limit, ignore_vehicle_limits=args.ignore_vehicle_limits)
+                             halt_limit_s=args.halt_limit, ignore_vehicle_limits=args.ignore_vehicle_limits,
+                             origin=args.mavlink_origin)
     extra = {"ros2": _ros2_options(args)} if transport == "ros2" else {}
     fields.setdefault("scenario", args.scenario)
     if args.on_capture != "end":
