@@ -630,6 +630,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--evader", default=None, help="evader strategy (overrides the scenario's)")
     ap.add_argument("--stock-limits", action="store_true",
                     help="behave by a stock Rover's limits (ATC_*, 50 Hz loop: streams at most 40 Hz; STOCK_LIMITS)")
+    ap.add_argument("--loop-rate", type=float, default=None,
+                    help="SCHED_LOOP_RATE [Hz]: streams at most 0.8 x it (default: 1.25 x --rate; --stock-limits: 50)")
     ap.add_argument("--lockstep", action="store_true",
                     help="one physics step of 1/--rate per received setpoint (load-independent)")
     a = ap.parse_args(argv)
@@ -643,7 +645,9 @@ def main(argv: list[str] | None = None) -> int:
     key = _read_key(a.signing_key_file) if a.signing_key_file else None
     ap_ = SimAutopilot(a.connect, sc, sysid=a.sysid, evader_sysid=a.evader_sysid, key=key, seed=a.seed,
                        rate_hz=a.rate, stream_hz=a.stream_rate, mode=a.mode,
-                       origin=None if a.no_origin else DEFAULT_ORIGIN, limits=STOCK_LIMITS if a.stock_limits else None)
+                       origin=None if a.no_origin else DEFAULT_ORIGIN, loop_hz=a.loop_rate,
+                       limits=(dict(STOCK_LIMITS, **({"SCHED_LOOP_RATE": a.loop_rate} if a.loop_rate else {}))
+                               if a.stock_limits else None))
     try:
         limit = sc.duration if a.seconds is None else a.seconds
         ap_.run_lockstep(limit) if a.lockstep else ap_.run(limit)
