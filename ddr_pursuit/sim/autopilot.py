@@ -13,6 +13,9 @@ Behaviour copied from ArduPilot Rover (``GCS_MAVLink_Rover.cpp``, ``mode_guided.
   FOLLOW-mode target would be;
 * SIL only: the controller's STATUSTEXT "ddr: stopped" (its stop edge) freezes the
   world, so the ground-truth summary covers exactly the controlled run;
+* SET_MESSAGE_INTERVAL above 80 % of the loop rate (``loop_hz``; Rover 50 Hz) is DENIED with
+  ArduPilot's STATUSTEXT; PARAM_REQUEST_READ of the limits the bridge reads
+  (WP_SPEED, CRUISE_SPEED, ATC_*, SCHED_LOOP_RATE) is answered with PARAM_VALUE;
 * signing like ArduPilot's ``GCS_MAVLINK::accept_unsigned_callback``: with a key,
   every unsigned (or badly signed) message is dropped except RADIO_STATUS,
   and the drops are counted.
@@ -44,7 +47,7 @@ from .plant import DDRPlant, PlantConfig  # noqa: E402
 mavlink = mavutil.mavlink
 
 __all__ = ["SimAutopilot", "main", "rover_setpoint", "DEFAULT_ORIGIN", "GUIDED_TIMEOUT_S", "WP_SPEED",
-           "STOCK_STREAM_HZ"]
+           "STOCK_STREAM_HZ", "STOCK_LIMITS"]
 
 #: EKF origin of the simulated world [1e-7 deg] (ArduPilot SITL's default CMAC field).
 DEFAULT_ORIGIN = (-353632620, 1491652370)
@@ -54,6 +57,10 @@ _M_PER_E7 = 0.011131884502145034
 WP_SPEED = 2.0
 #: Rover's default stream rate of SRn_POSITION / SRn_EXTRA1 [Hz]
 STOCK_STREAM_HZ = 1.0
+#: a stock Rover's attitude-control limits and loop rate (the skid-steer autotest parameters, as read from
+#: ArduPilot Rover SITL: hil_tests/test_sitl_calibration.py compares this model with it)
+STOCK_LIMITS = {"SCHED_LOOP_RATE": 50.0, "WP_SPEED": 3.0, "CRUISE_SPEED": 3.0, "ATC_STR_RAT_MAX": 120.0,
+                "ATC_STR_ACC_MAX": 120.0, "ATC_ACCEL_MAX": 1.0, "ATC_DECEL_MAX": 0.0}
 _FRAMES = (mavlink.MAV_FRAME_LOCAL_NED, mavlink.MAV_FRAME_LOCAL_OFFSET_NED, mavlink.MAV_FRAME_BODY_NED,
            mavlink.MAV_FRAME_BODY_OFFSET_NED)
 _BODY_FRAMES = (mavlink.MAV_FRAME_BODY_NED, mavlink.MAV_FRAME_BODY_OFFSET_NED)
@@ -144,6 +151,12 @@ class SimAutopilot:
         With a key: accept all unsigned traffic (ArduPilot's channel 0, USB).
     mode : int
         Initial ArduPilot Rover custom mode (15 = GUIDED).
+    limits : dict, optional
+        Rover parameters (as :data:`STOCK_LIMITS`) to behave by: the speed slews at ATC_ACCEL_MAX /
+        ATC_DECEL_MAX (0: the accel limit), the turn rate is clipped to ATC_STR_RAT_MAX and slews at
+        ATC_STR_ACC_MAX [deg/s, deg/s^2], streams at most 0.8 x SCHED_LOOP_RATE, |v| <= WP_SPEED; and
+        PARAM_REQUEST_READ answers them. None: an ideal vehicle (no ATC limits, a loop fast enough for
+        the physics rate).
     wait_first_command : bool
         Hold the world (rover and evader) still until the first accepted setpoint
         that commands motion, so the game starts when the controller does (after
@@ -154,7 +167,7 @@ class SimAutopilot:
                  seed: int = 0, rate_hz: float = 100.0, stream_hz: float = STOCK_STREAM_HZ,
                  mode: int = mavlink.ROVER_MODE_GUIDED, origin=DEFAULT_ORIGIN,
                  wait_first_command: bool = True, wp_speed: float = WP_SPEED,
-                 secure_channel: bool = False) -> None:
+                 secure_channel: bool = False, loop_hz: float | None = None, limits: dict | None = None) -> None:
         """Configure-time: the link, the stock-Rover settings and the evader (a flat list of the
         state the message handlers share, hence its length)."""
         from .evaders import make_evader
@@ -182,7 +195,19 @@ class SimAutopilot:
         self.origin = origin
         self.dt = 1.0 / float(rate_hz)
         self.stream_hz = float(stream_hz)
-        self.wp_speed = float(wp_speed)
+        # ArduPilot streams at most at 0.8 x its loop rate; by default the loop is fast enough for the physics rate
+        self.loop_hz = float(loop_hz) if loop_hz else 1.25 * float(rate_hz)
+        #: what PARAM_REQUEST_READ answers (0 on an ATC_* limit: none, as in ArduPilot)
+        self.params = {"SCHED_LOOP_RATE": self.loop_hz, "WP_SPEED": float(wp_speed), "CRUISE_SPEED": float(wp_speed),
+                       "ATC_STR_RAT_MAX": 0.0, "ATC_STR_ACC_MAX": 0.0, "ATC_ACCEL_MAX": 0.0, "ATC_DECEL_MAX": 0.0}
+        if limits:
+            self.params.update({k: float(v) for k, v in limits.items()})
+            self.loop_hz = self.params["SCHED_LOOP_RATE"]
+        self.wp_speed = self.params["WP_SPEED"]
+        p = self.params
+        self._acc, self._dec = p["ATC_ACCEL_MAX"], p["ATC_DECEL_MAX"] or p["ATC_ACCEL_MAX"]
+        self._rate_max, self._rate_acc = math.radians(p["ATC_STR_RAT_MAX"]), math.radians(p["ATC_STR_ACC_MAX"])
+        self._v_out = self._w_out = 0.0   # the speed / turn rate the attitude control puts out [m/s, rad/s]
         every = self._every(stream_hz)
         # ticks between two sends of each (system, message); 0: not sent
         self.intervals = {(sysid, _LPN): every, (sysid, _ATT): every, (sysid, _GPI): every,
@@ -257,6 +282,9 @@ class SimAutopilot:
         if mid == mavlink.MAVLINK_MSG_ID_REQUEST_DATA_STREAM:
             self._request_data_stream(m)
             return
+        if mid == mavlink.MAVLINK_MSG_ID_PARAM_REQUEST_READ:
+            self._param_read(m)
+            return
         if mid == mavlink.MAVLINK_MSG_ID_SET_GPS_GLOBAL_ORIGIN:
             if m.target_system in (0, self.sysid):
                 self.origin = (m.latitude, m.longitude)
@@ -294,8 +322,12 @@ class SimAutopilot:
         result = mavlink.MAV_RESULT_UNSUPPORTED
         if m.command == mavlink.MAV_CMD_SET_MESSAGE_INTERVAL:
             key = (sysid, int(m.param1))
-            if key in self.intervals:
-                us = int(m.param2)
+            us = int(m.param2)
+            # faster than 0.8 x the loop rate (GCS_Common.cpp): too fast
+            if sysid == self.sysid and us > 0 and us * self.loop_hz * 4.0 < 5e6:
+                self._text(f"Requested rate for message ID {int(m.param1)} too fast. Increase SCHED_LOOP_RATE")
+                result = mavlink.MAV_RESULT_DENIED
+            elif key in self.intervals:
                 # 0: default rate; -1: stop; else at least 1 ms (ArduPilot set_message_interval)
                 every = (self._every(self.stream_hz) if us == 0 else 0 if us == -1
                          else max(1, int(round(max(us, 1000) * 1e-6 / self.dt))))
@@ -311,6 +343,18 @@ class SimAutopilot:
         self.commands[m.command] = self.commands.get(m.command, 0) + 1
         self._send(mav, mavlink.MAVLink_command_ack_message(m.command, result, 0, 0, m.get_srcSystem(),
                                                             m.get_srcComponent()))
+
+    def _param_read(self, m) -> None:
+        """PARAM_REQUEST_READ by name: one PARAM_VALUE; an unknown name is not answered (as ArduPilot)."""
+        name = str(m.param_id)
+        if m.target_system != self.sysid or name not in self.params:
+            return
+        names = list(self.params)
+        self._send(self.mav, mavlink.MAVLink_param_value_message(
+            name.encode(), float(self.params[name]), mavlink.MAV_PARAM_TYPE_REAL32, len(names), names.index(name)))
+
+    def _text(self, text: str) -> None:
+        self._send(self.mav, mavlink.MAVLink_statustext_message(mavlink.MAV_SEVERITY_INFO, text[:50].encode(), 0, 0))
 
     def _request_data_stream(self, m) -> None:
         """REQUEST_DATA_STREAM resets the stream's messages to its rate (how a GCS undoes SET_MESSAGE_INTERVAL)."""
@@ -344,8 +388,23 @@ class SimAutopilot:
             v, omega = self.vx, -max(-lim, min(lim, 4.0 * err))
         else:
             v, omega = self.vx, -self.yaw_rate
+        v, omega = self._attitude_control(v, omega, dt)
         u1, u2 = unicycle_to_rims(v, omega, prm.b)
         self.plant.set_rim_command(u1, u2)
+
+    def _attitude_control(self, v: float, omega: float, dt: float) -> tuple[float, float]:
+        """Rover's ATC limits on the target (v [m/s], omega [rad/s]): the turn rate clipped, both slewed
+        (a limit of 0 is none, as in ArduPilot)."""
+        if self._rate_max > 0.0:
+            omega = max(-self._rate_max, min(self._rate_max, omega))
+        last = self._v_out
+        a = self._dec if abs(v) < abs(last) or v * last < 0.0 else self._acc
+        if a > 0.0:
+            v = last + max(-a * dt, min(a * dt, v - last))
+        if self._rate_acc > 0.0:
+            omega = self._w_out + max(-self._rate_acc * dt, min(self._rate_acc * dt, omega - self._w_out))
+        self._v_out, self._w_out = v, omega
+        return v, omega
 
     def coast(self) -> None:
         """One period of the world after the game was decided: the robot follows its setpoints and the
@@ -569,6 +628,10 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--mode", type=int, default=mavlink.ROVER_MODE_GUIDED, help="Rover custom mode (15 GUIDED)")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--evader", default=None, help="evader strategy (overrides the scenario's)")
+    ap.add_argument("--stock-limits", action="store_true",
+                    help="behave by a stock Rover's limits (ATC_*, 50 Hz loop: streams at most 40 Hz; STOCK_LIMITS)")
+    ap.add_argument("--loop-rate", type=float, default=None,
+                    help="SCHED_LOOP_RATE [Hz]: streams at most 0.8 x it (default: 1.25 x --rate; --stock-limits: 50)")
     ap.add_argument("--lockstep", action="store_true",
                     help="one physics step of 1/--rate per received setpoint (load-independent)")
     a = ap.parse_args(argv)
@@ -582,7 +645,9 @@ def main(argv: list[str] | None = None) -> int:
     key = _read_key(a.signing_key_file) if a.signing_key_file else None
     ap_ = SimAutopilot(a.connect, sc, sysid=a.sysid, evader_sysid=a.evader_sysid, key=key, seed=a.seed,
                        rate_hz=a.rate, stream_hz=a.stream_rate, mode=a.mode,
-                       origin=None if a.no_origin else DEFAULT_ORIGIN)
+                       origin=None if a.no_origin else DEFAULT_ORIGIN, loop_hz=a.loop_rate,
+                       limits=(dict(STOCK_LIMITS, **({"SCHED_LOOP_RATE": a.loop_rate} if a.loop_rate else {}))
+                               if a.stock_limits else None))
     try:
         limit = sc.duration if a.seconds is None else a.seconds
         ap_.run_lockstep(limit) if a.lockstep else ap_.run(limit)
