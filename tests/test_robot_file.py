@@ -10,7 +10,7 @@ from hypothesis import strategies as st
 from ddr_pursuit.runtime.cli import main as cli
 from ddr_pursuit.runtime.robotfile import SCHEMA, RobotFileError, load, loads
 from ddr_pursuit.runtime.robotfile.render import DRIVES, example, markdown, splice, toml_value
-from ddr_pursuit.runtime.robotfile.schema import key
+from ddr_pursuit.runtime.robotfile.schema import TINY, key, show
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 EXAMPLES = sorted(f for f in os.listdir(os.path.join(ROOT, "examples")) if f.endswith(".toml"))
@@ -120,8 +120,14 @@ def test_number_ranges_accept_exactly_the_documented_interval(k, x):
     if k.type is int and not math.isfinite(x):
         return  # TOML has no non-finite integers
     value = int(round(x)) if k.type is int else x
-    inside = math.isfinite(value) and (k.lo < value if k.lo_open else k.lo <= value) and value <= k.hi
-    own_rule = f"{k.path} = {float(value) if k.type is float else value!r}: must be {k.rule()}"
+    lo = k.lo if k.zero_or is None else k.zero_or
+    inside = math.isfinite(value) and (k.zero_or is not None and value == 0 or (
+        (lo < value if k.lo_open else lo <= value) and value <= k.hi))
+    own_rule = f"{k.path} = {show(float(value) if k.type is float else value)}: must be {k.rule()}"
+    if inside and k.type is float and 0 < abs(value) < TINY:  # inside, but no setting is this small
+        with pytest.raises(RobotFileError, match=f"must be 0 or at least {TINY:g} in magnitude"):
+            loads(_one(k.path, value))
+        return
     if not inside:
         with pytest.raises(RobotFileError) as e:
             loads(_one(k.path, value))

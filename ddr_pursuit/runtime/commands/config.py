@@ -7,9 +7,15 @@ Examples::
     ddr-pursuit config example --drive cia402 > robot.toml          # a template from the schema
     ddr-pursuit config doc                                          # the key reference of docs/robot-file.md
 
-Exit status: 0 the file is valid (whether or not the game is winnable), 1 the
-picture could not be written, 2 the file is invalid (the key, value and rule on
-one line).
+The report lists the keys the file left to their defaults (among the sections its
+transport reads) and warns about values outside what real robots have (a motor
+speed in rpm where rad/s is meant, a wheel radius in cm): a warning names the
+unit the key is in and what the value would be in the likely other unit.
+
+Exit status: 0 the file is valid (whether or not the game is winnable, with or
+without warnings; a partition picture skipped for want of matplotlib is a
+warning on stderr), 1 the picture could not be written, 2 the file is invalid
+(the key, value and rule on one line).
 """
 from __future__ import annotations
 
@@ -35,7 +41,8 @@ def add_arguments(parser) -> None:
 
 
 def _text(d: dict, source: str) -> str:
-    lines = [f"{source}: valid",
+    n = len(d["warnings"])
+    lines = [f"{source}: valid" + (f", {n} warning{'s' if n > 1 else ''}" if n else ""),
              f"  robot: Vp = {d['vp_m_s']:.4g} m/s (max_motor_speed x wheel_radius / gear_ratio), wheel "
              f"{d['max_wheel_rate_rad_s']:.4g} rad/s at most, b = {d['half_track_b_m']:.4g} m, turn rate "
              f"{d['turn_rate_max_rad_s']:.4g} rad/s at most, gear {d['gear_ratio']:g}, directions "
@@ -45,7 +52,38 @@ def _text(d: dict, source: str) -> str:
                 if d["game"] == "capture" else ""),
              f"  winnable: {'yes' if d['winnable'] else 'NO'}: {d['why']}",
              f"  {d['transport']} output, target from {d['target']}"]
-    return "\n".join(lines)
+    lines += [f"  warning: {w}" for w in d["warnings"]]
+    return "\n".join(lines + _defaults_text(d["defaults"], d["sections_missing"]))
+
+
+def _defaults_text(defaults: dict, missing: list) -> list[str]:
+    """The defaults the file left out, one wrapped paragraph per section (a missing section said so)."""
+    from ddr_pursuit.runtime.robotfile.render import toml_value
+    from ddr_pursuit.runtime.robotfile.schema import key
+    if not defaults:
+        return ["  defaults: none (the file gives every key its transport reads)"]
+    lines = [f"  defaults (not in the file, {len(defaults)} keys):"]
+    by_section: dict[str, list[str]] = {}
+    for path, value in defaults.items():
+        k = key(path)
+        by_section.setdefault(k.section, []).append(
+            f"{k.name} = {toml_value(value)}" + ("" if k.unit == "-" else f" {k.unit}"))
+    for section, items in by_section.items():
+        head = f"[{section}]" + (" (no such section in the file)" if section in missing else "")
+        lines += _wrap(head, items)
+    return lines
+
+
+def _wrap(head: str, items: list[str], width: int = 110) -> list[str]:
+    """``head item, item, ...`` on lines of at most ``width`` characters, broken between items only."""
+    out, line = [], f"    {head}"
+    for i, item in enumerate(items):
+        piece = item + ("," if i < len(items) - 1 else "")
+        if len(line) + 1 + len(piece) > width and line.strip() != head:
+            out.append(line)
+            line = "     "
+        line += " " + piece
+    return out + [line]
 
 
 def _plot(rf, path: str) -> int:
@@ -66,6 +104,16 @@ def _plot(rf, path: str) -> int:
     return 0
 
 
+def _report(rf) -> dict:
+    """What ``config check`` prints: the derived robot and game, the warnings and the defaults filled in."""
+    from ddr_pursuit.runtime.robotfile.plausible import defaults, warnings
+    d = rf.derived()
+    filled = defaults(rf)
+    sections = {p.split(".")[0] for p in filled}
+    d.update(warnings=warnings(rf), defaults=filled, sections_missing=sorted(sections - rf.sections))
+    return d
+
+
 def main(args) -> int:
     from ddr_pursuit.runtime.robotfile import load
     from ddr_pursuit.runtime.robotfile.render import example, markdown
@@ -80,7 +128,7 @@ def main(args) -> int:
     except OSError as e:
         sys.stderr.write(f"ddr-pursuit config: error: {args.file!r}: {e.strerror or e}\n")
         return 2
-    d = rf.derived()
+    d = _report(rf)
     status = 0
     if args.plot:
         status = _plot(rf, args.plot)

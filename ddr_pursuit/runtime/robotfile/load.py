@@ -11,12 +11,13 @@ in the message of a :class:`RobotFileError`.
 from __future__ import annotations
 
 import math
+import sys
 import tomllib
 from dataclasses import replace
 
 from ddr_pursuit.runtime.options import TargetOptions, WheelMap
 
-from .schema import SCHEMA, SECTIONS, RobotFileError, check_value, key, suggest
+from .schema import SCHEMA, SECTIONS, RobotFileError, check_value, key, show, suggest
 
 __all__ = ["RobotFile", "load", "loads"]
 
@@ -27,8 +28,9 @@ class RobotFile:
     Build it with :func:`load` / :func:`loads`; ``source`` names the file in messages.
     """
 
-    def __init__(self, values: dict, source: str = "<robot file>", given=()) -> None:
+    def __init__(self, values: dict, source: str = "<robot file>", given=(), sections=()) -> None:
         self.values, self.source, self.given = dict(values), source, frozenset(given)
+        self.sections = frozenset(sections) | {p.split(".")[0] for p in self.given}  # the [tables] the file has
         self._check_cross()
 
     def __getitem__(self, path: str):
@@ -162,6 +164,23 @@ class RobotFile:
             self.scenario()
         except ValueError as e:  # a start on the capture circle, a game's own rule
             raise RobotFileError(f"{self.source}: {e}") from None
+        self._check_table()
+
+    def _check_table(self) -> None:
+        """game.table_resolution against the table the capture game builds at start-up: it must fit the
+        table's most cells per side (a run failed later naming no key)."""
+        v = self.values
+        res = v["game.table_resolution"]
+        if v["game.mode"] != "capture" or res == 0:
+            return
+        from ddr_pursuit.controller.capture.table import N_MAX, region1_radius
+        half = 1.1 * region1_radius(self.params())  # the table's default extent (CapturePolicyTable.build)
+        if not res <= half:
+            raise RobotFileError(f"game.table_resolution = {res!r}: must be <= the table's half width "
+                                 f"{half:.6g} m (1.1 x the radius of region I)")
+        if math.ceil(half / res) > N_MAX:
+            raise RobotFileError(f"game.table_resolution = {res!r}: {math.ceil(half / res)} cells per side, more "
+                                 f"than the table holds ({N_MAX}); use at least {half / N_MAX:.6g} m, or 0")
 
     def _check_nodes(self) -> None:
         from ddr_pursuit.bridge.can.drive import drive_class
@@ -230,17 +249,14 @@ def _track_of(p):
 
 def loads(text: str, source: str = "<robot file>") -> RobotFile:
     """Check TOML ``text``; RobotFileError (a ValueError) for a syntax error, an unknown key or a broken rule."""
-    try:
-        doc = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as e:
-        raise RobotFileError(f"{source}: not valid TOML: {e}") from None
+    doc = _parse(text, source)
     values = {k.path: k.default for k in SCHEMA}
     given = []
     for section, table in doc.items():
         if section not in SECTIONS:
             raise RobotFileError(f"[{section}]: unknown section" + suggest(section, SECTIONS))
         if not isinstance(table, dict):
-            raise RobotFileError(f"{section} = {table!r}: must be a [{section}] table")
+            raise RobotFileError(f"{section} = {show(table)}: must be a [{section}] table")
         names = [k.name for k in SCHEMA if k.section == section]
         for name, value in table.items():
             if name not in names:
@@ -248,7 +264,21 @@ def loads(text: str, source: str = "<robot file>") -> RobotFile:
             k = key(f"{section}.{name}")
             values[k.path] = check_value(k, value)
             given.append(k.path)
-    return RobotFile(values, source, given)
+    return RobotFile(values, source, given, doc)
+
+
+def _parse(text: str, source: str) -> dict:
+    """The TOML document of ``text``; RobotFileError for anything tomllib refuses or cannot finish."""
+    try:
+        return tomllib.loads(text)
+    except tomllib.TOMLDecodeError as e:
+        raise RobotFileError(f"{source}: not valid TOML: {e}") from None
+    except RecursionError:  # tomllib descends once per nesting level of an array or inline table
+        raise RobotFileError(f"{source}: not valid here: arrays or inline tables nested too deep (no key of a "
+                             f"robot file holds even one level)") from None
+    except ValueError:  # tomllib lets int() refuse an integer of more than 4300 digits
+        raise RobotFileError(f"{source}: not valid here: an integer of more than "
+                             f"{sys.get_int_max_str_digits()} digits") from None
 
 
 def load(path: str) -> RobotFile:

@@ -9,6 +9,8 @@ from __future__ import annotations
 
 import difflib
 import math
+import reprlib
+import unicodedata
 from dataclasses import dataclass
 
 from ddr_pursuit.bridge.can.drive import DRIVES
@@ -18,7 +20,7 @@ from ddr_pursuit.runtime import TRANSPORTS
 from ddr_pursuit.runtime.options import ON_CAPTURE
 from ddr_pursuit.runtime.targets import TARGETS
 
-__all__ = ["Key", "SCHEMA", "SECTIONS", "RobotFileError", "key", "check_value", "suggest"]
+__all__ = ["Key", "SCHEMA", "SECTIONS", "RobotFileError", "key", "check_value", "suggest", "show"]
 
 
 class RobotFileError(ValueError):
@@ -29,7 +31,8 @@ class RobotFileError(ValueError):
 class Key:
     """One key: ``section.name`` of ``type`` (float, int, str, bool) in ``unit``, ``default``, the numeric
     bounds ``lo``/``hi`` (``lo_open``: lo excluded) or the allowed ``choices``, and one sentence ``doc``.
-    ``drives``: the ``config example --drive`` templates that show it (None: all)."""
+    ``drives``: the ``config example --drive`` templates that show it (None: all). ``zero_or``: 0 is allowed and
+    means "the default", any other value must be at least this (a rate of 1e-300 Hz is no setting)."""
 
     section: str
     name: str
@@ -42,6 +45,7 @@ class Key:
     lo_open: bool = False
     choices: tuple | None = None
     drives: tuple[str, ...] | None = None
+    zero_or: float | None = None
 
     @property
     def path(self) -> str:
@@ -56,7 +60,9 @@ class Key:
             return kind
         left = "(" if self.lo_open else "["
         fmt = (lambda v: str(int(v))) if self.type is int else (lambda v: f"{v:g}")
-        return f"{kind} in {left}{fmt(self.lo)}, {fmt(self.hi)}]" + ("" if self.unit == "-" else f" {self.unit}")
+        lo = self.lo if self.zero_or is None else self.zero_or
+        words = f"{kind} in {left}{fmt(lo)}, {fmt(self.hi)}]" + ("" if self.unit == "-" else f" {self.unit}")
+        return words if self.zero_or is None else f"0 (the default) or {words}"
 
 
 _CAN = ("odrive", "cia402")
@@ -66,8 +72,9 @@ _GAMES, _TARGETS, _TRANSPORTS, _DRIVES = tuple(GAMES), tuple(TARGETS), tuple(TRA
 _EVADERS = ("", *sorted(EVADERS))  # "": the game's optimal evader
 
 
-def _k(section, name, typ, default, doc, unit="-", lo=None, hi=None, lo_open=False, choices=None, drives=None):
-    return Key(section, name, typ, default, doc, unit, lo, hi, lo_open, choices, drives)
+def _k(section, name, typ, default, doc, unit="-", lo=None, hi=None, lo_open=False, choices=None, drives=None,
+       zero_or=None):
+    return Key(section, name, typ, default, doc, unit, lo, hi, lo_open, choices, drives, zero_or)
 
 
 #: section -> what it holds (the order of the template and of the docs)
@@ -121,10 +128,11 @@ SCHEMA: tuple[Key, ...] = (
     _k("game", "band_tolerance", float, 0.2, "band: how close to band_goal counts as reached (epsilon).", "m", 0.0,
        1000.0, lo_open=True),
     _k("game", "table_resolution", float, 0.0, "capture: cell size of the policy table built at start-up (0: "
-       "capture_radius / 200); coarser builds faster and uses less memory.", "m", 0.0, 10.0),
+       "capture_radius / 200); coarser builds faster and uses less memory.", "m", 0.0, 10.0, zero_or=1e-4),
     _k("game", "seconds", float, 60.0, "Length of one run; with on_capture = hold or next the run goes on after "
        "captures until then (a service restarts it).", "s", 0.0, 86400.0, lo_open=True),
-    _k("game", "rate", float, 0.0, "Control rate (0: the transport's default, 100 Hz on CAN).", "Hz", 0.0, 2000.0),
+    _k("game", "rate", float, 0.0, "Control rate (0: the transport's default, 100 Hz on CAN).", "Hz", 0.0, 2000.0,
+       zero_or=1.0),
     _k("game", "on_capture", str, "end", "After a capture: end the run, hold station (zero wheels) until the "
        "target is farther than rearm_distance, or wait for the next target (zero wheels until the target input "
        "has been silent for target.timeout, then chase the next one).", choices=ON_CAPTURE),
@@ -178,8 +186,8 @@ SCHEMA: tuple[Key, ...] = (
        "cia402).", "-", -1, 127, drives=_CAN),
     _k("can", "node_right", int, -1, "Node id of the right drive (-1: the profile's default, 1 for odrive, 2 for "
        "cia402).", "-", -1, 127, drives=_CAN),
-    _k("can", "arm_timeout", float, 3.0, "The drives must arm within this.", "s", 0.0, 60.0, lo_open=True,
-       drives=_CAN),
+    _k("can", "arm_timeout", float, 3.0, "The drives must arm within this (a drive answers in tens of ms).", "s",
+       0.1, 60.0, drives=_CAN),
     # -- mavlink ----------------------------------------------------------------------------------------------
     _k("mavlink", "url", str, "udpin:0.0.0.0:14550", "pymavlink connection (udpin:HOST:PORT, tcp:HOST:PORT or a "
        "serial device,BAUD).", drives=("mavlink",)),
@@ -194,12 +202,12 @@ SCHEMA: tuple[Key, ...] = (
        drives=("mavlink",)),
     _k("mavlink", "peer", str, "", "udpin only: the one HOST:PORT to send to (empty: the autopilot's address, "
        "learnt from its heartbeat; no other sender is ever answered).", drives=("mavlink",)),
-    _k("mavlink", "heartbeat_timeout", float, 3.0, "Halt after this long without an autopilot heartbeat.", "s",
-       0.0, 60.0, lo_open=True, drives=("mavlink",)),
-    _k("mavlink", "pose_timeout", float, 0.5, "Halt after this long without a pose.", "s", 0.0, 60.0,
-       lo_open=True, drives=("mavlink",)),
+    _k("mavlink", "heartbeat_timeout", float, 3.0, "Halt after this long without an autopilot heartbeat (sent at "
+       "1 Hz).", "s", 0.1, 60.0, drives=("mavlink",)),
+    _k("mavlink", "pose_timeout", float, 0.5, "Halt after this long without a pose.", "s", 0.01, 60.0,
+       drives=("mavlink",)),
     _k("mavlink", "connect_timeout", float, 20.0, "Give up if no heartbeat, pose and target arrive within this.",
-       "s", 0.0, 3600.0, lo_open=True, drives=("mavlink",)),
+       "s", 0.1, 3600.0, drives=("mavlink",)),
     # -- ros2 -------------------------------------------------------------------------------------------------
     _k("ros2", "domain_id", int, 0, "DDS domain id (ROS_DOMAIN_ID).", "-", 0, 232, drives=("ros2",)),
     _k("ros2", "target_topic", str, "/target", "Topic of the target (PointStamped or PoseStamped).",
@@ -217,10 +225,10 @@ SCHEMA: tuple[Key, ...] = (
        drives=("ros2",)),
     _k("ros2", "status_topic", str, "/diagnostics", "diagnostic_msgs/DiagnosticArray status topic (about 1 Hz).",
        drives=("ros2",)),
-    _k("ros2", "timeout", float, 0.5, "A target or pose older than this stops the robot.", "s", 0.0, 60.0,
-       lo_open=True, drives=("ros2",)),
-    _k("ros2", "connect_timeout", float, 10.0, "Give up if no fresh target and pose arrive within this.", "s", 0.0,
-       3600.0, lo_open=True, drives=("ros2",)),
+    _k("ros2", "timeout", float, 0.5, "A target or pose older than this stops the robot.", "s", 0.01, 60.0,
+       drives=("ros2",)),
+    _k("ros2", "connect_timeout", float, 10.0, "Give up if no fresh target and pose arrive within this.", "s", 0.1,
+       3600.0, drives=("ros2",)),
     # -- log --------------------------------------------------------------------------------------------------
     _k("log", "level", str, "info", "Logging level on stderr (journald keeps it under systemd).",
        choices=("debug", "info", "warning", "error")),
@@ -245,13 +253,39 @@ def suggest(word: str, options) -> str:
     return f" (did you mean {close[0]!r}?)" if close else f" (known: {', '.join(options)})"
 
 
+#: how much of a value an error message shows (a 5 000-deep array or a 10^4000 integer is not printed whole)
+_SHOW = reprlib.Repr()
+_SHOW.maxlevel, _SHOW.maxstring, _SHOW.maxother, _SHOW.maxlist, _SHOW.maxdict, _SHOW.maxlong = 2, 80, 80, 4, 4, 40
+#: the smallest non-zero magnitude a number may have [its unit]: 1e-320 s or m is a typo, and a denominator
+#: that overflows what it divides
+TINY = 1e-12
+#: the longest string a key may hold [characters] (paths, URLs, topics: far below it)
+STR_MAX = 4096
+
+
+def show(value) -> str:
+    """``repr(value)``, shortened for a one-line message (and safe for any nesting or size)."""
+    try:
+        return _SHOW.repr(value)
+    except (RecursionError, ValueError):  # ValueError: an int beyond the digits Python prints
+        return f"<a {type(value).__name__}>"
+
+
+def _control(text: str) -> int:
+    """Index of the first control character (NUL, newline, escape, ...) of ``text``, or -1."""
+    return next((i for i, c in enumerate(text) if unicodedata.category(c) == "Cc"), -1)
+
+
 def check_value(k: Key, value):
     """``value`` checked against ``k`` (an int is accepted for a float key); RobotFileError naming key, value, rule."""
-    bad = RobotFileError(f"{k.path} = {value!r}: must be {k.rule()}")
+    bad = RobotFileError(f"{k.path} = {show(value)}: must be {k.rule()}")
     if k.type is float:
         if isinstance(value, bool) or not isinstance(value, (int, float)):
             raise bad
-        value = float(value)
+        try:
+            value = float(value)
+        except OverflowError:  # an integer beyond any float
+            raise bad from None
         if not math.isfinite(value):
             raise bad
     elif k.type is int:
@@ -259,9 +293,28 @@ def check_value(k: Key, value):
             raise bad
     elif not isinstance(value, k.type):
         raise bad
+    if isinstance(value, str):
+        _check_text(k, value)
     if k.choices is not None and value not in k.choices:
         close = difflib.get_close_matches(str(value), [str(c) for c in k.choices], n=1, cutoff=0.6)
         raise RobotFileError(f"{bad}" + (f" (did you mean {close[0]!r}?)" if close else ""))
-    if k.lo is not None and not ((k.lo < value if k.lo_open else k.lo <= value) and value <= k.hi):
+    if k.zero_or is not None and value == 0:
+        return value
+    lo = k.lo if k.zero_or is None else k.zero_or
+    if k.lo is not None and not ((lo < value if k.lo_open else lo <= value) and value <= k.hi):
         raise bad
+    if k.type is float and 0.0 < abs(value) < TINY:
+        raise RobotFileError(f"{k.path} = {show(value)}: must be 0 or at least {TINY:g} in magnitude (no setting "
+                             f"in {k.unit if k.unit != '-' else 'any unit'} is this small)")
     return value
+
+
+def _check_text(k: Key, value: str) -> None:
+    """A string key holds one line of printable text: a NUL ends a C string early (a host name, a path), a
+    newline splits a log line."""
+    if len(value) > STR_MAX:
+        raise RobotFileError(f"{k.path} = {show(value)}: must be at most {STR_MAX} characters (it has {len(value)})")
+    at = _control(value)
+    if at >= 0:
+        raise RobotFileError(f"{k.path} = {show(value)}: must not hold a control character ({value[at]!r} at "
+                             f"position {at})")
