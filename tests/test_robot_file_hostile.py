@@ -230,3 +230,12 @@ def test_no_text_at_all_makes_config_check_raise(text, capsys):
 def test_loads_raises_only_the_robot_file_error_for_deep_nesting():
     with pytest.raises(RobotFileError):
         loads(DEEP)
+
+
+def test_run_says_the_warnings_of_its_robot_file_before_it_runs(tmp_path, capsys):
+    path = _file(tmp_path, '[robot]\nmax_motor_speed = 3000\n[output]\ntransport = "plant"\n[game]\nseconds = 0.2\n')
+    assert cli(["run", "--config", path, "--sim-time", "--json"]) == 0
+    err = capsys.readouterr().err.splitlines()
+    assert err[0] == (f"ddr-pursuit run: warning: {path}: robot.max_motor_speed = 3000 rad/s: above what real robots "
+                      f"have (1..2100 rad/s); if it is in rpm, write 314.2 (in deg/s: 52.36)")
+    assert err[1].startswith(f"ddr-pursuit run: warning: {path}: Vp = 150 m/s")

@@ -175,6 +175,9 @@ def _resolve(args):
             rf = load(cfg)
         except OSError as e:
             raise UsageError(f"--config {cfg!r}: {e.strerror or e}") from None
+        from ddr_pursuit.runtime.robotfile.plausible import warnings
+        for w in warnings(rf):  # valid but unlike a real robot (a unit mistake?): said before anything moves
+            sys.stderr.write(f"ddr-pursuit run: warning: {cfg}: {w}\n")
         values, fields = cli_values(rf), run_fields(rf)
         if "plot" in values:
             values["plot"] = png_path(values["plot"])
