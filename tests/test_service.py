@@ -28,16 +28,16 @@ def no_matplotlib(monkeypatch):
     monkeypatch.setitem(sys.modules, "matplotlib", None)  # import matplotlib -> ImportError
 
 
-def test_an_asked_for_plot_without_matplotlib_is_one_line_and_the_summary_is_printed(no_matplotlib, tmp_path,
+def test_an_asked_for_plot_without_matplotlib_is_one_warning_and_the_summary_is_printed(no_matplotlib, tmp_path,
                                                                                    capsys):
     png = tmp_path / "run.png"
     status = cli(["run", "--transport", "plant", "--scenario", "fig6.13", "--sim-time", "--json", "--plot", str(png)])
     cap = capsys.readouterr()
     s = json.loads(cap.out)
     assert s["outcome"] == "captured" and s["exit_status"] == 0
-    assert cap.err == "ddr-pursuit run: plot not written: matplotlib is not installed (pip install " \
+    assert cap.err == "ddr-pursuit run: warning: plot not written: matplotlib is not installed (pip install " \
                       "'ddr-pursuit[plot]')\n"
-    assert status == 1 and not png.exists()
+    assert status == 0 and not png.exists()  # a skipped optional plot is no failure (issue 23, item 7)
 
 
 def test_the_default_plot_without_matplotlib_is_a_hint_not_a_failure(no_matplotlib, tmp_path, monkeypatch, capsys):
@@ -62,10 +62,10 @@ def test_without_matplotlib_the_summary_names_no_plot_that_is_not_written(extra,
 
 def test_sim_plot_without_matplotlib_is_the_hint_after_the_summary(no_matplotlib, tmp_path, capsys):
     png = tmp_path / "ddr_pursuit.sim.png"
-    assert cli(["sim", "fig6.13", "--no-baselines", "--plot", str(png)]) == 1  # asked for, not written
+    assert cli(["sim", "fig6.13", "--no-baselines", "--plot", str(png)]) == 0  # asked for, skipped: no failure
     cap = capsys.readouterr()
     assert "captured" in cap.out and "plot:" not in cap.out and not png.exists()
-    assert cap.err == "ddr-pursuit sim: plot not written: matplotlib is not installed (pip install " \
+    assert cap.err == "ddr-pursuit sim: warning: plot not written: matplotlib is not installed (pip install " \
                       "'ddr-pursuit[plot]')\n"
 
 
@@ -73,7 +73,8 @@ def test_config_check_plot_without_matplotlib(no_matplotlib, tmp_path, capsys):
     status = cli(["config", "check", os.path.join(ROOT, "examples", "odrive-can.toml"), "--plot",
                   str(tmp_path / "p.png")])
     cap = capsys.readouterr()
-    assert status == 1 and "valid" in cap.out and "matplotlib is not installed" in cap.err
+    assert status == 0 and "valid" in cap.out and "partition picture" not in cap.out
+    assert cap.err.count("\n") == 1 and "warning: plot not written: matplotlib is not installed" in cap.err
 
 
 # -- continuous operation -------------------------------------------------------------------------------------

@@ -4,6 +4,9 @@ from __future__ import annotations
 import json
 import sys
 
+from ddr_pursuit.runtime.plots import PLOT_HINT, skipped
+from ddr_pursuit.runtime.plots import available as plotting_available
+
 __all__ = ["print_summary", "write_plot", "text", "PLOT_HINT", "plotting_available"]
 
 
@@ -106,26 +109,12 @@ def print_summary(s: dict, as_json: bool, plot: str | None = None) -> None:
     sys.stdout.flush()
 
 
-#: the one line printed when the optional plotting library is missing
-PLOT_HINT = "plot not written: matplotlib is not installed (pip install 'ddr-pursuit[plot]')"
-
-
-def plotting_available() -> bool:
-    """True if matplotlib can be imported (the ``[plot]`` extra)."""
-    try:
-        import matplotlib  # noqa: F401
-    except ImportError:
-        return False
-    return True
-
-
-def write_plot(result, path: str, *, asked: bool = True) -> int:
+def write_plot(result, path: str) -> int:
     """Write the trajectory plot atomically; 0, or 1 with one line on stderr when it cannot be written.
 
-    Without matplotlib: one line (:data:`PLOT_HINT`), and 1 only if the plot was ``asked`` for."""
-    if not plotting_available():
-        sys.stderr.write(f"ddr-pursuit run: {PLOT_HINT}\n")
-        return 1 if asked else 0
+    Without matplotlib: one warning line (:data:`PLOT_HINT`) and 0: a skipped optional plot is no failure."""
+    if skipped("run"):
+        return 0
     from ddr_pursuit.runtime.plots import result as plots
     try:
         plots.plot_result(result, path)

@@ -233,7 +233,8 @@ def _main_capture(args) -> int:
     with bar(1, f"HJI grids h..h/{2 ** (args.refine - 1)}", quiet=args.json) as b:
         ref = refine_capture(params, h, args.refine, R=args.R, far=args.far, progress=b)
     cmp = compare_capture(params, ref)
-    if args.plot:
+    from ddr_pursuit.runtime.plots import skipped
+    if args.plot and not skipped("check"):  # without matplotlib: one warning line, the comparison still stands
         plot_capture_difference(cmp, args.plot)
         stem = args.plot[:-4] if args.plot.lower().endswith(".png") else args.plot
         plot_capture_profiles(cmp, stem + "-profiles.png")

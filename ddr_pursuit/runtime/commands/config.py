@@ -87,10 +87,6 @@ def _wrap(head: str, items: list[str], width: int = 110) -> list[str]:
 
 
 def _plot(rf, path: str) -> int:
-    from ddr_pursuit.runtime.report import PLOT_HINT, plotting_available
-    if not plotting_available():
-        sys.stderr.write(f"ddr-pursuit config: {PLOT_HINT}\n")
-        return 1
     mode, params = rf["game.mode"], rf.params()
     if mode == "capture":
         from ddr_pursuit.runtime.plots.partition_capture import plot_capture_partition
@@ -130,7 +126,8 @@ def main(args) -> int:
         return 2
     d = _report(rf)
     status = 0
-    if args.plot:
+    from ddr_pursuit.runtime.plots import available, skipped
+    if args.plot and available():
         status = _plot(rf, args.plot)
         if status == 0:
             d["plot"] = args.plot
@@ -138,4 +135,6 @@ def main(args) -> int:
         print(json.dumps(json_safe(d), allow_nan=False))
     else:
         print(_text(d, args.file) + (f"\n  partition picture: {args.plot}" if "plot" in d else ""))
+    if args.plot and not available():
+        skipped("config")  # after the report: one warning line, the file is still valid (exit 0)
     return status

@@ -26,6 +26,8 @@ def add_arguments(parser) -> None:
 
 
 def main(args) -> int:
+    from ddr_pursuit.runtime.plots import require
+    require("the partition picture (the command's only output)")  # exit 2 before any work
     if args.game == "capture":
         from ddr_pursuit.controller.params import CaptureParams
         from ddr_pursuit.runtime.plots.partition_capture import plot_capture_partition

@@ -361,7 +361,7 @@ def main(args) -> int:
     # first: nothing optional may lose it; never a plot path that will not be written (the hint follows)
     print_summary(outcome.summary, args.json, plot if plot and plotting_available() else None)
     if plot:
-        status = write_plot(outcome.result, plot, asked=bool(args.plot))
+        status = write_plot(outcome.result, plot)
         if status:
             return status if outcome.status == 0 else outcome.status
     return outcome.status

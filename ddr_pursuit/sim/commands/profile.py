@@ -99,14 +99,24 @@ def main(args) -> int:
         sys.stderr.write(f"ddr-pursuit profile: drive setup failed: {e}\n")
         return 1
     report.update(collect_extra_stats())
-    if args.plot:
-        period_ns = int(round(1e9 / args.hz))
-        plot(perf, period_ns, args.plot, title=f"{args.mode} @ {args.hz:g} Hz, {report['ticks']} cycles")
-        report["plot"] = args.plot
-    if args.json:
+    from ddr_pursuit.runtime.plots import available, skipped
+    drawn = bool(args.plot) and available()
+    if drawn:
+        report["plot"] = args.plot  # the path about to be written
+    if args.json:  # the report first: nothing optional may lose it
         print(json.dumps(_finite(report), sort_keys=True, allow_nan=False))
     else:
         print(_text(report))
+    sys.stdout.flush()
+    if drawn:
+        period_ns = int(round(1e9 / args.hz))
+        try:
+            plot(perf, period_ns, args.plot, title=f"{args.mode} @ {args.hz:g} Hz, {report['ticks']} cycles")
+        except OSError as e:
+            sys.stderr.write(f"ddr-pursuit profile: plot {args.plot!r} not written: {e.strerror or e}\n")
+            return 1
+    elif args.plot:
+        skipped("profile")  # one warning line; a skipped optional plot is no failure
     return 0
 
 

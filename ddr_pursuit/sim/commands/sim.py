@@ -160,8 +160,8 @@ def main(args) -> int:
     else:
         main_r, base = runner.run(sc, games=games, **kw), None
     summary = runner.summarize(main_r, base, games=games)
-    from ddr_pursuit.runtime.report import PLOT_HINT, plotting_available
-    plot_wanted, args.plot = args.plot, args.plot if plotting_available() else None  # never name an unwritten path
+    from ddr_pursuit.runtime.plots import available
+    plot_wanted, args.plot = args.plot, args.plot if available() else None  # never name an unwritten path
     if args.plot:
         summary["plot"] = args.plot  # the path written (png_path: no suffix is added)
     if args.json:  # the summary first: nothing optional may lose it
@@ -178,6 +178,6 @@ def main(args) -> int:
             sys.stderr.write(f"ddr-pursuit sim: plot {args.plot!r} not written: {e.strerror or e}\n")
             return 1
     if plot_wanted and not args.plot:
-        sys.stderr.write(f"ddr-pursuit sim: {PLOT_HINT}\n")
-        return 1
+        from ddr_pursuit.runtime.plots import skipped
+        skipped("sim")  # one warning line; a skipped optional plot is no failure
     return 0
