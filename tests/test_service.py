@@ -194,6 +194,41 @@ def test_the_systemd_unit_runs_the_installed_script_and_stops_cleanly():
     assert math.isfinite(float(svc["TimeoutStopSec"]))
 
 
+def _unit_lines(section: str) -> dict[str, list[str]]:
+    """``key -> [value, ...]`` of one section of the unit (systemd allows a key several times)."""
+    out, current = {}, None
+    for line in open(os.path.join(ROOT, "examples", "ddr-pursuit.service")):
+        line = line.strip()
+        if line.startswith("["):
+            current = line
+        elif current == f"[{section}]" and "=" in line and not line.startswith("#"):
+            k, v = line.split("=", 1)
+            out.setdefault(k, []).append(v)
+    return out
+
+
+def test_the_unit_does_not_restart_on_bad_input_and_follows_the_can_device():
+    """Issue 23, item 10: a bad robot file (exit 2) restarted forever; After= the CAN device had no BindsTo=."""
+    from ddr_pursuit.runtime.robotfile import RobotFileError  # what exit 2 means for the robot file
+    assert issubclass(RobotFileError, ValueError)  # ValueError -> one line, exit 2 (runtime.cli)
+    svc, unit = _unit_lines("Service"), _unit_lines("Unit")
+    assert svc["RestartPreventExitStatus"] == ["2"]
+    device = "sys-subsystem-net-devices-can0.device"
+    assert unit["BindsTo"] == [device] and device in " ".join(unit["After"]).split()
+    assert svc["KillMode"] == ["mixed"]  # SIGTERM to the main process, which reaps its own children
+    assert "network.target" not in " ".join(unit.get("Wants", []))  # a passive unit, not for services to pull
+
+
+def test_a_bad_robot_file_exits_2_the_status_the_unit_does_not_restart_on(tmp_path):
+    import subprocess
+    bad = tmp_path / "robot.toml"
+    bad.write_text("[robot]\nwheel_radus = 0.1\n")
+    p = subprocess.run([sys.executable, "-m", "ddr_pursuit.runtime.cli", "run", "--config", str(bad)],
+                       capture_output=True, text=True, timeout=120, cwd=ROOT)
+    assert p.returncode == 2 and p.stderr.count("\n") == 1 and "did you mean 'wheel_radius'" in p.stderr
+    assert str(p.returncode) in _unit_lines("Service")["RestartPreventExitStatus"]
+
+
 def test_systemctl_stop_while_holding_station_puts_the_stop_on_the_wire(run_rig):
     """SIGTERM after a capture, in continuous operation: both drives get zero and idle, exit 143."""
     import signal
@@ -219,9 +254,74 @@ def test_systemd_analyze_accepts_the_unit():
     import subprocess
     tool = shutil.which("systemd-analyze")
     if tool is None:
+        if os.environ.get("CI") == "true":  # never skipped silently under CI
+            pytest.fail("systemd-analyze not installed on the CI machine (apt-get install systemd)")
         pytest.skip("systemd-analyze not installed")
     p = subprocess.run([tool, "verify", os.path.join(ROOT, "examples", "ddr-pursuit.service")],
                        capture_output=True, text=True, timeout=60)
     complaints = [ln for ln in (p.stdout + p.stderr).splitlines()
                   if ln.strip() and "/opt/ddr-pursuit/venv/bin/ddr-pursuit" not in ln]
     assert complaints == []
+
+
+# -- signals twice: every path exits 128 + N with the stop on the wire -------------------------------------------
+#: a CAN SIL run in a process of its own, with a listener on its virtual bus; the frames seen, with the wall
+#: time they were sent, go to a JSON file after the run (virtual buses live in one process)
+_CHILD = """
+import json, sys, time
+import can
+from ddr_pursuit.runtime.cli import main
+channel, out = sys.argv[1], sys.argv[2]
+bus = can.Bus(interface="virtual", channel=channel)
+frames = []
+notifier = can.Notifier(bus, [lambda m: frames.append((m.timestamp, m.arbitration_id, m.data.hex()))])
+sys.argv = ["ddr-pursuit", "run", "--sil", "--can", "virtual:" + channel, "--no-plot", "--seconds", "60",
+            "--scenario", "fig3.8", "--log-level", "info"]
+status = main()  # the console script's own call: argv from sys.argv
+time.sleep(0.2)  # the last frames reach the listener's thread
+notifier.stop()
+json.dump(frames, open(out, "w"))
+sys.exit(status)
+"""
+
+
+def _stop_after(frames, t0, nodes=(0, 1)):
+    """(zero velocity seen per node, IDLE requested per node) among the ODrive frames sent after ``t0``."""
+    import struct
+    from ddr_pursuit.bridge.can import odrive_protocol as p
+    zero, idle = {n: False for n in nodes}, {n: False for n in nodes}
+    for t, arb, data in frames:
+        node, cmd, raw = arb >> 5, arb & 0x1F, bytes.fromhex(data)
+        if t < t0 or node not in nodes:
+            continue
+        zero[node] |= cmd == p.SET_INPUT_VEL and struct.unpack_from("<f", raw, 0)[0] == 0.0
+        idle[node] |= cmd == p.SET_AXIS_STATE and struct.unpack_from("<I", raw)[0] == p.AXIS_IDLE
+    return zero, idle
+
+
+@pytest.mark.parametrize("second, gap_s", [("SIGTERM", 0.0), ("SIGTERM", 0.003), ("SIGTERM", 0.03),
+                                           ("SIGTERM", 0.3), ("SIGHUP", 0.03), ("SIGINT", 0.03)])
+def test_a_second_signal_still_exits_143_with_the_stop_on_the_wire(second, gap_s, tmp_path):
+    """Issue 23, item 10: SIGTERM twice ended the process by the default action (-15), the second one
+    arriving after the session had restored it (while the summary was written)."""
+    import signal
+    import subprocess
+    out = tmp_path / "frames.json"
+    child = subprocess.Popen([sys.executable, "-c", _CHILD, f"dbl-{second}-{gap_s}", str(out)], cwd=ROOT,
+                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        for line in child.stderr:  # the session runs: its first status line
+            if "status t=" in line:
+                break
+        t0 = time.time()
+        child.send_signal(signal.SIGTERM)
+        time.sleep(gap_s)
+        child.send_signal(getattr(signal, second))
+        stdout, stderr = child.communicate(timeout=60)
+    finally:
+        child.kill()
+    assert child.returncode == 143, stderr
+    assert "interrupted" in stdout and "[signal SIGTERM]" in stdout  # the summary of the first signal
+    assert "Traceback" not in stderr
+    zero, idle = _stop_after(json.load(open(out)), t0)
+    assert all(zero.values()) and all(idle.values()), (zero, idle)

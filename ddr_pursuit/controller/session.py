@@ -17,7 +17,8 @@ simulated side has answered the last output (results independent of CPU load).
 
 Termination is owned here, in :meth:`Session.run`'s ``finally``, for every path:
 normal end, a fault, an exception, Ctrl-C (SIGINT), SIGTERM and SIGHUP (turned
-into :class:`Terminated` while the session runs). Each puts the stop on the wire
+into :class:`Terminated` while the session runs, :mod:`.signals`; a second signal
+while the stop goes out is not raised again). Each puts the stop on the wire
 and disarms (``transport.stop``), deactivates the controller, then closes the
 transport (``transport.close`` reaps child processes). Exit statuses
 (:attr:`SessionResult.status`): 0 normal end, 1 fault / not ready / exception,
@@ -26,13 +27,13 @@ transport (``transport.close`` reaps child processes). Exit statuses
 from __future__ import annotations
 
 import signal
-import threading
 import time
 from abc import ABC, abstractmethod
 from dataclasses import dataclass
 
 from .errors import DDRPursuitError
 from .rate import RateRunner
+from .signals import Terminated, deferred, exit_status, session_handlers, signals_raise
 from .status import ACTIVE
 
 __all__ = ["Transport", "TransportError", "Terminated", "Session", "SessionResult", "EXIT_OK", "EXIT_FAILED",
@@ -47,19 +48,6 @@ class TransportError(DDRPursuitError, RuntimeError):
     Examples: no autopilot heartbeat within the connect timeout, drives that do
     not answer their configuration.
     """
-
-
-class Terminated(BaseException):
-    """SIGTERM or SIGHUP arrived while a session ran (like KeyboardInterrupt for SIGINT)."""
-
-    def __init__(self, signum: int) -> None:
-        super().__init__(signum)
-        self.signum = int(signum)
-
-
-def exit_status(signum: int) -> int:
-    """The process exit status of a session ended by signal ``signum``: 128 + signum."""
-    return 128 + int(signum)
 
 
 class Transport(ABC):
@@ -260,7 +248,7 @@ class Session:
         """Activate, tick until the session ends, and always stop, deactivate and close (see the module doc)."""
         r = self.result
         t_wall = time.monotonic()
-        restore = _install_signal_handlers()
+        restore = session_handlers()
         try:
             self.controller.activate()
             if self.lockstep:
@@ -348,7 +336,7 @@ class Session:
         if self._shut:
             return
         self._shut = True
-        with _signals_deferred():
+        with deferred():
             now = self.result.last_ns if self.result.last_ns is not None else self._now
             try:
                 self.transport.stop(now)
@@ -362,60 +350,3 @@ class Session:
                     finally:
                         if self.on_shutdown is not None:
                             self.on_shutdown(self.result)
-
-
-_HANDLED = tuple(getattr(signal, n) for n in ("SIGTERM", "SIGHUP") if hasattr(signal, n))
-
-
-def _raise_terminated(signum, frame) -> None:
-    raise Terminated(signum)
-
-
-class signals_raise:
-    """Context manager: SIGTERM/SIGHUP raise :class:`Terminated` inside the block (main thread only).
-
-    For configure-time work that must still clean up on a signal (reaping a child
-    started while connecting, before the session runs).
-    """
-
-    def __enter__(self):
-        self._restore = _install_signal_handlers()
-        return self
-
-    def __exit__(self, *exc) -> None:
-        self._restore()
-
-
-def _install_signal_handlers():
-    """SIGTERM/SIGHUP -> :class:`Terminated` and SIGINT -> KeyboardInterrupt while a session runs (main thread
-    only); returns the undo.
-
-    SIGINT is set too because a shell starts a background job (``ddr-pursuit run &`` in a script) with SIGINT
-    ignored, and Python keeps that: ``kill -INT`` would then be lost while the robot drives. Any signal
-    meant to end the process must stop the robot.
-    """
-    if threading.current_thread() is not threading.main_thread():
-        return lambda: None
-    old = {s: signal.signal(s, _raise_terminated) for s in _HANDLED}
-    old[signal.SIGINT] = signal.signal(signal.SIGINT, signal.default_int_handler)
-
-    def restore() -> None:
-        for s, h in old.items():
-            signal.signal(s, h)
-    return restore
-
-
-class _signals_deferred:
-    """Hold SIGINT/SIGTERM/SIGHUP while the stop goes out; re-deliver nothing (the session is ending anyway)."""
-
-    def __enter__(self):
-        self._old = None
-        if threading.current_thread() is threading.main_thread():
-            sigs = (signal.SIGINT,) + _HANDLED
-            self._old = {s: signal.signal(s, signal.SIG_IGN) for s in sigs}
-        return self
-
-    def __exit__(self, *exc) -> None:
-        if self._old is not None:
-            for s, h in self._old.items():
-                signal.signal(s, h)

@@ -157,6 +157,7 @@ def _top_help() -> str:
 
 
 def main(argv: list[str] | None = None) -> int:
+    own = argv is None  # the process's own command line (the console script), not a caller in-process
     argv = list(sys.argv[1:] if argv is None else argv)
     if not argv or argv[0] in ("-h", "--help"):
         print(_top_help())
@@ -171,6 +172,17 @@ def main(argv: list[str] | None = None) -> int:
     if name not in COMMANDS:
         sys.stderr.write(f"ddr-pursuit: error: unknown command {name!r} (one of: {', '.join(COMMANDS)})\n")
         return 2
+    from ddr_pursuit.controller.signals import Terminated, exit_status, process_handlers
+    try:
+        # SIGTERM/SIGHUP outside a session: exit 128 + N, not the default kill (argv None: the process's own)
+        with process_handlers(final=own):
+            return _command(name, rest)
+    except Terminated as e:
+        return exit_status(e.signum)
+
+
+def _command(name: str, rest: list[str]) -> int:
+    """Run command ``name`` with arguments ``rest``; its exit status, every error on one line."""
     module = importlib.import_module(COMMANDS[name][0])
     parser = _Parser(prog=f"ddr-pursuit {name}", description=module.HELP)
     module.add_arguments(parser)
