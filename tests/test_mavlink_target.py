@@ -4,7 +4,7 @@ import threading
 import time
 
 import pytest
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 from ddr_pursuit.bridge.mavlink.dialect import mavutil  # MAVLink 2 before any other pymavlink import
@@ -68,16 +68,21 @@ def test_world_from_enu_named_headings():
     assert world_from_enu(3.0, 4.0, 180.0) == pytest.approx((-4.0, 3.0))  # +x south
 
 
+def _angle_gap(a: float, b: float) -> float:
+    """|a - b| modulo 2 pi [rad], in [0, pi]: pi and -pi are the same direction."""
+    return abs(math.atan2(math.sin(a - b), math.cos(a - b)))
+
+
 @settings(deadline=None)
 @given(st.floats(-1e4, 1e4), st.floats(-1e4, 1e4), st.floats(-360.0, 360.0))
+@example(-0.0, -1.0, 4e-159)  # CI failure (issue 23, item 12): atan2 gave pi on one side, -pi on the other
 def test_world_from_enu_is_a_rotation(e, n, h):
     x, y = world_from_enu(e, n, h)
     assert math.hypot(x, y) == pytest.approx(math.hypot(e, n), abs=1e-9)
     # +x is the heading: the point's compass bearing minus the heading is its angle from +x, clockwise
     if math.hypot(e, n) > 1e-3:
-        cw = math.degrees(math.atan2(e, n)) - h
-        assert math.atan2(-y, x) == pytest.approx(math.atan2(math.sin(math.radians(cw)), math.cos(math.radians(cw))),
-                                                  abs=1e-6)
+        cw = math.radians(math.degrees(math.atan2(e, n)) - h)
+        assert _angle_gap(math.atan2(-y, x), cw) < 1e-6
 
 
 @pytest.mark.parametrize("lat, lon, words", [(91.0, 0.0, "origin_lat=91.0"), (0.0, -180.5, "origin_lon=-180.5"),
