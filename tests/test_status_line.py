@@ -32,21 +32,44 @@ def test_a_run_logs_status_lines_at_info(run_rig, caplog, transport):
     last = lines[-1]
     assert f"t={s['ticks'] * 0.01 - 0.01:.1f}s" in last or f"t={s['time']:.1f}s" in last
     assert float(re.search(r" d=([\d.]+)m", last).group(1)) == pytest.approx(s["final_distance"], abs=0.06)
+    # How many lines a lockstep run logs is the wall clock's business (the writer thread paces them by wall
+    # time, the run is simulated and may end before a second has passed): only what holds for any number of
+    # lines is asserted (issue 23, item 12: a run whose only line was the first, "load=-", failed CI).
     if transport == "can":
         assert all(" load=" in ln for ln in lines)
+        # the first line has no interval to measure over; every later one has one (game time moved on)
+        assert all(re.search(r" load=\d+\.\d%$", ln) for ln in lines[1:]), lines
         loads = [float(m.group(1)) for m in (re.search(r"load=([\d.]+)%", ln) for ln in lines) if m]
-        assert loads and all(abs(v - 100 * s["bus"]["bus_load"]) < 1.5 for v in loads)
+        assert all(abs(v - 100 * s["bus"]["bus_load"]) < 1.5 for v in loads)
     else:
         assert all(" load=" not in ln for ln in lines)
+
+
+def test_the_status_line_load_is_the_bus_load_over_the_game_time_since_the_last_line(caplog):
+    """The load figure, deterministically: the tap's clock is the test's, a line per game second."""
+    caplog.set_level(logging.INFO, logger="ddr_pursuit.status")
+    now = [0.0]
+    tap = RunTap(_Controller(), status_period_s=1.0, clock=lambda: now[0], bus=_Bus)
+    tap.start(thread=False)
+    for k in range(40):  # 4 s at 10 Hz, 20 kbit per game second on a 500 kbit/s bus: 4.0 %
+        now[0] = k * 0.1
+        _Bus.stats.bits = k * 2000
+        tap.put(k * 0.1, k * 100_000_000, 0.0, 0.0, None)
+        tap.drain()
+    tap.close(end="time limit", status=0)
+    lines = _status(caplog)
+    assert lines[0].endswith(" load=-") and len(lines) == 5
+    assert all(ln.endswith(" load=4.0%") for ln in lines[1:]), lines
 
 
 def test_a_wall_clock_can_run_logs_about_once_a_second(run_rig, caplog):
     caplog.set_level(logging.INFO, logger="ddr_pursuit.status")
     s, _ = run_rig("can", bus="virtual:status-wall", clock="wall", scenario="fig3.8", seconds=3.0)
     ts = [float(re.search(r"t=([\d.]+)s", ln).group(1)) for ln in _status(caplog)]
-    assert s["exit_status"] == 0 and ts == sorted(ts) and len(ts) >= 2
-    # lines are at least a second of the loop's (wall-clock) time apart, but the forced last one
-    assert all(b - a >= 0.8 for a, b in zip(ts[:-2], ts[1:-1]))
+    # the first line and the forced last one at least; how far apart in game time depends on how the loop kept
+    # up with the wall clock (the pacing itself: test_the_line_is_formatted_at_most_once_per_period)
+    assert s["exit_status"] == 0 and ts == sorted(ts) and len(set(ts)) == len(ts) >= 2
+    assert ts[-1] == pytest.approx(s["time"], abs=0.011)
 
 
 class _Controller:
