@@ -1,7 +1,21 @@
 """Rigs shared by tests/ and hil_tests/: one ``ddr-pursuit run`` over a transport, with fault hooks."""
 from __future__ import annotations
 
+import os
+
 import pytest
+from hypothesis import HealthCheck, settings
+
+# Hypothesis profiles. No profile has a deadline: a per-example time limit is a wall-clock assertion, and
+# the suite runs on loaded, shared machines. "ci" (loaded when CI=true) is derandomised: every CI run tries
+# the same examples, so a failure there is reproducible by anyone and never a new random draw; it prints
+# the blob to replay a failure. "dev" (elsewhere) keeps drawing fresh examples, which is how new failures
+# are found; the local example database replays them until fixed (then pin them with @example).
+# HYPOTHESIS_PROFILE=ci runs the CI examples locally.
+settings.register_profile("ci", derandomize=True, deadline=None, print_blob=True, database=None,
+                          suppress_health_check=[HealthCheck.too_slow])
+settings.register_profile("dev", deadline=None, print_blob=True)
+settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE") or ("ci" if os.environ.get("CI") == "true" else "dev"))
 
 
 def run_over(transport: str = "can", *, bus: str | None = None, drive: str = "odrive", clock: str = "sim",

@@ -2,7 +2,7 @@
 import math
 
 import pytest
-from hypothesis import given, settings, strategies as st
+from hypothesis import example, given, settings, strategies as st
 
 from ddr_pursuit.bridge.mavlink.frames import (
     global_to_ned, ned_to_global, ned_to_plane, plane_to_ned, theta_to_yaw_ned, wrap_pi,
@@ -39,6 +39,15 @@ def test_integrated_motion_agrees_in_both_frames(theta, v, omega):
     assert px == pytest.approx(x, abs=1e-9)
     assert py == pytest.approx(y, abs=1e-9)
     assert wrap_pi(yaw_ned_to_theta(yaw) - th) == pytest.approx(0.0, abs=1e-9)
+
+
+@given(a=st.one_of(angles, st.sampled_from([math.nextafter(-math.pi, -4.0), -math.pi, math.pi,
+                                            math.nextafter(math.pi, 4.0), -3 * math.pi, 3 * math.pi])))
+@example(a=math.nextafter(-math.pi, -4.0))  # (a + pi) % 2 pi rounded up to 2 pi: wrap_pi gave +pi
+@settings(max_examples=100, deadline=None)
+def test_wrap_pi_stays_in_its_half_open_range(a):
+    assert -math.pi <= wrap_pi(a) < math.pi
+    assert math.cos(wrap_pi(a)) == pytest.approx(math.cos(a), abs=1e-12)
 
 
 @given(a=angles)

@@ -29,7 +29,9 @@ M_PER_E7_DEG = 0.011131884502145034
 
 def wrap_pi(a: float) -> float:
     """Wrap an angle to [-pi, pi) [rad]."""
-    return (a + math.pi) % _TWO_PI - math.pi
+    r = (a + math.pi) % _TWO_PI - math.pi
+    # just below -pi, (a + pi) is a tiny negative number whose modulo rounds up to 2 pi: +pi, not -pi
+    return -math.pi if r >= math.pi else r
 
 
 def ned_to_plane(x_n: float, y_e: float) -> tuple[float, float]:
