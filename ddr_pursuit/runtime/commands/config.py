@@ -52,6 +52,8 @@ def _text(d: dict, source: str) -> str:
                 if d["game"] == "capture" else ""),
              f"  winnable: {'yes' if d['winnable'] else 'NO'}: {d['why']}",
              f"  {d['transport']} output, target from {d['target']}"]
+    if "plot" in d:
+        lines.append(f"  partition picture: {d['plot']}")
     lines += [f"  warning: {w}" for w in d["warnings"]]
     return "\n".join(lines + _defaults_text(d["defaults"], d["sections_missing"]))
 
@@ -134,7 +136,7 @@ def main(args) -> int:
     if args.json:
         print(json.dumps(json_safe(d), allow_nan=False))
     else:
-        print(_text(d, args.file) + (f"\n  partition picture: {args.plot}" if "plot" in d else ""))
+        print(_text(d, args.file))
     if args.plot and not available():
         skipped("config")  # after the report: one warning line, the file is still valid (exit 0)
     return status
