@@ -268,12 +268,12 @@ def _opts(port, seconds, transport="plant", **kw):
 def test_a_run_chases_a_mavlink_target_to_capture(transport):
     port, stop = _free_port(), threading.Event()
     th = threading.Thread(target=_tracker, args=(port, stop), daemon=True)
-    th.start()
     try:
-        out = run(_opts(port, 10.0, transport))
+        out = run(_opts(port, 10.0, transport), on_open=lambda tr, session: th.start())
     finally:
         stop.set()
-        th.join()
+        if th.ident is not None:  # started by on_open
+            th.join()
     s = out.summary
     assert s["outcome"] == "captured" and s["exit_status"] == 0, s
     assert s["target"]["accepted"] > 20 and s["target"]["jumps"] == 0 and s["target"]["origin"] == "robot file"
@@ -283,10 +283,15 @@ def test_a_run_chases_a_mavlink_target_to_capture(transport):
 def test_a_silent_tracker_stops_the_robot():
     port, stop = _free_port(), threading.Event()
     th = threading.Thread(target=_tracker, args=(port, stop), kwargs={"until": 0.5, "e0": 30.0}, daemon=True)
-    th.start()
-    out = run(_opts(port, 2.0, timeout_s=0.3))
-    stop.set()
-    th.join()
+    # the tracker's 0.5 s start when the session does (not before the policy table is built, which a loaded
+    # machine makes last longer than that: the robot then never saw a target); the loop's game time can only
+    # lag the wall clock, so at game time 0.9 s the last target is older than the 0.3 s timeout on any machine
+    try:
+        out = run(_opts(port, 2.0, timeout_s=0.3), on_open=lambda tr, session: th.start())
+    finally:
+        stop.set()
+        if th.ident is not None:  # started by on_open
+            th.join()
     r = out.result
     assert out.summary["controller"]["stale_ticks"] > 50 and out.summary["outcome"] != "captured"
     t, wl, wr = r.col("t"), r.col("wl"), r.col("wr")
