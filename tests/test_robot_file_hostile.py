@@ -42,6 +42,8 @@ REFUSED = [
     ("[robot]\nwheel_radius = 1" + "0" * 400 + "\n", "robot.wheel_radius = 1000"),
     ("[robot]\nwheel_radius = 1" + "0" * 5000 + "\n", "an integer of more than 4300 digits"),
     ("robot = " + "[" * 100 + "]" * 100 + "\n", "robot = [[[...]]]: must be a [robot] table"),
+    ('[log]\nplot = "GZ"\n', "log.plot = 'GZ': must be empty (none) or name a .png file"),
+    ('[log]\nrecord = "run.txt"\n', "log.record = 'run.txt': must be empty (none) or name a .mcap file"),
 ]
 
 
@@ -59,7 +61,7 @@ def test_a_hostile_file_is_one_line_exit_2_in_config_check(text, words, tmp_path
     assert words in err
 
 
-@pytest.mark.parametrize("text, words", REFUSED[:4] + REFUSED[5:7], ids=range(6))
+@pytest.mark.parametrize("text, words", REFUSED[:4] + REFUSED[5:7] + REFUSED[-2:], ids=range(8))
 def test_a_hostile_file_is_one_line_exit_2_in_run_before_anything_moves(text, words, tmp_path, capsys):
     assert cli(["run", "--config", _file(tmp_path, text), "--sim-time", "--seconds", "0.2"]) == 2
     cap = capsys.readouterr()
@@ -239,3 +241,13 @@ def test_run_says_the_warnings_of_its_robot_file_before_it_runs(tmp_path, capsys
     assert err[0] == (f"ddr-pursuit run: warning: {path}: robot.max_motor_speed = 3000 rad/s: above what real robots "
                       f"have (1..2100 rad/s); if it is in rpm, write 314.2 (in deg/s: 52.36)")
     assert err[1].startswith(f"ddr-pursuit run: warning: {path}: Vp = 150 m/s")
+
+
+@pytest.mark.parametrize("key, name", [("plot", "run.png"), ("record", "run.mcap")])
+def test_an_output_in_a_folder_that_cannot_be_made_is_one_line_exit_2_in_run(key, name, tmp_path, capsys):
+    """A fuzzed file found it: log.plot = "GZ" passed and then ended run with an ArgumentTypeError traceback."""
+    missing = tmp_path / "no" / "such" / name  # absolute: never created (only folders below the cwd are)
+    path = _file(tmp_path, f'[output]\ntransport = "plant"\n[log]\n{key} = "{missing}"\n')
+    assert cli(["run", "--config", path, "--sim-time", "--seconds", "0.2"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and f"log.{key}: " in err and "does not exist" in err

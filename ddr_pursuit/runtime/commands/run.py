@@ -179,10 +179,12 @@ def _resolve(args):
         for w in warnings(rf):  # valid but unlike a real robot (a unit mistake?): said before anything moves
             sys.stderr.write(f"ddr-pursuit run: warning: {cfg}: {w}\n")
         values, fields = cli_values(rf), run_fields(rf)
-        if "plot" in values:
-            values["plot"] = png_path(values["plot"])
-        if values.get("record"):
-            values["record"] = _mcap_path(values["record"])
+        for dest, check, path in (("plot", png_path, "log.plot"), ("record", _mcap_path, "log.record")):
+            if values.get(dest):
+                try:  # where the file writes: checked (and a missing folder below here made) at run time
+                    values[dest] = check(values[dest])
+                except argparse.ArgumentTypeError as e:
+                    raise UsageError(f"--config {cfg!r}: {path}: {e}") from None
     for dest, v in vars(args).items():
         if isinstance(v, _Unset):
             setattr(args, dest, values.get(dest, v.value))

@@ -165,6 +165,14 @@ class RobotFile:
         except ValueError as e:  # a start on the capture circle, a game's own rule
             raise RobotFileError(f"{self.source}: {e}") from None
         self._check_table()
+        self._check_outputs()
+
+    def _check_outputs(self) -> None:
+        """The files a run writes: named by their kind (the folder is checked when the run starts)."""
+        for path, suffix in (("log.plot", ".png"), ("log.record", ".mcap")):
+            name = self.values[path]
+            if name and not name.lower().endswith(suffix):
+                raise RobotFileError(f"{path} = {name!r}: must be empty (none) or name a {suffix} file")
 
     def _check_table(self) -> None:
         """game.table_resolution against the table the capture game builds at start-up: it must fit the
