@@ -251,3 +251,37 @@ def test_an_output_in_a_folder_that_cannot_be_made_is_one_line_exit_2_in_run(key
     assert cli(["run", "--config", path, "--sim-time", "--seconds", "0.2"]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and f"log.{key}: " in err and "does not exist" in err
+
+
+def _evader_pairs():
+    from ddr_pursuit.runtime.scenario import EVADERS
+    return [(mode, ev) for mode in ("capture", "track", "band") for ev in sorted(EVADERS)]
+
+
+@pytest.mark.parametrize("mode, evader", _evader_pairs())
+def test_the_loader_refuses_exactly_the_evaders_a_run_of_that_game_refuses(mode, evader):
+    """A fuzzed file found it: target.evader = "track-optimal" with the capture game passed config check,
+    then run refused it (one place validates the robot file)."""
+    import contextlib
+    import io
+
+    from ddr_pursuit.controller.errors import ParameterError
+    from ddr_pursuit.runtime import RunOptions, run
+    from ddr_pursuit.runtime.robotfile.run_defaults import run_fields
+    text = f'[output]\ntransport = "plant"\n[game]\nmode = "{mode}"\nseconds = 0.1\n[target]\nevader = "{evader}"\n'
+    try:
+        rf = loads(text)
+    except RobotFileError as e:
+        assert f"target.evader = {evader!r}: plays the " in str(e)
+        refused = True
+    else:
+        refused = False
+    scenario = run_fields(rf)["scenario"] if not refused else loads(text.replace(f'evader = "{evader}"', 'evader = ""')
+                                                                    ).scenario().with_(evader=evader)
+    try:
+        with contextlib.redirect_stderr(io.StringIO()):
+            run(RunOptions(transport="plant", lockstep=True, scenario=scenario, seconds=0.1))
+        ran = True
+    except ParameterError:
+        ran = False
+    assert ran != refused

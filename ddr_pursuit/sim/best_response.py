@@ -58,6 +58,7 @@ class BestResponse(EvaderStrategy):
     """
 
     name = "best-response"
+    games = ("capture",)
 
     def __init__(self, ctx, horizon: float = 0.3, headings: int = 24, substeps: int = 3,
                  accel_max: float = 0.0, tau: float = 0.0, r: float = 1.0, replan: float = 0.05) -> None:

@@ -52,6 +52,9 @@ class EvaderStrategy:
 
     name = "?"
     mode = ""
+    #: the games (``Scenario.game``) it can play, None: any; a robot file naming it for another is refused
+    #: at configure time (``runtime.robotfile``), not when the run starts
+    games: tuple[str, ...] | None = None
 
     def __init__(self, ctx: EvaderContext) -> None:
         self.ctx = ctx
@@ -176,6 +179,7 @@ class TrackOptimal(EvaderStrategy):
     """Chapter 3 optimal evader: ``u1* = Ve``, ``u2* = K(theta, phi)`` via ``TrackingGame.evader_control``."""
 
     name = "track-optimal"
+    games = ("track", "band")
 
     def __init__(self, ctx) -> None:
         super().__init__(ctx)
@@ -196,6 +200,7 @@ class CaptureOptimal(EvaderStrategy):
     """
 
     name = "capture-optimal"
+    games = ("capture",)
 
     def __init__(self, ctx, replan: float = 0.1) -> None:
         super().__init__(ctx)
@@ -291,6 +296,7 @@ class Deviate(EvaderStrategy):
     then perpendicular to the pursuer's heading, on the side away from its line of motion."""
 
     name = "deviate"
+    games = ("capture",)  # optimal (capture-optimal) until it deviates
 
     def __init__(self, ctx, after: float | None = None) -> None:
         super().__init__(ctx)

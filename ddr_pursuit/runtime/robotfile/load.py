@@ -232,7 +232,14 @@ class RobotFile:
                                  f"'plant' (the {v['output.transport']!r} transport brings its own target)")
         if v["target.source"] == "mavlink":
             self._check_target_mavlink()
-        # target.evader: its choices are the evader registry's (schema), checked with the key itself
+        # target.evader: its choices are the evader registry's (schema), checked with the key itself; the
+        # games it can play, declared by the strategy (its ``games``), here
+        if v["target.evader"]:
+            from ddr_pursuit.runtime.scenario import EVADERS
+            games = getattr(EVADERS[v["target.evader"]], "games", None)
+            if games is not None and v["game.mode"] not in games:
+                raise RobotFileError(f"target.evader = {v['target.evader']!r}: plays the {' or '.join(games)} "
+                                     f"game, not game.mode = {v['game.mode']!r}")
 
     def _check_imperfections(self) -> None:
         """The capture game hands the robot's imperfections to its robust pursuer, whose bounds are narrower
