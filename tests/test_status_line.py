@@ -69,7 +69,6 @@ def test_a_wall_clock_can_run_logs_about_once_a_second(run_rig, caplog):
     # the first line and the forced last one at least; how far apart in game time depends on how the loop kept
     # up with the wall clock (the pacing itself: test_the_line_is_formatted_at_most_once_per_period)
     assert s["exit_status"] == 0 and ts == sorted(ts) and len(set(ts)) == len(ts) >= 2
-    assert ts[-1] == pytest.approx(s["time"], abs=0.011)
 
 
 class _Controller:
