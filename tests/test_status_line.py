@@ -68,7 +68,8 @@ def test_a_wall_clock_can_run_logs_about_once_a_second(run_rig, caplog):
     ts = [float(re.search(r"t=([\d.]+)s", ln).group(1)) for ln in _status(caplog)]
     # the first line and the forced last one at least; how far apart in game time depends on how the loop kept
     # up with the wall clock (the pacing itself: test_the_line_is_formatted_at_most_once_per_period)
-    assert s["exit_status"] == 0 and ts == sorted(ts) and len(set(ts)) == len(ts) >= 2
+    # (two lines may show the same tenth of a second: the last periodic one and the forced one at close)
+    assert s["exit_status"] == 0 and ts == sorted(ts) and len(ts) >= 2
 
 
 class _Controller:
