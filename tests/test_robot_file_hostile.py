@@ -44,6 +44,11 @@ REFUSED = [
     ("robot = " + "[" * 100 + "]" * 100 + "\n", "robot = [[[...]]]: must be a [robot] table"),
     ('[log]\nplot = "GZ"\n', "log.plot = 'GZ': must be empty (none) or name a .png file"),
     ('[log]\nrecord = "run.txt"\n', "log.record = 'run.txt': must be empty (none) or name a .mcap file"),
+    ("[game]\nevader_speed = 0.0001\n", "game.evader_speed = 0.0001 with Vp = 3.14 m/s: ve_max/vp_max=3.18471e-05: "
+                                        "region I reaches"),
+    # the issue's wheel radius in cm, in the capture game: no policy table covers it, and the error says why
+    ("[robot]\nwheel_radius = 5\n", "; is the robot right? robot.wheel_radius = 5 m: above what real robots have "
+                                    "(0.01..1 m); if it is in cm, write 0.05"),
 ]
 
 
@@ -61,7 +66,7 @@ def test_a_hostile_file_is_one_line_exit_2_in_config_check(text, words, tmp_path
     assert words in err
 
 
-@pytest.mark.parametrize("text, words", REFUSED[:4] + REFUSED[5:7] + REFUSED[-2:], ids=range(8))
+@pytest.mark.parametrize("text, words", REFUSED[:4] + REFUSED[5:7] + REFUSED[-4:], ids=range(10))
 def test_a_hostile_file_is_one_line_exit_2_in_run_before_anything_moves(text, words, tmp_path, capsys):
     assert cli(["run", "--config", _file(tmp_path, text), "--sim-time", "--seconds", "0.2"]) == 2
     cap = capsys.readouterr()
@@ -80,8 +85,9 @@ def test_the_new_floors_keep_every_example_and_default_valid():
     ("[robot]\nmax_motor_speed = 3000\n", ["robot.max_motor_speed = 3000 rad/s: above what real robots have "
                                            "(1..2100 rad/s); if it is in rpm, write 314.2",
                                            "Vp = 150 m/s", "above what ground robots run (0.05..20 m/s)"]),
-    ("[robot]\nwheel_radius = 5\n", ["robot.wheel_radius = 5 m: above what real robots have (0.01..1 m); if it is "
-                                     "in cm, write 0.05", "Vp = 314 m/s"]),
+    ('[robot]\nwheel_radius = 5\n[game]\nmode = "track"\n', ["robot.wheel_radius = 5 m: above what real robots "
+                                                             "have (0.01..1 m); if it is in cm, write 0.05",
+                                                             "Vp = 314 m/s"]),
     ("[robot]\ntrack_width = 15\n[game]\nmode = \"track\"\ntrack_distance = 10\n", ["robot.track_width = 15 m", "in cm, write 0.15"]),
     ("[robot]\ngear_ratio = 0.05\nmax_motor_speed = 50\n", ["wheel turns per motor turn, write 20"]),
     ("[game]\nevader_speed = 36\n[robot]\nmax_motor_speed = 1000\n", ["game.evader_speed = 36 m/s", "in km/h, write 10"]),
@@ -285,3 +291,40 @@ def test_the_loader_refuses_exactly_the_evaders_a_run_of_that_game_refuses(mode,
     except ParameterError:
         ran = False
     assert ran != refused
+
+
+@st.composite
+def _plant_files(draw) -> str:
+    """A robot file config check accepts, as a bench run: the in-process plant, a simulated target, short."""
+    while True:
+        text = draw(_robot_files())
+        try:
+            rf = loads(text)
+        except RobotFileError:
+            continue
+        break
+    given = {p: rf.values[p] for p in rf.given if p.split(".")[0] in ("robot", "game", "target", "log")}
+    given.update({"target.source": "sim", "log.plot": "", "log.record": ""})  # no network, no files
+    return '[output]\ntransport = "plant"\n' + "".join(
+        f"[{s}]\n" + "".join(f"{p.split('.')[1]} = {_toml(v)}\n" for p, v in given.items() if p.startswith(s + "."))
+        for s in ("robot", "game", "target", "log"))
+
+
+@settings(max_examples=40, suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow,
+                                                   HealthCheck.filter_too_much, HealthCheck.large_base_example])
+@given(text=_plant_files())
+def test_a_file_config_check_accepts_is_one_run_accepts(text, capsys):
+    """One place validates the robot file: whatever config check calls valid, run does not refuse (exit 2)
+    nor end with a traceback. Fuzzing this found three: log.plot = "GZ", an evader of another game, a
+    target so slow that no policy table covers region I."""
+    try:
+        loads(text)
+    except RobotFileError:  # the plant/sim rewrite broke a rule spanning keys: not this property's case
+        return
+    with tempfile.TemporaryDirectory() as d:
+        path = os.path.join(d, "robot.toml")
+        with open(path, "w", encoding="utf-8") as f:
+            f.write(text)
+        status = cli(["run", "--config", path, "--sim-time", "--seconds", "0.2", "--no-plot", "--json"])
+    err = capsys.readouterr().err
+    assert status in (0, 1) and "Traceback" not in err, err

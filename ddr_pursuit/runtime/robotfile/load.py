@@ -179,10 +179,19 @@ class RobotFile:
         table's most cells per side (a run failed later naming no key)."""
         v = self.values
         res = v["game.table_resolution"]
-        if v["game.mode"] != "capture" or res == 0:
+        if v["game.mode"] != "capture":
             return
-        from ddr_pursuit.controller.capture.table import N_MAX, region1_radius
+        from ddr_pursuit.controller.capture.table import N_MAX, pick_resolution, region1_radius
         half = 1.1 * region1_radius(self.params())  # the table's default extent (CapturePolicyTable.build)
+        if res == 0:
+            try:  # the default cell: region I may be too large for any table (a target far slower than Vp)
+                pick_resolution(self.params(), half, None)
+            except ValueError as e:
+                from .plausible import warnings
+                likely = next((w for w in warnings(self) if w.startswith("robot.")), None)  # a unit mistake?
+                raise RobotFileError(f"game.evader_speed = {v['game.evader_speed']!r} with Vp = {self.vp:.6g} m/s: "
+                                     f"{e}" + (f"; is the robot right? {likely}" if likely else "")) from None
+            return
         if not res <= half:
             raise RobotFileError(f"game.table_resolution = {res!r}: must be <= the table's half width "
                                  f"{half:.6g} m (1.1 x the radius of region I)")
