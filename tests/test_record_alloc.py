@@ -13,9 +13,9 @@ import sys
 from array import array
 
 import pytest
+from rigs import SilHarness, StepClock, default_params
 
 from ddr_pursuit.controller.capture import CaptureGame, CapturePolicyTable
-from rigs import SilHarness, StepClock, default_params
 from ddr_pursuit.runtime.record_mcap import RunTap
 from ddr_pursuit.runtime.record_read import read_record
 

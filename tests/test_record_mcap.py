@@ -18,7 +18,6 @@ from pathlib import Path
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
-from ros2_rig import ros2_env  # noqa: F401,F811  (the ROS 2 run's unicast loopback DDS)
 
 from ddr_pursuit.runtime import record_foxglove
 from ddr_pursuit.runtime.record_format import EVENTS, SCHEMAS, TOPICS
@@ -356,7 +355,8 @@ _FLOATS = st.one_of(st.floats(allow_nan=True, allow_infinity=True, width=64),
 def test_the_writers_direct_json_is_the_json_of_the_tick_message(row, mode, code, reason):
     """The writer formats a tick straight to bytes; that must be exactly what ``json`` makes of the message
     (NaN and infinities as null, floats round-tripping), for any floats and any label indices."""
-    from ddr_pursuit.runtime.record_format import tick_json as _tick_json, tick_message as _tick_message
+    from ddr_pursuit.runtime.record_format import tick_json as _tick_json
+    from ddr_pursuit.runtime.record_format import tick_message as _tick_message
     row[11], row[12], row[13] = float(mode), float(code), float(reason)
     from ddr_pursuit.runtime.record_format import _tick_json_gaps
     data = _tick_json(row)
@@ -433,8 +433,8 @@ def test_a_run_refused_after_the_record_opened_still_closes_it(tmp_path):
 def test_the_status_line_and_the_view_say_nothing_of_an_evader_not_seen_yet():
     """A tick before the first target input has no distance in the record (left out): the status line says
     ``d=-m`` and the 3D view deletes the evader and its circle instead of drawing them at NaN."""
-    from ddr_pursuit.runtime.record_foxglove import view_messages
     from ddr_pursuit.runtime.record_format import tick_message
+    from ddr_pursuit.runtime.record_foxglove import view_messages
     c = _FakeController()
     c.xe = c.ye = math.nan
     tap = RunTap(c)

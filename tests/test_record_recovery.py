@@ -108,7 +108,7 @@ def test_runs_on_a_path_being_written_are_refused_and_the_record_stays_the_first
         others = [_run(path, f"virtual:rec-same-{k}", seconds=5.0) for k in (2, 3)]
         results = [p.communicate(timeout=120) for p in others]
         assert [p.returncode for p in others] == [2, 2]
-        for out, err in results:
+        for _out, err in results:
             errors = [line for line in err.splitlines() if not line.startswith("INFO ")]
             assert len(errors) == 1 and "another run is writing it now" in errors[0], err
             assert "Traceback" not in err and "FileNotFoundError" not in err

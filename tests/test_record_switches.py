@@ -9,8 +9,8 @@ import sys
 
 import pytest
 
-from ddr_pursuit.sim import scenarios
 from ddr_pursuit.runtime.record import Recorder
+from ddr_pursuit.sim import scenarios
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 

@@ -145,8 +145,9 @@ def test_a_record_cut_after_its_chunks_is_recovered_and_says_so(recorded, tmp_pa
 
 
 def test_a_record_still_being_written_is_read_as_far_as_flushed_and_says_so(tmp_path, capsys):
-    from ddr_pursuit.runtime.record_mcap import RunTap
     from test_record_recovery import _Still
+
+    from ddr_pursuit.runtime.record_mcap import RunTap
     path = tmp_path / "live.mcap"
     tap = RunTap(_Still(), path=str(path), config={"scenario": "live", "transport": "plant", "rate_hz": 100.0},
                  status_period_s=0.0)
@@ -227,8 +228,9 @@ def test_every_truncation_is_refused_as_truncated(small_record, cut):
 @pytest.fixture(scope="module")
 def chunky_record(tmp_path_factory):
     """A record of many small chunks (one flush every 25 ticks), as a wall-clock run writes them."""
-    from ddr_pursuit.runtime.record_mcap import RunTap
     from test_record_recovery import _Still
+
+    from ddr_pursuit.runtime.record_mcap import RunTap
     path = tmp_path_factory.mktemp("chunky") / "c.mcap"
     tap = RunTap(_Still(), path=str(path), config={"scenario": "c"}, status_period_s=0.0)
     tap.start(thread=False)

@@ -1,6 +1,6 @@
 """The robot file: schema, every validation rule, the examples, the template, the docs, ``config`` and ``run --config``."""
-import math
 import json
+import math
 import os
 
 import pytest
@@ -10,7 +10,7 @@ from needs import need
 
 from ddr_pursuit.runtime.cli import main as cli
 from ddr_pursuit.runtime.robotfile import SCHEMA, RobotFileError, load, loads
-from ddr_pursuit.runtime.robotfile.render import DRIVES, example, markdown, splice, toml_value
+from ddr_pursuit.runtime.robotfile.render import DRIVES, markdown, splice, toml_value
 from ddr_pursuit.runtime.robotfile.schema import TINY, key, show
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
@@ -330,11 +330,11 @@ def test_a_sil_run_of_a_robot_file_uses_the_private_virtual_bus(tmp_path):
 def test_the_choices_of_registered_things_are_the_registries():
     """Registries are the single source of choices: a profile --drive takes is a profile the file takes."""
     from ddr_pursuit.bridge.can.drive import DRIVES as DRIVE_PROFILES
-    from ddr_pursuit.sim.evaders import EVADERS
-    from ddr_pursuit.runtime.games import GAMES
     from ddr_pursuit.runtime import TRANSPORTS
+    from ddr_pursuit.runtime.games import GAMES
     from ddr_pursuit.runtime.options import ON_CAPTURE
     from ddr_pursuit.runtime.targets import TARGETS
+    from ddr_pursuit.sim.evaders import EVADERS
     want = {"can.drive": tuple(DRIVE_PROFILES), "target.source": tuple(TARGETS),
             "output.transport": tuple(TRANSPORTS), "game.mode": tuple(GAMES), "game.on_capture": ON_CAPTURE,
             "target.evader": ("", *sorted(EVADERS))}

@@ -83,6 +83,7 @@ def test_the_ros2_note_names_each_flag_s_robot_file_key():
 def test_the_guide_counts_the_wheels_of_the_default_install():
     """``pip wheel .`` builds one wheel per distribution of the default install's dependency closure."""
     from importlib.metadata import requires
+
     from packaging.requirements import Requirement
 
     seen = set()

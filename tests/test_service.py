@@ -3,8 +3,8 @@ import configparser
 import json
 import math
 import os
-import time
 import sys
+import time
 
 import pytest
 
@@ -164,7 +164,7 @@ def test_a_continuous_run_captures_again_after_holding(transport):
     from ddr_pursuit.runtime import CanOptions, RunOptions, run
     out = run(RunOptions(transport=transport, scenario="capture-default", seconds=12.0, lockstep=True, sil=True,
                          on_capture="hold", rearm_distance_m=1.0, can=CanOptions(bus=f"virtual:cont-{transport}")))
-    s, r = out.summary, out.result
+    s = out.summary
     c = s["continuous"]
     assert s["exit_status"] == 0 and s["end"] == "time limit" and s["ticks"] >= 1199   # not ended by the capture
     assert c["captures"] >= 2 and c["resumed"] >= 1 and c["held_ticks"] > 0
@@ -288,6 +288,7 @@ sys.exit(status)
 def _stop_after(frames, t0, nodes=(0, 1)):
     """(zero velocity seen per node, IDLE requested per node) among the ODrive frames sent after ``t0``."""
     import struct
+
     from ddr_pursuit.bridge.can import odrive_protocol as p
     zero, idle = {n: False for n in nodes}, {n: False for n in nodes}
     for t, arb, data in frames:

@@ -39,8 +39,19 @@ import time
 from array import array
 
 from . import record_foxglove as view
-from .record_format import EVENTS, PROFILE, SCHEMAS, TICK_FIELDS, TOPICS, finite, jsonable, package_version, \
-    prune, tick_json, tick_message
+from .record_format import (
+    EVENTS,
+    PROFILE,
+    SCHEMAS,
+    TICK_FIELDS,
+    TOPICS,
+    finite,
+    jsonable,
+    package_version,
+    prune,
+    tick_json,
+    tick_message,
+)
 from .record_inputs import status_words
 from .record_read import being_written
 

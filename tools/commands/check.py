@@ -20,7 +20,7 @@ from __future__ import annotations
 import json
 import math
 
-from ddr_pursuit.runtime.cli import COORD, LENGTH, SEED, SPEED, bounded, finite_float, json_safe, png_path
+from ddr_pursuit.runtime.cli import LENGTH, SPEED, bounded, finite_float, png_path
 from ddr_pursuit.runtime.progress import bar
 
 HELP = "compare the analytic capture solution with an independent numerical one"
@@ -108,8 +108,8 @@ def _add_self_play(sub, parser) -> None:
 def _main_self_play(args) -> int:
     from ddr_pursuit.controller.capture import CaptureGame
     from ddr_pursuit.controller.params import CaptureParams
-    from tools import loop_self_play as lsp
     from ddr_pursuit.runtime.cli import UsageError
+    from tools import loop_self_play as lsp
 
     if not 0.0 <= args.tol < 1.0:
         raise UsageError(f"--tol={args.tol}: must be in [0, 1)")
@@ -153,8 +153,8 @@ def main(args) -> int:
 
 
 def _main_best_response(args) -> int:
-    from tools import best_response as br
     from ddr_pursuit.runtime.cli import UsageError
+    from tools import best_response as br
 
     if args.budget < 4:
         raise UsageError(f"--budget={args.budget}: must be >= 4")
@@ -214,8 +214,12 @@ def _main_capture(args) -> int:
     from ddr_pursuit.controller.params import CaptureParams
     from ddr_pursuit.runtime.cli import UsageError
     from tools.hji.refine import refine_capture
-    from tools.theory_check import (compare_capture, format_capture_report, plot_capture_difference,
-                                    plot_capture_profiles)
+    from tools.theory_check import (
+        compare_capture,
+        format_capture_report,
+        plot_capture_difference,
+        plot_capture_profiles,
+    )
 
     params = CaptureParams(args.vp, args.ve, args.b, args.l)
     if not 1 <= args.refine <= 5:

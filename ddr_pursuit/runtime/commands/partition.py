@@ -1,8 +1,7 @@
 """``ddr-pursuit partition``: draw the partition of the reduced space (Fig. 6.5/6.7, or Fig. 4.1)."""
 from __future__ import annotations
 
-
-from ddr_pursuit.runtime.cli import COORD, LENGTH, SEED, SPEED, bounded, finite_float, json_safe, png_path
+from ddr_pursuit.runtime.cli import LENGTH, SPEED, bounded, png_path
 from ddr_pursuit.runtime.progress import bar
 
 HELP = "draw the partition of the reduced space with the value as contours (capture: Fig. 6.5/6.7, band: Fig. 4.1)"

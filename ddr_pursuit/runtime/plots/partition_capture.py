@@ -87,6 +87,7 @@ def partition_figure(params, extent: float | None = None, n: int = 90, title: st
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+
     from ddr_pursuit.controller.capture import CaptureGame
 
     g = CaptureGame(params)

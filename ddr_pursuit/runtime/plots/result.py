@@ -18,8 +18,19 @@ import numpy as np
 from ddr_pursuit.controller.frames import to_reduced
 from ddr_pursuit.runtime.files import save_png
 from ddr_pursuit.runtime.games import spec
-from .palette import (BASELINES, EVADER, LEFT_WHEEL, PURSUER, REGION_CODE, REGION_COLORS, REGION_LABELS, REGIONS,
-                      RIGHT_WHEEL, TRAJECTORY)
+
+from .palette import (
+    BASELINES,
+    EVADER,
+    LEFT_WHEEL,
+    PURSUER,
+    REGION_CODE,
+    REGION_COLORS,
+    REGION_LABELS,
+    REGIONS,
+    RIGHT_WHEEL,
+    TRAJECTORY,
+)
 
 __all__ = ["plot_result", "result_figure", "reduced_panel", "track_panel", "band_panel", "time_panel"]
 

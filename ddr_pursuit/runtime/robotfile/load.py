@@ -15,7 +15,7 @@ import sys
 import tomllib
 from dataclasses import replace
 
-from ddr_pursuit.runtime.options import TargetOptions, WheelMap
+from ddr_pursuit.runtime.options import WheelMap
 
 from .schema import SCHEMA, SECTIONS, RobotFileError, check_value, key, show, suggest
 

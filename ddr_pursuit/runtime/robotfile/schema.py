@@ -14,10 +14,10 @@ import unicodedata
 from dataclasses import dataclass
 
 from ddr_pursuit.bridge.can.drive import DRIVES
-from ddr_pursuit.runtime.scenario import EVADERS
-from ddr_pursuit.runtime.games import GAMES
 from ddr_pursuit.runtime import TRANSPORTS
+from ddr_pursuit.runtime.games import GAMES
 from ddr_pursuit.runtime.options import ON_CAPTURE
+from ddr_pursuit.runtime.scenario import EVADERS
 from ddr_pursuit.runtime.targets import TARGETS
 
 __all__ = ["Key", "SCHEMA", "SECTIONS", "RobotFileError", "key", "check_value", "suggest", "show"]
