@@ -77,7 +77,7 @@ class Recorder:
         self.capture_time: float | None = None
         self.events: list = []
         self.switches = 0
-        self._label = None
+        self._label: str | None = None
         self._t_prev = math.nan
         self._d_prev = math.nan
 

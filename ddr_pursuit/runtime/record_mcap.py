@@ -58,7 +58,7 @@ from .record_read import being_written
 try:
     import fcntl
 except ImportError:  # not POSIX: O_EXCL alone keeps a second writer out
-    fcntl = None
+    fcntl = None  # type: ignore[assignment]  # the module or nothing: every use checks for None
 
 __all__ = ["FloatRing", "RunTap", "DRAIN_S", "BATCH", "PAUSE_S", "JOIN_S", "FLUSH_S", "INPUTS_PERIOD_S"]
 
@@ -434,9 +434,11 @@ class RunTap:
 
     def _write_view(self, row: list, log_ns: int) -> None:
         """The 3D view's messages (scene, transform, pose) of one row, every VIEW_PERIOD_S of game time."""
-        cap = finite(self.capture_m)
+        cap, file = finite(self.capture_m), self._file
+        if file is None:  # closed under us (a failed write): the view goes with the rest
+            return
         for name, data in view.view_messages(tick_message(row), log_ns, cap):
-            self._file.add(name, log_ns, data)
+            file.add(name, log_ns, data)
         self._view_t, self._viewed = row[0] + view.VIEW_PERIOD_S, row
 
     def _maybe_inputs(self) -> None:

@@ -41,8 +41,8 @@ def main(args) -> int:
 
         lo = args.b if args.L_min is None else args.L_min
         hi = 4.0 * args.b if args.L_max is None else args.L_max
-        params = BandParams(args.vp, args.ve, args.b, lo, hi)
+        band = BandParams(args.vp, args.ve, args.b, lo, hi)
         kwargs = {} if args.extent is None else {"extent": args.extent}
-        plot_band_partition(params, args.out, **kwargs)
+        plot_band_partition(band, args.out, **kwargs)
     print(f"wrote {args.out}")
     return 0

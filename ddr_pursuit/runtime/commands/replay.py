@@ -240,7 +240,7 @@ def main(args) -> int:
     status, line = (0, None) if not args.plot else _plot(rec, args.plot)
     written = bool(args.plot) and status == 0 and line is None
     s["plot"] = args.plot if written else None
-    if args.plot and not written:
+    if args.plot and not written and line is not None:
         s["plot_skipped" if status == 0 else "plot_error"] = line
         notes.append(line)
     sys.stdout.write((json.dumps(s, allow_nan=False) if args.json else text(s)

@@ -117,7 +117,7 @@ def partition_figure(params, extent: float | None = None, n: int = 90, title: st
     _frame(ax, (-E, E), (-E, E), title or f"Capture partition: Vp={p.vp_max:g}, Ve={p.ve_max:g}, b={p.b:g}, "
                                           f"l={p.l:g} ({kind})")
     present = [r for k, r in enumerate(REGIONS) if (codes == k).any()]
-    if split:
+    if split and zoom is not None:
         from matplotlib.patches import Rectangle
         (x0, x1), (y0, y1) = zoom
         ax.add_patch(Rectangle((x0, y0), x1 - x0, y1 - y0, fill=False, ec="0.2", lw=1.0, ls=":", zorder=5))
