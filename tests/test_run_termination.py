@@ -203,7 +203,7 @@ def test_sigterm_while_connecting_reaps_the_simulated_autopilot_and_exits_143(ru
         procs.append(real_start(self))
         return procs[-1]
 
-    def connect_then_sigterm(bridge, timeout_s, clock, alive):
+    def connect_then_sigterm(bridge, timeout_s, clock, alive, **kw):
         os.kill(os.getpid(), signal.SIGTERM)  # systemctl stop while the run still waits for the autopilot
         time.sleep(5.0)
         return False
