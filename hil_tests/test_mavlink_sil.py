@@ -23,8 +23,8 @@ from ddr_pursuit.bridge.mavlink.bridge import MavlinkBridge
 from ddr_pursuit.bridge.mavlink.dialect import mavlink, mavutil, new_parser
 from ddr_pursuit.bridge.mavlink.link import MavlinkLink
 from ddr_pursuit.runtime.games import build_controller, games_for, spec
-from ddr_pursuit.sim.scenarios import get
 from ddr_pursuit.runtime.mavlink import connect_wait
+from ddr_pursuit.sim.scenarios import get
 
 pytestmark = pytest.mark.timeout(120)
 

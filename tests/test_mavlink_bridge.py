@@ -8,6 +8,7 @@ import select
 import time
 
 import pytest
+from pymavlink.dialects.v20 import common as independent
 
 from ddr_pursuit.bridge.mavlink.bridge import HALT_NO_HEARTBEAT, HALT_NO_POSE, HALT_NONE, HALT_NOT_GUIDED, MavlinkBridge
 from ddr_pursuit.bridge.mavlink.dialect import mavlink, mavutil
@@ -15,7 +16,6 @@ from ddr_pursuit.bridge.mavlink.link import MavlinkLink
 from ddr_pursuit.controller.errors import ParameterError
 from ddr_pursuit.controller.loop import PursuitController
 from ddr_pursuit.controller.params import TrackParams
-from pymavlink.dialects.v20 import common as independent
 
 PRM = TrackParams(vp_max=1.0, ve_max=0.3, b=0.25, L=1.0)
 MS = 1_000_000
@@ -132,7 +132,7 @@ def test_heartbeat_loss_stops_the_robot_and_says_so(rig):
     texts = [m.text for m in p.of("STATUSTEXT")]
     assert "ddr: halt: autopilot heartbeat lost" in texts
     p.got.clear()
-    for i in range(5):
+    for _ in range(5):
         now += 20 * MS
         step(b, p, now, hb=False)
     sp = setpoints(p)
@@ -158,7 +158,7 @@ def test_pose_loss_stops_the_robot(rig):
     b, p = rig(pose_timeout_s=0.5)
     now = run_until_moving(b, p)
     p.got.clear()
-    for i in range(1, 40):
+    for _ in range(1, 40):
         now += 20 * MS
         step(b, p, now, pose=False)
     assert b.halt == HALT_NO_POSE

@@ -2,11 +2,18 @@
 import math
 
 import pytest
-from hypothesis import given, settings, strategies as st
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from ddr_pursuit.bridge.mavlink.frames import (
-    global_to_ned, ned_to_global, ned_to_plane, plane_to_ned, theta_to_yaw_ned, wrap_pi,
-    yaw_from_quaternion, yaw_ned_to_theta,
+    global_to_ned,
+    ned_to_global,
+    ned_to_plane,
+    plane_to_ned,
+    theta_to_yaw_ned,
+    wrap_pi,
+    yaw_from_quaternion,
+    yaw_ned_to_theta,
 )
 
 angles = st.floats(-10.0, 10.0, allow_nan=False)

@@ -10,7 +10,8 @@ import socket
 import time
 
 import pytest
-from hypothesis import HealthCheck, given, settings, strategies as st
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 from pymavlink.dialects.v20 import common as independent
 
 from ddr_pursuit.bridge.mavlink.bridge import HALT_NO_HEARTBEAT, MavlinkBridge
@@ -328,7 +329,7 @@ def test_udpin_answers_only_the_autopilot_not_every_sender(peer):
 
 def test_a_configured_peer_is_kept_even_when_the_heartbeat_comes_from_elsewhere():
     ap, other = _udp(), _udp()
-    link = MavlinkLink("udpin:127.0.0.1:0", peer="127.0.0.1:%d" % other.getsockname()[1])
+    link = MavlinkLink("udpin:127.0.0.1:0", peer=f"127.0.0.1:{other.getsockname()[1]}")
     try:
         b = _bridge(link)
         for k in range(5):
@@ -470,7 +471,7 @@ def test_a_relayed_signed_heartbeat_neither_moves_the_peer_nor_makes_the_origina
 
 def test_a_configured_peer_is_the_only_address_read():
     ap, other = _udp(), _udp()
-    link = MavlinkLink("udpin:127.0.0.1:0", peer="localhost:%d" % ap.getsockname()[1])   # a name, resolved once
+    link = MavlinkLink("udpin:127.0.0.1:0", peer=f"localhost:{ap.getsockname()[1]}")   # a name, resolved once
     dest = ("127.0.0.1", link.local_port)
     try:
         b = _bridge(link)

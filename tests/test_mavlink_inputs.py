@@ -2,7 +2,8 @@
 import math
 
 import pytest
-from hypothesis import given, settings, strategies as st
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from ddr_pursuit.bridge.mavlink.dialect import mavlink, new_parser
 from ddr_pursuit.bridge.mavlink.frames import ned_to_global

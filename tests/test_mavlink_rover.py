@@ -10,16 +10,24 @@ import math
 import select
 
 import pytest
-from hypothesis import given, settings, strategies as st
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
-from ddr_pursuit.bridge.mavlink.bridge import HALT_DISARMED, HALT_NO_ORIGIN, HALT_NO_POSE, HALT_NONE, HALT_NOT_ARDUPILOT, MavlinkBridge
+from ddr_pursuit.bridge.mavlink.bridge import (
+    HALT_DISARMED,
+    HALT_NO_ORIGIN,
+    HALT_NO_POSE,
+    HALT_NONE,
+    HALT_NOT_ARDUPILOT,
+    MavlinkBridge,
+)
 from ddr_pursuit.bridge.mavlink.dialect import mavlink, new_parser
 from ddr_pursuit.bridge.mavlink.inputs import InputState
 from ddr_pursuit.bridge.mavlink.link import MavlinkLink
-from ddr_pursuit.sim.autopilot import WP_SPEED, SimAutopilot, rover_setpoint
 from ddr_pursuit.runtime.games import build_controller
-from ddr_pursuit.sim.scenarios import get
 from ddr_pursuit.runtime.mavlink import refuse_autopilot
+from ddr_pursuit.sim.autopilot import WP_SPEED, SimAutopilot, rover_setpoint
+from ddr_pursuit.sim.scenarios import get
 
 DT_NS = 10_000_000  # 100 Hz: the simulated Rover's physics period and the loop's
 LPN, ATT, GPI = 32, 30, 33

@@ -2,12 +2,13 @@
 import math
 
 import pytest
-from hypothesis import given, settings, strategies as st
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from pymavlink.dialects.v20 import common as independent  # another generated module: an independent decoder
 
 from ddr_pursuit.bridge.mavlink.dialect import mavlink, new_parser
 from ddr_pursuit.bridge.mavlink.setpoint import TYPE_MASK_VEL_YAWRATE, TYPE_MASK_YAWRATE, SetpointWriter, wheels_to_body
 from ddr_pursuit.controller.params import RobotParams
-from pymavlink.dialects.v20 import common as independent  # another generated module: an independent decoder
 
 ROBOT = RobotParams(vp_max=1.0, b=0.25, r=0.1)
 

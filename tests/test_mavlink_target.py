@@ -4,16 +4,15 @@ import threading
 import time
 
 import pytest
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
+from pymavlink import mavextra  # noqa: E402  (the oracle: pymavlink's great-circle offset)
 
 from ddr_pursuit.bridge.mavlink.dialect import mavutil  # MAVLink 2 before any other pymavlink import
 from ddr_pursuit.bridge.target.mavlink import MavlinkTargetSource, check_origin, world_from_enu
 from ddr_pursuit.controller.errors import ParameterError
 from ddr_pursuit.runtime import RunOptions, run
 from ddr_pursuit.runtime.options import TargetOptions
-
-from pymavlink import mavextra  # noqa: E402  (the oracle: pymavlink's great-circle offset)
 
 LAT0, LON0 = 47.3977, 8.5456
 S = 1_000_000_000
@@ -70,14 +69,18 @@ def test_world_from_enu_named_headings():
 
 @settings(deadline=None)
 @given(st.floats(-1e4, 1e4), st.floats(-1e4, 1e4), st.floats(-360.0, 360.0))
+@example(0.0, -1.0, -0.0).via("the branch cut: -pi from one side, +pi from the other")
+@example(-0.0, -1.0, 4e-159).via("the branch cut (issue 23 item 12)")
 def test_world_from_enu_is_a_rotation(e, n, h):
     x, y = world_from_enu(e, n, h)
     assert math.hypot(x, y) == pytest.approx(math.hypot(e, n), abs=1e-9)
     # +x is the heading: the point's compass bearing minus the heading is its angle from +x, clockwise
     if math.hypot(e, n) > 1e-3:
-        cw = math.degrees(math.atan2(e, n)) - h
-        assert math.atan2(-y, x) == pytest.approx(math.atan2(math.sin(math.radians(cw)), math.cos(math.radians(cw))),
-                                                  abs=1e-6)
+        cw = math.radians(math.degrees(math.atan2(e, n)) - h)
+        # compared modulo 2 pi: at the branch cut one side is -pi, the other +pi (the sign of a zero decides)
+        d = math.atan2(-y, x) - cw
+        assert abs(math.atan2(math.sin(d), math.cos(d))) < 1e-6
+
 
 
 @pytest.mark.parametrize("lat, lon, words", [(91.0, 0.0, "origin_lat=91.0"), (0.0, -180.5, "origin_lon=-180.5"),
@@ -222,8 +225,8 @@ def test_bad_ids_and_heading_are_parameter_errors(kw, words):
 
 
 def test_a_bad_url_is_a_one_line_parameter_error_naming_the_url():
-    from ddr_pursuit.sim import scenarios
     from ddr_pursuit.runtime.targets import make_target
+    from ddr_pursuit.sim import scenarios
     opts = RunOptions(transport="plant", target=TargetOptions(source="mavlink", mavlink_url="file:/etc/passwd"))
     with pytest.raises(ParameterError, match="target mavlink: url='file:/etc/passwd'"):
         make_target(opts, scenarios.get("capture-default"), {})
@@ -293,6 +296,7 @@ def test_a_silent_tracker_stops_the_robot():
 # -- the robot file and the command line ----------------------------------------------------------------------
 def _options(argv):
     import argparse
+
     from ddr_pursuit.runtime.commands import run as run_cmd
     p = argparse.ArgumentParser()
     run_cmd.add_arguments(p)
@@ -333,6 +337,7 @@ def test_the_target_choices_are_the_registry():
     from ddr_pursuit.runtime.targets import TARGETS
     assert key("target.source").choices == tuple(TARGETS) == ("sim", "udp", "mavlink", "python")
     import argparse
+
     from ddr_pursuit.runtime.commands import run as run_cmd
     p = argparse.ArgumentParser()
     run_cmd.add_arguments(p)

@@ -31,8 +31,7 @@ import sys
 import time
 
 from ddr_pursuit import package_root
-from ddr_pursuit.bridge.mavlink.bridge import (HALT_DISARMED, HALT_NAMES, HALT_NONE, HALT_NOT_GUIDED,
-                                               MavlinkBridge)
+from ddr_pursuit.bridge.mavlink.bridge import HALT_DISARMED, HALT_NAMES, HALT_NONE, HALT_NOT_GUIDED, MavlinkBridge
 from ddr_pursuit.bridge.mavlink.link import MavlinkLink, check_url
 from ddr_pursuit.bridge.mavlink.signing import load_key
 from ddr_pursuit.controller.errors import ParameterError
@@ -243,6 +242,9 @@ class MavlinkTransport(Transport):
             if time.monotonic() > limit:
                 self.lock_timeouts += 1
                 return
+            if sock is None:  # no socket to wait on (a serial link): poll
+                time.sleep(0.001)
+                continue
             try:
                 select.select([sock], [], [], 0.005)
             except (OSError, ValueError, TypeError):

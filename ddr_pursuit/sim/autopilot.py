@@ -170,8 +170,9 @@ class SimAutopilot:
                  secure_channel: bool = False, loop_hz: float | None = None, limits: dict | None = None) -> None:
         """Configure-time: the link, the stock-Rover settings and the evader (a flat list of the
         state the message handlers share, hence its length)."""
-        from .evaders import make_evader
         from ddr_pursuit.runtime.record import Recorder
+
+        from .evaders import make_evader
         from .runner import evader_context, games_for
 
         self.scenario = scenario
@@ -234,7 +235,7 @@ class SimAutopilot:
         self.msgs_in = 0
         self.msgs_out = 0
         self.setpoint_sources: dict = {}
-        self.capture_time = None
+        self.capture_time: float | None = None  # game time of the capture (ground truth) [s], or None
         n = int(math.ceil(scenario.duration / self.dt)) + 2
         self.record = Recorder(scenario, min(n, 1_000_000))  # ground truth; decides the game like every runner
         self._timed_out = True

@@ -6,8 +6,8 @@ Modules: ``dialect`` (pymavlink import), ``frames`` (NED <-> controller frame),
 (received messages -> loop inputs), ``heartbeat``, ``telemetry``, ``signing``,
 ``stats``, ``link`` (URL -> connection), ``bridge`` (the cycle), ``run`` (CLI).
 """
-from .dialect import mavlink, mavutil  # noqa: F401  (first: sets MAVLINK20)
 from .bridge import MavlinkBridge  # noqa: E402
+from .dialect import mavlink, mavutil  # noqa: F401  (first: sets MAVLINK20)
 from .inputs import InputState  # noqa: E402
 from .link import MavlinkLink, check_url  # noqa: E402
 from .setpoint import SetpointWriter, wheels_to_body  # noqa: E402

@@ -150,12 +150,12 @@ class MavlinkBridge:
         self.boot_ns = int(boot_ns)
         self.halt = HALT_NO_HEARTBEAT
         self.halts = 0                 # halt edges [-]
-        self._sp_due_ns = None         # next setpoint at the autopilot's rate [ns]
+        self._sp_due_ns: int | None = None  # next setpoint at the autopilot's rate [ns]
         self._halt_texted = -1
         self._put_pose_ns = NEVER
         self._put_ev_ns = NEVER
         self._region = None
-        self._region_text_ns = None
+        self._region_text_ns: int | None = None  # last region STATUSTEXT [ns]
         self.last_now_ns = 0
 
     # -- stage 1 --------------------------------------------------------------------------

@@ -44,7 +44,7 @@ class HeartbeatSender:
 
     def __init__(self, period_ns: int = 1_000_000_000) -> None:
         self.period_ns = int(period_ns)
-        self._due_ns = None
+        self._due_ns: int | None = None  # next heartbeat deadline [ns]
         self.msg = mavlink.MAVLink_heartbeat_message(
             mavlink.MAV_TYPE_ONBOARD_CONTROLLER, mavlink.MAV_AUTOPILOT_INVALID, 0, 0,
             mavlink.MAV_STATE_ACTIVE, 3)

@@ -33,8 +33,8 @@ from __future__ import annotations
 import math
 
 from .dialect import mavlink, new_parser
-from .signing import STEERING_MSG_IDS
 from .frames import global_to_ned, ned_to_global, ned_to_plane, yaw_from_quaternion, yaw_ned_to_theta
+from .signing import STEERING_MSG_IDS
 from .stats import LinkStats
 
 __all__ = ["InputState", "NEVER"]
@@ -128,7 +128,8 @@ class InputState:
         self.base_mode = 0
         self.autopilot = -1
         self.vehicle_type = -1
-        self.lat0 = self.lon0 = None       # EKF origin [1e-7 deg]
+        self.lat0: int | None = None       # EKF origin latitude [1e-7 deg]
+        self.lon0: int | None = None       # EKF origin longitude [1e-7 deg]
         self._own_ned = (_NAN, _NAN)       # rover (north, east) [m] at the same time
         self._last_ms: dict = {}           # (sysid, compid, msgid) -> last sender time [ms]
         self._last_rx: dict = {}           # (sysid, compid, msgid) -> our receive time of it [ns]
@@ -304,7 +305,8 @@ class InputState:
                 self.ex, self.ey = ned_to_plane(m.x, m.y)
                 self.ev_ns = self._ev_local_ns = now_ns
         elif mid == _GPI or mid == _FT:
-            if self.lat0 is None:
+            lat0, lon0 = self.lat0, self.lon0
+            if lat0 is None or lon0 is None:
                 return  # no origin yet: cannot place a global position
             if m.lat == 0 and m.lon == 0:
                 return  # no GPS fix (as for the rover's own position): not thousands of km away
@@ -317,6 +319,6 @@ class InputState:
             else:
                 t_ms = m.time_boot_ms
             if self._fresh(m, mid, t_ms, now_ns):
-                n, e = global_to_ned(m.lat, m.lon, self.lat0, self.lon0)
+                n, e = global_to_ned(m.lat, m.lon, lat0, lon0)
                 self.ex, self.ey = ned_to_plane(n, e)
                 self.ev_ns = now_ns

@@ -188,6 +188,8 @@ class MavlinkLink:
     def local_port(self) -> int:
         """The bound local port of a UDP/TCP link [-] (0 if none)."""
         port = getattr(self.conn, "port", None)
+        if port is None:
+            return 0
         try:
             return int(port.getsockname()[1])
         except (AttributeError, OSError, TypeError, IndexError):
@@ -199,7 +201,7 @@ class MavlinkLink:
         The bound keeps one tick's work finite under a flood.
         """
         if self._sock is not None:
-            yield from self._read_datagrams(max_chunks)
+            yield from self._read_datagrams(self._sock, max_chunks)
             return
         conn = self.conn
         for _ in range(max_chunks):
@@ -211,9 +213,9 @@ class MavlinkLink:
                 return
             yield bytes(data) if not isinstance(data, bytes) else data
 
-    def _read_datagrams(self, max_chunks: int):
-        """A listening UDP link: datagrams and their sources (pymavlink's recv would add every sender)."""
-        sock = self._sock
+    def _read_datagrams(self, sock, max_chunks: int):
+        """A listening UDP link's socket ``sock``: datagrams and their sources (pymavlink's recv would add
+        every sender)."""
         for _ in range(max_chunks):
             try:
                 data, addr = sock.recvfrom(_DATAGRAM_MAX)
@@ -237,8 +239,9 @@ class MavlinkLink:
 
     def write(self, buf) -> None:
         """The byte sink of a listening link's encoder: one datagram to the peer, or nothing."""
-        if self.peer is not None:
-            self._sock.sendto(buf, self.peer)
+        sock = self._sock  # set on every listening link, the only kind that installs this sink
+        if self.peer is not None and sock is not None:
+            sock.sendto(buf, self.peer)
 
     def send(self, msg) -> None:
         """Send one message (signed if signing is on); errors on the wire are not fatal."""
@@ -263,7 +266,7 @@ class MavlinkLink:
             except OSError:
                 pass
 
-    def __enter__(self) -> "MavlinkLink":
+    def __enter__(self) -> MavlinkLink:
         return self
 
     def __exit__(self, *exc) -> None:

@@ -75,7 +75,7 @@ class SetpointWriter:
         self.last_yaw_rate = 0.0
         self.limits = limits        # VehicleLimits or None
         self.clipped = {"speed": 0, "turn_rate": 0, "accel": 0, "turn_accel": 0}
-        self._last_ms = None
+        self._last_ms: int | None = None  # time_boot_ms of the last setpoint [ms]
 
     def fill(self, w_left: float, w_right: float, time_boot_ms: int):
         """Fill the message from wheel rates [rad/s]; ``time_boot_ms`` [ms]. Returns it."""

@@ -1,9 +1,14 @@
 """Link statistics: plain counters, filled in place by the link and the decoder."""
 from __future__ import annotations
 
+from dataclasses import dataclass, fields
+
 __all__ = ["LinkStats"]
 
 
+# declared fields, not a setattr loop, so that a type checker sees every counter; slots keep the
+# per-message increments cheap, eq=False keeps identity semantics (a counter block, not a value)
+@dataclass(slots=True, eq=False)
 class LinkStats:
     """Counters of one MAVLink link [-] (all monotonically increasing ints).
 
@@ -22,17 +27,31 @@ class LinkStats:
     ticks that sent no setpoint because the autopilot's rate (0.8 x its loop rate) was reached.
     """
 
-    __slots__ = ("msgs_in", "msgs_out", "bytes_in", "bytes_out", "bad_data", "crc_errors",
-                 "rejected_unsigned", "accepted_unsigned", "unknown_msgs", "stale_dropped",
-                 "unsigned_inputs_ignored", "rejected_inputs", "bad_signatures", "replays",
-                 "replays_dropped", "unsent_no_peer", "foreign_datagrams", "setpoints_out", "setpoints_held",
-                 "stops_out", "heartbeats_out",
-                 "heartbeats_in", "telemetry_out", "statustext_out")
-
-    def __init__(self) -> None:
-        for k in self.__slots__:
-            setattr(self, k, 0)
+    msgs_in: int = 0
+    msgs_out: int = 0
+    bytes_in: int = 0
+    bytes_out: int = 0
+    bad_data: int = 0
+    crc_errors: int = 0
+    rejected_unsigned: int = 0
+    accepted_unsigned: int = 0
+    unknown_msgs: int = 0
+    stale_dropped: int = 0
+    unsigned_inputs_ignored: int = 0
+    rejected_inputs: int = 0
+    bad_signatures: int = 0
+    replays: int = 0
+    replays_dropped: int = 0
+    unsent_no_peer: int = 0
+    foreign_datagrams: int = 0
+    setpoints_out: int = 0
+    setpoints_held: int = 0
+    stops_out: int = 0
+    heartbeats_out: int = 0
+    heartbeats_in: int = 0
+    telemetry_out: int = 0
+    statustext_out: int = 0
 
     def as_dict(self) -> dict:
         """All counters by name, for the ``--json`` summary."""
-        return {k: getattr(self, k) for k in self.__slots__}
+        return {f.name: getattr(self, f.name) for f in fields(self)}

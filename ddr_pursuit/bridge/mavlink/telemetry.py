@@ -37,11 +37,11 @@ class Telemetry:
     def __init__(self, send, period_ns: int = 500_000_000) -> None:
         self._send = send
         self.period_ns = int(period_ns)
-        self._due_ns = None
+        self._due_ns: int | None = None  # next NAMED_VALUE_FLOAT deadline [ns]
         self._values = [mavlink.MAVLink_named_value_float_message(0, n.encode(), 0.0) for n in VALUE_NAMES]
         self._text = mavlink.MAVLink_statustext_message(SEV_NOTICE, b"", 0, 0)
-        self.last_mode = None
-        self.last_region = None
+        self.last_mode: str | None = None
+        self.last_region: str | None = None
         self.sent_values = 0
         self.sent_texts = 0
 
