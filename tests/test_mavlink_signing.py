@@ -126,6 +126,31 @@ def test_load_key_rejects_group_readable_and_missing(tmp_path):
         load_key(str(tmp_path / "nope"))
 
 
+@pytest.mark.parametrize("data", [bytes(32), b"00" * 32, b"00" * 32 + b"\n", b"00" * 32 + b"\r\n"])
+def test_load_key_refuses_an_all_zero_key(tmp_path, data):
+    """Issue 23 item 4: the all-zero key is MAVLink tools' "no key": anyone signs with it."""
+    with pytest.raises(ParameterError, match=r"signing key file .*: the key is all zeros, which is no secret"):
+        load_key(_write(tmp_path, data))
+    one_bit = bytes(31) + b"\x01"  # the check is "all zero", not "mostly zero"
+    assert load_key(_write(tmp_path, one_bit)) == one_bit
+
+
+def test_the_link_refuses_an_all_zero_key():
+    from ddr_pursuit.bridge.mavlink.link import MavlinkLink
+    with pytest.raises(ParameterError, match="signing key: the key is all zeros"):
+        MavlinkLink("udpin:127.0.0.1:0", key=bytes(32))
+
+
+def test_run_with_an_all_zero_key_file_is_one_line_exit_2(tmp_path, capsys):
+    from ddr_pursuit.runtime.cli import main
+    path = _write(tmp_path, b"00" * 32 + b"\n")
+    # refused before any socket is opened: no autopilot is needed for the run to end at once
+    rc = main(["run", "--mavlink", "udpin:127.0.0.1:0", "--signing-key-file", path, "--connect-timeout", "1"])
+    err = capsys.readouterr().err
+    assert rc == 2 and err.count("\n") == 1 and "Traceback" not in err
+    assert f"signing key file {path!r}: the key is all zeros" in err and "head -c 32 /dev/urandom" in err
+
+
 def test_command_set_is_not_empty_and_stable():
     assert 40 <= len(COMMAND_MSG_IDS) <= 120
 

@@ -39,7 +39,7 @@ import socket
 from ddr_pursuit.controller.errors import ParameterError
 
 from .dialect import mavlink, mavutil
-from .signing import KEY_LEN, SigningPolicy, harden_signing
+from .signing import KEY_LEN, SigningPolicy, harden_signing, refuse_zero_key
 from .stats import LinkStats
 
 __all__ = ["MavlinkLink", "check_url", "check_id", "parse_peer", "ONBOARD_COMPONENT"]
@@ -140,6 +140,8 @@ class MavlinkLink:
         link_id = check_id("link_id", link_id)
         if key is not None and len(key) != KEY_LEN:
             raise ParameterError(f"signing key: must be {KEY_LEN} bytes, got {len(key)}")
+        if key is not None:
+            refuse_zero_key(key, "signing key")
         listening = url.startswith(("udpin:", "udp:"))
         fixed = parse_peer(peer) if peer is not None else None
         if fixed is not None and not listening:

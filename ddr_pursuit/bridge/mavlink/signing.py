@@ -35,7 +35,7 @@ from ddr_pursuit.controller.errors import ParameterError
 from .dialect import mavlink
 
 __all__ = ["COMMAND_MSG_IDS", "STEERING_MSG_IDS", "is_command_msg", "SigningPolicy", "load_key",
-           "harden_signing", "KEY_LEN"]
+           "refuse_zero_key", "harden_signing", "KEY_LEN"]
 
 #: signing key length [byte]
 KEY_LEN = 32
@@ -118,6 +118,8 @@ def load_key(path: str) -> bytes:
     * **hex**: exactly 64 hex digits (either case), optionally followed by one
       ``\\n`` or ``\\r\\n``.
 
+    An all-zero key is refused (:func:`refuse_zero_key`).
+
     Raises ParameterError for a missing, unreadable or malformed file, for
     anything but a regular file (a FIFO or device is refused without reading
     it, so it cannot block), and for a file group or others may access (a
@@ -142,7 +144,16 @@ def load_key(path: str) -> bytes:
             raise ParameterError(f"signing key file {path!r}: {e.strerror}") from None
     finally:
         os.close(fd)
-    return _parse_key(path, data)
+    return refuse_zero_key(_parse_key(path, data), f"signing key file {path!r}", path)
+
+
+def refuse_zero_key(key: bytes, what: str, path: str = "FILE") -> bytes:
+    """``key`` [32 byte], or ParameterError naming ``what`` if it is all zeros: the well-known "no key" of
+    MAVLink tools, which anyone can sign with; the message says how to make a key file at ``path``."""
+    if not any(key):
+        raise ParameterError(f"{what}: the key is all zeros, which is no secret; make one with "
+                             f"`head -c 32 /dev/urandom > {path} && chmod 600 {path}`")
+    return key
 
 
 def _parse_key(path: str, data: bytes) -> bytes:

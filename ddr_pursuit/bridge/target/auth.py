@@ -88,16 +88,12 @@ class AllowList:
 def load_key(path: str) -> bytes:
     """The 32-byte key in file ``path`` (32 raw bytes or 64 hex digits, not readable by group/others: the
     MAVLink signing key file's rules, :func:`bridge.mavlink.signing.load_key`); ParameterError for a bad
-    file and for an all-zero key (the well-known "no key" of MAVLink tools is not a secret)."""
+    file and for an all-zero key (the well-known "no key" of MAVLink tools is not a secret: refused there)."""
     from ddr_pursuit.bridge.mavlink.signing import load_key as load_signing_key
     try:
-        key = load_signing_key(path)
+        return load_signing_key(path)
     except ParameterError as e:
         raise ParameterError(str(e).replace("signing key file", "key file", 1)) from None
-    if not any(key):
-        raise ParameterError(f"key file {path!r}: the key is all zeros, which is no secret; make one with "
-                             f"`head -c 32 /dev/urandom > {path} && chmod 600 {path}`")
-    return key
 
 
 def _tag(key: bytes, body: bytes) -> bytes:
