@@ -6,9 +6,12 @@ import time
 import pytest
 from hypothesis import example, given, settings
 from hypothesis import strategies as st
-from pymavlink import mavextra  # noqa: E402  (the oracle: pymavlink's great-circle offset)
 
 from ddr_pursuit.bridge.mavlink.dialect import mavutil  # MAVLink 2 before any other pymavlink import
+
+# isort: split
+from pymavlink import mavextra  # the oracle: pymavlink's great-circle offset
+
 from ddr_pursuit.bridge.target.mavlink import MavlinkTargetSource, check_origin, world_from_enu
 from ddr_pursuit.controller.errors import ParameterError
 from ddr_pursuit.runtime import RunOptions, run
@@ -67,20 +70,22 @@ def test_world_from_enu_named_headings():
     assert world_from_enu(3.0, 4.0, 180.0) == pytest.approx((-4.0, 3.0))  # +x south
 
 
+def _angle_gap(a: float, b: float) -> float:
+    """|a - b| modulo 2 pi [rad], in [0, pi]: pi and -pi are the same direction."""
+    return abs(math.atan2(math.sin(a - b), math.cos(a - b)))
+
+
 @settings(deadline=None)
 @given(st.floats(-1e4, 1e4), st.floats(-1e4, 1e4), st.floats(-360.0, 360.0))
-@example(0.0, -1.0, -0.0).via("the branch cut: -pi from one side, +pi from the other")
-@example(-0.0, -1.0, 4e-159).via("the branch cut (issue 23 item 12)")
+@example(-0.0, -1.0, 4e-159)  # CI failure (issue 23, item 12): atan2 gave pi on one side, -pi on the other
+@example(0.0, -1.0, -0.0)  # the same branch cut from the other side: -pi here, +pi expected
 def test_world_from_enu_is_a_rotation(e, n, h):
     x, y = world_from_enu(e, n, h)
     assert math.hypot(x, y) == pytest.approx(math.hypot(e, n), abs=1e-9)
     # +x is the heading: the point's compass bearing minus the heading is its angle from +x, clockwise
     if math.hypot(e, n) > 1e-3:
         cw = math.radians(math.degrees(math.atan2(e, n)) - h)
-        # compared modulo 2 pi: at the branch cut one side is -pi, the other +pi (the sign of a zero decides)
-        d = math.atan2(-y, x) - cw
-        assert abs(math.atan2(math.sin(d), math.cos(d))) < 1e-6
-
+        assert _angle_gap(math.atan2(-y, x), cw) < 1e-6
 
 
 @pytest.mark.parametrize("lat, lon, words", [(91.0, 0.0, "origin_lat=91.0"), (0.0, -180.5, "origin_lon=-180.5"),
@@ -266,12 +271,12 @@ def _opts(port, seconds, transport="plant", **kw):
 def test_a_run_chases_a_mavlink_target_to_capture(transport):
     port, stop = _free_port(), threading.Event()
     th = threading.Thread(target=_tracker, args=(port, stop), daemon=True)
-    th.start()
     try:
-        out = run(_opts(port, 10.0, transport))
+        out = run(_opts(port, 10.0, transport), on_open=lambda tr, session: th.start())
     finally:
         stop.set()
-        th.join()
+        if th.ident is not None:  # started by on_open
+            th.join()
     s = out.summary
     assert s["outcome"] == "captured" and s["exit_status"] == 0, s
     assert s["target"]["accepted"] > 20 and s["target"]["jumps"] == 0 and s["target"]["origin"] == "robot file"
@@ -281,10 +286,15 @@ def test_a_run_chases_a_mavlink_target_to_capture(transport):
 def test_a_silent_tracker_stops_the_robot():
     port, stop = _free_port(), threading.Event()
     th = threading.Thread(target=_tracker, args=(port, stop), kwargs={"until": 0.5, "e0": 30.0}, daemon=True)
-    th.start()
-    out = run(_opts(port, 2.0, timeout_s=0.3))
-    stop.set()
-    th.join()
+    # the tracker's 0.5 s start when the session does (not before the policy table is built, which a loaded
+    # machine makes last longer than that: the robot then never saw a target); the loop's game time can only
+    # lag the wall clock, so at game time 0.9 s the last target is older than the 0.3 s timeout on any machine
+    try:
+        out = run(_opts(port, 2.0, timeout_s=0.3), on_open=lambda tr, session: th.start())
+    finally:
+        stop.set()
+        if th.ident is not None:  # started by on_open
+            th.join()
     r = out.result
     assert out.summary["controller"]["stale_ticks"] > 50 and out.summary["outcome"] != "captured"
     t, wl, wr = r.col("t"), r.col("wl"), r.col("wr")

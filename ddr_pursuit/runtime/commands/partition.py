@@ -1,8 +1,7 @@
 """``ddr-pursuit partition``: draw the partition of the reduced space (Fig. 6.5/6.7, or Fig. 4.1)."""
 from __future__ import annotations
 
-
-from ddr_pursuit.runtime.cli import COORD, LENGTH, SEED, SPEED, bounded, finite_float, json_safe, png_path
+from ddr_pursuit.runtime.cli import LENGTH, SPEED, bounded, png_path
 from ddr_pursuit.runtime.progress import bar
 
 HELP = "draw the partition of the reduced space with the value as contours (capture: Fig. 6.5/6.7, band: Fig. 4.1)"
@@ -26,6 +25,8 @@ def add_arguments(parser) -> None:
 
 
 def main(args) -> int:
+    from ddr_pursuit.runtime.plots import require
+    require("the partition picture (the command's only output)")  # exit 2 before any work
     if args.game == "capture":
         from ddr_pursuit.controller.params import CaptureParams
         from ddr_pursuit.runtime.plots.partition_capture import plot_capture_partition
@@ -40,8 +41,8 @@ def main(args) -> int:
 
         lo = args.b if args.L_min is None else args.L_min
         hi = 4.0 * args.b if args.L_max is None else args.L_max
-        params = BandParams(args.vp, args.ve, args.b, lo, hi)
+        band = BandParams(args.vp, args.ve, args.b, lo, hi)
         kwargs = {} if args.extent is None else {"extent": args.extent}
-        plot_band_partition(params, args.out, **kwargs)
+        plot_band_partition(band, args.out, **kwargs)
     print(f"wrote {args.out}")
     return 0

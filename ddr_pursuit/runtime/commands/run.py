@@ -200,11 +200,16 @@ def _resolve(args):
             rf = load(cfg)
         except OSError as e:
             raise UsageError(f"--config {cfg!r}: {e.strerror or e}") from None
+        from ddr_pursuit.runtime.robotfile.plausible import warnings
+        for w in warnings(rf):  # valid but unlike a real robot (a unit mistake?): said before anything moves
+            sys.stderr.write(f"ddr-pursuit run: warning: {cfg}: {w}\n")
         values, fields = cli_values(rf), run_fields(rf)
-        if "plot" in values:
-            values["plot"] = png_path(values["plot"])
-        if values.get("record"):
-            values["record"] = _mcap_path(values["record"])
+        for dest, check, path in (("plot", png_path, "log.plot"), ("record", _mcap_path, "log.record")):
+            if values.get(dest):
+                try:  # where the file writes: checked (and a missing folder below here made) at run time
+                    values[dest] = check(values[dest])
+                except argparse.ArgumentTypeError as e:
+                    raise UsageError(f"--config {cfg!r}: {path}: {e}") from None
     for dest, v in vars(args).items():
         if isinstance(v, _Unset):
             setattr(args, dest, values.get(dest, v.value))
@@ -386,7 +391,7 @@ def main(args) -> int:
     # first: nothing optional may lose it; never a plot path that will not be written (the hint follows)
     print_summary(outcome.summary, args.json, plot if plot and plotting_available() else None)
     if plot:
-        status = write_plot(outcome.result, plot, asked=bool(args.plot))
+        status = write_plot(outcome.result, plot)
         if status:
             return status if outcome.status == 0 else outcome.status
     return outcome.status
