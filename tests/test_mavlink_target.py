@@ -8,12 +8,14 @@ from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 from ddr_pursuit.bridge.mavlink.dialect import mavutil  # MAVLink 2 before any other pymavlink import
+
+# isort: split
+from pymavlink import mavextra  # the oracle: pymavlink's great-circle offset
+
 from ddr_pursuit.bridge.target.mavlink import MavlinkTargetSource, check_origin, world_from_enu
 from ddr_pursuit.controller.errors import ParameterError
 from ddr_pursuit.runtime import RunOptions, run
 from ddr_pursuit.runtime.options import TargetOptions
-
-from pymavlink import mavextra  # noqa: E402  (the oracle: pymavlink's great-circle offset)
 
 LAT0, LON0 = 47.3977, 8.5456
 S = 1_000_000_000
@@ -76,6 +78,7 @@ def _angle_gap(a: float, b: float) -> float:
 @settings(deadline=None)
 @given(st.floats(-1e4, 1e4), st.floats(-1e4, 1e4), st.floats(-360.0, 360.0))
 @example(-0.0, -1.0, 4e-159)  # CI failure (issue 23, item 12): atan2 gave pi on one side, -pi on the other
+@example(0.0, -1.0, -0.0)  # the same branch cut from the other side: -pi here, +pi expected
 def test_world_from_enu_is_a_rotation(e, n, h):
     x, y = world_from_enu(e, n, h)
     assert math.hypot(x, y) == pytest.approx(math.hypot(e, n), abs=1e-9)
@@ -227,8 +230,8 @@ def test_bad_ids_and_heading_are_parameter_errors(kw, words):
 
 
 def test_a_bad_url_is_a_one_line_parameter_error_naming_the_url():
-    from ddr_pursuit.sim import scenarios
     from ddr_pursuit.runtime.targets import make_target
+    from ddr_pursuit.sim import scenarios
     opts = RunOptions(transport="plant", target=TargetOptions(source="mavlink", mavlink_url="file:/etc/passwd"))
     with pytest.raises(ParameterError, match="target mavlink: url='file:/etc/passwd'"):
         make_target(opts, scenarios.get("capture-default"), {})
@@ -303,6 +306,7 @@ def test_a_silent_tracker_stops_the_robot():
 # -- the robot file and the command line ----------------------------------------------------------------------
 def _options(argv):
     import argparse
+
     from ddr_pursuit.runtime.commands import run as run_cmd
     p = argparse.ArgumentParser()
     run_cmd.add_arguments(p)
@@ -343,6 +347,7 @@ def test_the_target_choices_are_the_registry():
     from ddr_pursuit.runtime.targets import TARGETS
     assert key("target.source").choices == tuple(TARGETS) == ("sim", "udp", "mavlink", "python")
     import argparse
+
     from ddr_pursuit.runtime.commands import run as run_cmd
     p = argparse.ArgumentParser()
     run_cmd.add_arguments(p)

@@ -7,6 +7,8 @@ Modules: ``dialect`` (pymavlink import), ``frames`` (NED <-> controller frame),
 ``stats``, ``link`` (URL -> connection), ``bridge`` (the cycle), ``run`` (CLI).
 """
 from .dialect import mavlink, mavutil  # noqa: F401  (first: sets MAVLINK20)
+
+# isort: split
 from .bridge import MavlinkBridge  # noqa: E402
 from .inputs import InputState  # noqa: E402
 from .link import MavlinkLink, check_url  # noqa: E402
