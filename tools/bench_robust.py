@@ -67,7 +67,13 @@ ROWS = {
     "lag 50 ms": (0.0, 0.0, 0.0, 0.05, 1.0),
     "evader +20 %": (0.0, 0.0, 0.0, 0.0, 1.2),
     "realistic": (0.05, 0.02, 10.0, 0.05, 1.0),
+    "delay 30 ms": (0.03, 0.0, 0.0, 0.0, 1.0),
+    "delay 80 ms": (0.08, 0.0, 0.0, 0.0, 1.0),
+    "all combined": (0.05, 0.05, 4.0, 0.05, 1.2),
 }
+#: what the robust law is told, by pursuer name: the row's values times this factor (0: nothing
+#: declared, the robot file silent; the law's own defaults apply)
+DECLARED = {"robust": 1.0, "robust-none": 0.0, "robust-x0.25": 0.25, "robust-x4": 4.0}
 GAINS = (3.0, 5.0, 8.0, 12.0, 20.0, 30.0, 50.0)
 TIME_EVADERS = ("capture-optimal", "best-response")
 OTHER_EVADERS = ("still", "straight", "sinusoidal", "random", "flee", "greedy", "escape", "deviate")
@@ -119,9 +125,11 @@ def play(params: tuple, start: tuple, imperfection: tuple, pursuer: str = "robus
         kw["sensing"] = Sensing(delay, noise, DT, seed=1000 + seed)
     if evader == "best-response":
         kw["evader_options"] = {"accel_max": accel, "tau": tau}
-    if pursuer == "robust":
-        kw["pursuer_options"] = {"capture_options": {"policy": "robust", "delay": delay, "noise": noise,
-                                                     "accel_max": accel, "tau": tau, "period": DT}}
+    if pursuer in DECLARED:
+        f = DECLARED[pursuer]
+        told = {k: min(v * f, hi) for k, v, hi in (("delay", delay, 0.5), ("noise", noise, 1.0),
+                                                   ("accel_max", accel, math.inf), ("tau", tau, 1.0)) if f and v}
+        kw["pursuer_options"] = {"capture_options": {"policy": "robust", "period": DT, **told}}
     elif pursuer == "exact":
         kw["pursuer_options"] = {"capture_options": {"policy": "exact"}}
     else:
@@ -151,8 +159,9 @@ def tasks(sets, quick: bool, pursuers=("robust", "exact", "pp", "pp-rev"), gains
         for row in rows:
             for i in range(n):
                 for ev in evaders:
-                    if "robust" in pursuers:
-                        out.append((s, row, "robust", 0.0, ev, i, quick))
+                    for rb in DECLARED:
+                        if rb in pursuers:
+                            out.append((s, row, rb, 0.0, ev, i, quick))
                     if ev not in TIME_EVADERS:
                         continue
                     if "exact" in pursuers:
@@ -205,19 +214,29 @@ def _cell(st: dict | None, gain: bool = False) -> str:
 
 
 def table(summary: dict, s: str, ev: str) -> str:
-    """Markdown table for one parameter set and evader."""
-    lines = [f"| imperfection | robust (default): captured, mean (max) time / value, reversals/s | exact bang-bang "
-             f"| best pure pursuit, forward | best pure pursuit, reversing | robust / best pp |",
-             "|---|---|---|---|---|---|"]
+    """Markdown table for one parameter set and evader: each robust variant that ran (told exactly,
+    told nothing, told x0.25 / x4), the exact law, the best tuned pure pursuits, and each robust
+    variant's mean over the best pure pursuit's."""
+    rows = summary.get(s, {})
+    variants = [v for v in DECLARED if any(v in rows.get(r, {}).get(ev, {}) for r in rows)] or ["robust"]
+    head = " | ".join(f"{v}: captured, mean (max) time / value, reversals/s" for v in variants)
+    lines = [f"| imperfection | {head} | exact bang-bang | best pure pursuit, forward "
+             f"| best pure pursuit, reversing | " + " | ".join(f"{v} / best pp" for v in variants) + " |",
+             "|---" * (4 + 2 * len(variants)) + "|"]
     for row in ROWS:
-        d = summary.get(s, {}).get(row, {}).get(ev, {})
-        rb = d.get("robust")
+        if row not in rows:
+            continue
+        d = rows[row].get(ev, {})
         pps = [p for p in (d.get("pp"), d.get("pp-rev")) if p and p["captured"] == p["n"]]
         best = min((p["mean"] for p in pps), default=math.nan)
-        ratio = rb["mean"] / best if rb and rb["captured"] and math.isfinite(best) else math.nan
-        rcell = _cell(rb) + (f", {rb['rev_per_s']:.2f}/s" if rb else "")
-        lines.append(f"| {row} | {rcell} | {_cell(d.get('exact'))} | {_cell(d.get('pp'), True)} "
-                     f"| {_cell(d.get('pp-rev'), True)} | {ratio:.3f} |")
+        cells, ratios = [], []
+        for v in variants:
+            rb = d.get(v)
+            cells.append(_cell(rb) + (f", {rb['rev_per_s']:.2f}/s" if rb else ""))
+            q = rb["mean"] / best if rb and rb["captured"] == rb["n"] and math.isfinite(best) else math.nan
+            ratios.append(f"{q:.3f}")
+        lines.append(f"| {row} | " + " | ".join(cells) + f" | {_cell(d.get('exact'))} | {_cell(d.get('pp'), True)} "
+                     f"| {_cell(d.get('pp-rev'), True)} | " + " | ".join(ratios) + " |")
     return "\n".join(lines)
 
 

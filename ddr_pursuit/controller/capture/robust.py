@@ -40,6 +40,15 @@ wheel. With a late, noisy estimate or wheels that cannot jump from ``+wmax`` to
    evader directly, gain ``ZONE_K / dt`` [1/s] (not lowered for the lag). Region I's half-width in the radial bin that
    holds the capture circle is the circle's (a 0 there turned the robot away 2 mm before capture).
 
+5. **A progress monitor for what nobody declared.** Every law above leans on the declared robot;
+   an undeclared delay, noise, lag or acceleration bound can hold it on a switching line where it
+   stops closing in. Under optimal play the predicted time to capture (the table's value at the
+   predicted state) falls by one second per second; when over ``MON_WINDOW`` it falls by less
+   than ``MON_PROGRESS`` of that, a reversing pure pursuit (:meth:`RobustCapturePolicy._pursue`,
+   which needs no model and always closes in) takes the robot for ``FALLBACK_HOLD`` [s], doubled
+   each time the law stalls again soon after getting it back (hysteresis: no chatter between the
+   two), and then hands it back. ``fallbacks`` counts the hand-overs, ``fallback`` says who drives.
+
 ``code`` is the nearest bang-bang command (forward / backward while the turn is
 below half the maximum rate, else cw / ccw), so summaries and telemetry keep their
 names; ``ttc`` [s] the table's value at the predicted state.
@@ -60,6 +69,7 @@ __all__ = ["RobustCapturePolicy", "RobotImperfections", "region1_halfwidths", "k
            "default_capture_policy", "ROBUST_VERIFIED_RATIO"]
 
 _NAN = math.nan
+_HALF_PI = 0.5 * math.pi
 #: rough bound on the evader's acceleration [m/s^2] used for the filter's tracking index
 _EVADER_ACCEL = 2.0
 #: boundary-layer width in units of the prediction's uncertainty [-] (measured, see docs/benchmarks.md)
@@ -98,6 +108,19 @@ ZONE_K = 0.4
 ZONE_CLOSING = 0.2
 #: longest sub-step of the wheel model [s]
 MODEL_SUBSTEP = 0.002
+#: progress monitor (module doc, 5): over each window of MON_WINDOW [s] the predicted time to capture
+#: must fall by MON_PROGRESS of the window [-] (optimal play: by all of it), else the pursuit takes over
+MON_WINDOW = 0.5
+MON_PROGRESS = 0.25
+#: the pursuit holds at least FALLBACK_HOLD [s], doubled at each hand-over that follows a return
+#: within FALLBACK_FORGET [s] (up to FALLBACK_HOLD_MAX [s]): the hysteresis between the two laws
+FALLBACK_HOLD = 1.0
+FALLBACK_HOLD_MAX = 8.0
+FALLBACK_FORGET = 4.0
+#: heading gain of the reversing pursuit [1/s] (told nothing, it is the law that always closes in)
+PP_GAIN = 5.0
+#: the pursuit changes ends (front / back) only past a right angle by this much [rad]: no chatter at 90 deg
+PP_END_HYST = 0.35
 
 
 class RobotImperfections:
@@ -227,11 +250,14 @@ class RobustCapturePolicy(_Policy):
     __slots__ = ("_ttc", "_control", "l2", "b", "omega_max", "imp", "_fa", "_fb", "_fx", "_fy", "_fvx", "_fvy", "_fn", "_ft", "_fss", "_gate", "_hw", "_inv_hw", "_nhw",
                  "_wl", "_wr", "_ring", "_cap", "_head", "_count", "_last_ns", "_side", "_hyst",
                  "_alpha_rot", "_k_tau", "_eps", "_nlev", "_lev", "_ve", "_ve_seen", "_band", "_px", "_py", "_pth", "x", "y",
-                 "_y_c", "_us_k", "_exact", "_apex_k", "in_apex", "_handover", "handovers", "_zone_on", "_exact_everywhere")
+                 "_y_c", "_us_k", "_exact", "_apex_k", "in_apex", "_handover", "handovers", "_zone_on", "_exact_everywhere",
+                 "monitor", "fallback", "fallbacks", "_mon_ns", "_mon_ttc", "_fb_until", "_fb_hold", "_fb_left_ns",
+                 "_pp_side")
 
     def __init__(self, table, params, time_to_capture=None, imperfections: RobotImperfections | None = None,
-                 period: float = 0.01) -> None:
+                 period: float = 0.01, monitor: bool = True) -> None:
         self._ttc = time_to_capture
+        self.monitor = bool(monitor)
         self._control = table.control  # bound once: the DS coin of the first decision
         self.b = params.b
         self.omega_max = params.vp_max / params.b
@@ -311,6 +337,14 @@ class RobustCapturePolicy(_Policy):
         self._px = self._py = self._pth = _NAN
         self.in_apex = False
         self.handovers = 0
+        self.fallback = False
+        self.fallbacks = 0
+        self._mon_ns = -1
+        self._mon_ttc = _NAN
+        self._fb_until = 0
+        self._fb_hold = FALLBACK_HOLD
+        self._fb_left_ns = -(1 << 62)
+        self._pp_side = 1.0
         if hasattr(self, "_exact"):
             self._exact.reset()
 
@@ -478,11 +512,78 @@ class RobustCapturePolicy(_Policy):
             and (exact or (self._zone_on[self._lev] == 1 and not self._handover)))
         if self._handover:  # every tick: the exact law's layer and hysteresis state stay current
             self._exact.step(self._px, self._py, self._pth, ex, ey, vx0, vy0, now_ns)
+        ttc = self._ttc(x, y) if self._ttc is not None else sqrt(x * x + y * y) / self.umax
+        if self.monitor and self._stalled(x, y, ttc, now_ns):
+            self.in_apex = False
+            self._pursue(x, y)
+            self.ttc = ttc
+            return
         if zone and exact and self._exact_zone(x, y):
             return
         self.in_apex = False
         self._law(x, y, dt, zone)
-        self.ttc = self._ttc(x, y) if self._ttc is not None else _NAN
+        self.ttc = ttc
+
+    def _stalled(self, x: float, y: float, ttc: float, now_ns: int) -> bool:
+        """The progress monitor (module doc, 5): True while the pursuit has the robot.
+
+        Over each ``MON_WINDOW`` [s] the predicted time to capture ``ttc`` [s] must fall by
+        ``MON_PROGRESS`` of the elapsed time, else the pursuit takes over for a hold [s] that
+        doubles when the law stalls again soon after getting the robot back (no chatter between
+        the two). ``(x, y)`` [m] is the reduced state (the pursuit's first end), ``now_ns`` [ns]."""
+        if self.fallback:
+            if now_ns < self._fb_until:
+                return True
+            self.fallback = False  # back to the law; a fresh window judges it
+            self._fb_left_ns = now_ns
+            self._mon_ns = now_ns
+            self._mon_ttc = ttc
+            return False
+        if not ttc - ttc == 0.0:
+            self._mon_ns = -1  # no prediction: no judgement (the window starts again)
+            return False
+        if self._mon_ns < 0:
+            self._mon_ns = now_ns
+            self._mon_ttc = ttc
+            return False
+        el = (now_ns - self._mon_ns) * 1e-9
+        if el < MON_WINDOW:
+            return False
+        if self._mon_ttc - ttc >= MON_PROGRESS * el:
+            self._mon_ns = now_ns
+            self._mon_ttc = ttc
+            return False
+        hold = self._fb_hold * 2.0 if (now_ns - self._fb_left_ns) * 1e-9 < FALLBACK_FORGET else FALLBACK_HOLD
+        if hold > FALLBACK_HOLD_MAX:
+            hold = FALLBACK_HOLD_MAX * 1.0
+        self._fb_hold = hold
+        self._fb_until = now_ns + int(hold * 1e9)
+        self.fallback = True
+        self.fallbacks += 1
+        side = self._side
+        self._pp_side = side if side != 0.0 else (1.0 if y >= 0.0 else -1.0)
+        return True
+
+    def _pursue(self, x: float, y: float) -> None:
+        """Reversing pure pursuit at the reduced state ``(x, y)`` [m]: ``omega = PP_GAIN e`` [rad/s]
+        with ``e`` [rad] the evader's bearing from the chosen end, ``v = +-Vp max(cos e, 0)`` [m/s],
+        rims scaled together (curvature kept). It changes ends only ``PP_END_HYST`` [rad] past a
+        right angle. Always closes in: needs no model of the robot or the evader."""
+        side = self._pp_side
+        e = atan2(-x, y) if side > 0.0 else atan2(x, -y)  # ccw-positive bearing from the front / back
+        if e > _HALF_PI + PP_END_HYST or e < -_HALF_PI - PP_END_HYST:
+            side = -side
+            self._pp_side = side
+            e = atan2(-x, y) if side > 0.0 else atan2(x, -y)
+        c = cos(e)
+        v = side * self.umax * c if c > 0.0 else 0.0 * c
+        w = PP_GAIN * e
+        b = self.b
+        self._set_rims(v - w * b, v + w * b)
+        if -0.5 * self.umax < w * b < 0.5 * self.umax:
+            self.code = FORWARD if side > 0.0 else BACKWARD
+        else:
+            self.code = CW if w < 0.0 else CCW
 
     def _exact_zone(self, x: float, y: float) -> bool:
         """Take the command of the exact law (:class:`controller.policies.CapturePolicy`, stepped this
@@ -567,7 +668,7 @@ CAPTURE_POLICIES = {
     "exact": "the thesis's bang-bang law with its sampled-data layers (controller.policies.CapturePolicy)",
 }
 _EXACT_OPTIONS = {"position_resolution", "heading_resolution", "latency", "steer_band"}
-_ROBUST_OPTIONS = {"delay", "accel_max", "tau", "noise", "period"}
+_ROBUST_OPTIONS = {"delay", "accel_max", "tau", "noise", "period", "monitor"}
 
 
 #: the largest speed ratio Ve/Vp [-] at which the robust law is verified (docs/benchmarks.md: 0.5 to 0.9,
@@ -610,6 +711,10 @@ def build_capture_policy(table, params, time_to_capture=None, options: dict | No
         from ..policies import CapturePolicy
         return CapturePolicy(table, params, time_to_capture, **opts)
     period = opts.pop("period", 0.01)
+    monitor = opts.pop("monitor", True)
+    if not isinstance(monitor, bool):
+        raise ParameterError(f"monitor={monitor!r}: must be true or false")
     if not (isinstance(period, (int, float)) and math.isfinite(period) and 0.0 < period <= 0.1):
         raise ParameterError(f"period={period!r}: must be in (0, 0.1] [s]")
-    return RobustCapturePolicy(table, params, time_to_capture, RobotImperfections(**opts), period=period)
+    return RobustCapturePolicy(table, params, time_to_capture, RobotImperfections(**opts), period=period,
+                               monitor=monitor)
