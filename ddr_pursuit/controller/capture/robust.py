@@ -108,9 +108,24 @@ ZONE_K = 0.4
 ZONE_CLOSING = 0.2
 #: longest sub-step of the wheel model [s]
 MODEL_SUBSTEP = 0.002
+#: what the law assumes for a key the robot file leaves out: an acceleration bound [rad/s^2] that costs
+#: +0.6 % in the ideal model and keeps braking in time on a 4 rad/s^2 drive (measured, docs/benchmarks.md);
+#: no delay, lag or noise (the progress monitor and the noise estimate carry those)
+UNDECLARED = {"delay": 0.0, "accel_max": 6.0, "tau": 0.0, "noise": 0.0}
+#: the evader position noise is measured from the filter's residuals [m] (time constant NOISE_TC [s],
+#: applied every NOISE_EVERY [s] once NOISE_MIN_N samples are in): the declaration is only its start
+NOISE_TC = 1.0
+NOISE_EVERY = 0.25
+NOISE_MIN_N = 50
+#: an undeclared robot is played as ideal (the exact law near the axis) until it shows it is not: a
+#: stall, a measured noise above NOISE_IDEAL [m], or more than REV_LATCH wheel reversals within about
+#: REV_TC [s] (a leaky count; the ideal robot makes 0.2 per second, an unknown 30 ms delay 3)
+NOISE_IDEAL = 0.003
+REV_LATCH = 3.0
+REV_TC = 1.0
 #: progress monitor (module doc, 5): over each window of MON_WINDOW [s] the predicted time to capture
 #: must fall by MON_PROGRESS of the window [-] (optimal play: by all of it), else the pursuit takes over
-MON_WINDOW = 0.5
+MON_WINDOW = 1.0
 MON_PROGRESS = 0.25
 #: the pursuit holds at least FALLBACK_HOLD [s], doubled at each hand-over that follows a return
 #: within FALLBACK_FORGET [s] (up to FALLBACK_HOLD_MAX [s]): the hysteresis between the two laws
@@ -136,11 +151,15 @@ class RobotImperfections:
         First-order motor lag time constant [s]; 0 = none.
     noise : float
         Standard deviation of the evader position measurement [m]; 0 = exact.
+    undeclared : iterable of str
+        The names above that nobody declared (their values are then :data:`UNDECLARED`'s defaults):
+        the policy treats the robot as ideal only until it measures otherwise (module doc, 5).
     """
 
-    __slots__ = ("delay", "accel_max", "tau", "noise")
+    __slots__ = ("delay", "accel_max", "tau", "noise", "undeclared")
 
-    def __init__(self, delay: float = 0.0, accel_max: float = 0.0, tau: float = 0.0, noise: float = 0.0) -> None:
+    def __init__(self, delay: float = 0.0, accel_max: float = 0.0, tau: float = 0.0, noise: float = 0.0,
+                 undeclared=()) -> None:
         for name, v, hi in (("delay", delay, 0.5), ("accel_max", accel_max, math.inf), ("tau", tau, 1.0),
                             ("noise", noise, 1.0)):
             if isinstance(v, bool) or not (isinstance(v, (int, float)) and math.isfinite(v) and 0.0 <= v <= hi):
@@ -149,6 +168,9 @@ class RobotImperfections:
         self.accel_max = float(accel_max)
         self.tau = float(tau)
         self.noise = float(noise)
+        self.undeclared = frozenset(undeclared)
+        if not self.undeclared <= set(UNDECLARED):
+            raise ParameterError(f"undeclared={sorted(self.undeclared)!r}: names among {sorted(UNDECLARED)}")
 
     def __repr__(self) -> str:
         return (f"RobotImperfections(delay={self.delay!r}, accel_max={self.accel_max!r}, tau={self.tau!r}, "
@@ -252,7 +274,8 @@ class RobustCapturePolicy(_Policy):
                  "_alpha_rot", "_k_tau", "_eps", "_nlev", "_lev", "_ve", "_ve_seen", "_band", "_px", "_py", "_pth", "x", "y",
                  "_y_c", "_us_k", "_exact", "_apex_k", "in_apex", "_handover", "handovers", "_zone_on", "_exact_everywhere",
                  "monitor", "fallback", "fallbacks", "_mon_ns", "_mon_ttc", "_fb_until", "_fb_hold", "_fb_left_ns",
-                 "_pp_side")
+                 "_pp_side", "_period", "_l", "_ve_delay", "_r2", "_r2_n", "_noise", "_noise_ns", "_rev", "_lsign",
+                 "_rsign", "_ideal_ok", "noise_seen")
 
     def __init__(self, table, params, time_to_capture=None, imperfections: RobotImperfections | None = None,
                  period: float = 0.01, monitor: bool = True) -> None:
@@ -265,10 +288,9 @@ class RobustCapturePolicy(_Policy):
         if not isinstance(imp, RobotImperfections):
             raise ParameterError(f"imperfections={imp!r}: must be a RobotImperfections")
         self.imp = imp
-        alpha, beta = kalata_gains(imp.noise, float(period))
-        self._fa = alpha
-        self._gate = 6.0 * imp.noise  # [m]: a residual beyond it (and two periods of motion) restarts the track
-        self._fb = beta if alpha < 1.0 else 1.0
+        self._period = float(period)
+        self._l = params.l
+        self._ve_delay = params.ve_max * imp.delay
         rho_max = float(getattr(table, "half_width", 0.0)) or 3.0 * (params.l + params.b)
         band = float(getattr(table, "us_band", 0.0))
         # region I for the assumed evader and for faster ones (the straight set shrinks with Ve):
@@ -286,15 +308,7 @@ class RobustCapturePolicy(_Policy):
         self._ring = array("d", bytes(8 * 3 * self._cap))
         self._alpha_rot = imp.accel_max * params.r / (BRAKE * params.b) if imp.accel_max > 0.0 else math.inf
         self._k_tau = 1.0 / (LAG_K * imp.tau) if imp.tau > 0.0 else math.inf
-        self._hyst = 3.0 * imp.noise
-        # what the prediction cannot know [m]: the evader's turn inside the delay, the noise
-        # what the prediction cannot know [m]: the evader's turn inside the delay, the noise
-        unc = params.ve_max * imp.delay + 3.0 * imp.noise
-        self._eps = LAYER * unc
-        # stop only when the estimate is inside the circle by more than it can be wrong: a stop
-        # on a wrong "captured" lets an evader at the edge wait there for ever
-        lc = params.l - unc
-        self.l2 = lc * lc if lc > 0.0 else 0.0
+        self._set_noise(imp.noise)
         # the axis zone (module doc, 4): y_c per speed level, the exact law's US layer beyond it
         self._y_c = array("d", (params.l * params.vp_max * (1.0 + APEX_MARGIN) / (params.ve_max * SPEED_LEVELS[i]) for i in range(self._nlev)))
         self._us_k = math.tan(max(us_band_for(params, float(period)), band))
@@ -309,7 +323,8 @@ class RobustCapturePolicy(_Policy):
         # the exact law is exact for the ideal robot only (measured: with a 50 ms lag its in-place
         # rotations went back and forth at y_c for ever, A at Ve/Vp = 0.7; with 2 cm noise +13 %
         # over the pursuit below, with 50 ms delay 3 of 6 captured at Ve/Vp = 0.9 against 6 of 6)
-        self._handover = imp.tau == 0.0 and imp.accel_max == 0.0 and imp.noise == 0.0 and imp.delay == 0.0
+        # (an undeclared key counts as ideal here until the robot shows otherwise: ``_ideal_ok``)
+        self._handover = all(getattr(imp, k) == 0.0 or k in imp.undeclared for k in UNDECLARED)
         # ... and everywhere, not only on the axis, where the continuous law's sampled play costs more than
         # 1 % in the ideal model (measured through the loop, `check self-play`: +1.3 % at 50 Hz with Ve/Vp 0.5,
         # b/l 0.25; +38 % at Ve/Vp 0.7, b/l 1; +26 % at 0.9, b/l 0.5 on the US; at <= 0.5 and 100 Hz it is within
@@ -318,8 +333,36 @@ class RobustCapturePolicy(_Policy):
                                                      or float(period) >= 0.02 - 1e-12)
         super().__init__(params.vp_max, params.r)  # last: it calls reset()
 
+    def _set_noise(self, noise: float) -> None:
+        """Everything sized from the evader position noise ``noise`` [m]: the filter's gains and gate,
+        the front / back hysteresis, the US boundary layer and the capture margin (configure time,
+        and when the measured noise moves; floats only)."""
+        self._noise = noise
+        alpha, beta = kalata_gains(noise, self._period)
+        self._fa = alpha
+        self._fb = beta if alpha < 1.0 else 1.0
+        self._gate = 6.0 * noise  # [m]: a residual beyond it (and two periods of motion) restarts the track
+        self._hyst = 3.0 * noise
+        # what the prediction cannot know [m]: the evader's turn inside the delay, the noise
+        unc = self._ve_delay + 3.0 * noise
+        self._eps = LAYER * unc
+        # stop only when the estimate is inside the circle by more than it can be wrong: a stop
+        # on a wrong "captured" lets an evader at the edge wait there for ever
+        lc = self._l - unc
+        self.l2 = lc * lc if lc > 0.0 else 0.0
+
     def reset(self) -> None:
         super().reset()
+        if hasattr(self, "_fa") and self._noise != self.imp.noise:
+            self._set_noise(self.imp.noise)
+        self._r2 = 0.0
+        self._r2_n = 0
+        self._noise_ns = 0
+        self.noise_seen = _NAN
+        self._rev = 0.0
+        self._lsign = 0.0
+        self._rsign = 0.0
+        self._ideal_ok = True
         self._fn = 0
         self._fss = False
         self._fx = self._fy = self._fvx = self._fvy = _NAN
@@ -392,6 +435,13 @@ class RobustCapturePolicy(_Policy):
         py = self._fy + self._fvy * dt
         rx = zx - px
         ry = zy - py
+        if n > 0:  # the residuals measure the noise (module doc, 5); a jump counts as at most 0.5 m
+            r2 = rx * rx + ry * ry
+            if r2 > 0.25:
+                r2 = 0.25 * 1.0
+            w = dt / NOISE_TC
+            self._r2 += (r2 - self._r2) * (w if w < 1.0 else 1.0)
+            self._r2_n += 1
         g = self._gate + 2.0 * self.umax * dt
         if n == 0 or rx * rx + ry * ry > g * g:
             # the first sample, or no evader moves like that: a new target (re-acquired, or
@@ -460,6 +510,53 @@ class RobustCapturePolicy(_Policy):
         self._pth = th
 
     def step(self, xp, yp, th, xe, ye, vx, vy, now_ns) -> None:
+        last = self._last_ns
+        self._step(xp, yp, th, xe, ye, vx, vy, now_ns)
+        if last is not None and now_ns > last:
+            self._watch((now_ns - last) * 1e-9)
+            if self._r2_n >= NOISE_MIN_N and (now_ns - self._noise_ns) * 1e-9 >= NOISE_EVERY:
+                self._noise_ns = now_ns
+                self._measure_noise()
+
+    def _watch(self, dt: float) -> None:
+        """Leaky count of wheel-command reversals (past half the wheel rate, either way) over the
+        period ``dt`` [s]; past ``REV_LATCH`` the robot is not the ideal one (module doc, 5)."""
+        half = 0.5 * self.wmax
+        v = self.left
+        sg = 1.0 if v > half else (-1.0 if v < -half else 0.0)
+        if sg != 0.0:
+            if sg != self._lsign and self._lsign != 0.0:
+                self._rev += 1.0
+            self._lsign = sg
+        v = self.right
+        sg = 1.0 if v > half else (-1.0 if v < -half else 0.0)
+        if sg != 0.0:
+            if sg != self._rsign and self._rsign != 0.0:
+                self._rev += 1.0
+            self._rsign = sg
+        k = dt / REV_TC
+        self._rev -= self._rev * (k if k < 1.0 else 1.0)
+        if self._rev > REV_LATCH:
+            self._ideal_ok = False
+
+    def _measure_noise(self) -> None:
+        """The evader position noise [m] from the filter's mean squared residual: for the steady-state
+        gain ``alpha`` the residual's variance is ``noise^2 / (1 - alpha)`` per axis (two-point
+        differencing, alpha = 1: ``6 noise^2``). Replaces the declared value once it moves."""
+        a = self._fa
+        f = 6.0 if a >= 5.0 / 6.0 else 1.0 / (1.0 - a)
+        sig = sqrt(self._r2 / (2.0 * f))
+        self.noise_seen = sig
+        if sig > NOISE_IDEAL:
+            self._ideal_ok = False
+        new = sig if sig >= 1e-3 else 0.0 * sig
+        if new > 1.0:
+            new = 1.0 * 1.0
+        cur = self._noise
+        if new - cur > 0.2 * cur + 5e-4 or cur - new > 0.2 * cur + 5e-4:
+            self._set_noise(new)
+
+    def _step(self, xp, yp, th, xe, ye, vx, vy, now_ns) -> None:
         vx0 = vx
         vy0 = vy
         last = self._last_ns
@@ -506,10 +603,10 @@ class RobustCapturePolicy(_Policy):
         ax = x if x > 0.0 else -x
         # the exact law knows the assumed Ve only: an evader seen faster gets the pursuit (measured:
         # 62 wheel reversals/s and a timeout, A at 0.6 with the evader 20 % faster, start (0.3, 1.3) l)
-        exact = self._handover and self._lev == 0
+        exact = self._handover and self._lev == 0 and self._ideal_ok
         zone = (exact and self._exact_everywhere) or (
             ax <= ay * (self._apex_k if ay <= self._y_c[self._lev] else self._us_k)
-            and (exact or (self._zone_on[self._lev] == 1 and not self._handover)))
+            and (exact or (self._zone_on[self._lev] == 1 and not (self._handover and self._ideal_ok))))
         if self._handover:  # every tick: the exact law's layer and hysteresis state stay current
             self._exact.step(self._px, self._py, self._pth, ex, ey, vx0, vy0, now_ns)
         ttc = self._ttc(x, y) if self._ttc is not None else sqrt(x * x + y * y) / self.umax
@@ -560,6 +657,7 @@ class RobustCapturePolicy(_Policy):
         self._fb_until = now_ns + int(hold * 1e9)
         self.fallback = True
         self.fallbacks += 1
+        self._ideal_ok = False
         side = self._side
         self._pp_side = side if side != 0.0 else (1.0 if y >= 0.0 else -1.0)
         return True
@@ -716,5 +814,7 @@ def build_capture_policy(table, params, time_to_capture=None, options: dict | No
         raise ParameterError(f"monitor={monitor!r}: must be true or false")
     if not (isinstance(period, (int, float)) and math.isfinite(period) and 0.0 < period <= 0.1):
         raise ParameterError(f"period={period!r}: must be in (0, 0.1] [s]")
-    return RobustCapturePolicy(table, params, time_to_capture, RobotImperfections(**opts), period=period,
+    told = {k: opts.get(k, UNDECLARED[k]) for k in UNDECLARED}
+    imp = RobotImperfections(**told, undeclared=[k for k in UNDECLARED if k not in opts])
+    return RobustCapturePolicy(table, params, time_to_capture, imp, period=period,
                                monitor=monitor)
