@@ -20,6 +20,8 @@ Edge cases (all count, none raise):
 
 * first sample: position only, velocity not valid yet (``ready`` False);
 * second sample: two-point velocity, ``ready`` True;
+* then least-squares gains (a straight-line fit of all samples so far) until they fall
+  to ``alpha, beta``: a noisy start does not leave a velocity metres per second off;
 * same timestamp twice or time going back (``dt <= 0``): ignored, counted in
   ``held``; the estimate is held (a zero ``dt`` would divide by zero);
 * a gap longer than ``reset_after_s`` [s]: restart from this sample, because a
@@ -149,9 +151,22 @@ class AlphaBetaEstimator:
         py = self.y + self.vy * dt
         rx = zx - px
         ry = zy - py
-        self.x = px + self.alpha * rx
-        self.y = py + self.alpha * ry
-        k = self.beta / dt
+        a = self.alpha
+        b = self.beta
+        if n < 1000:
+            # least-squares start: the first samples' gains 2(2m-1)/(m(m+1)), 6/(m(m+1)) for m samples
+            # until they fall to the steady-state ones (a two-point velocity of noisy positions is metres
+            # per second off, and a small beta keeps that error for seconds: fig3.8 with 5 cm noise
+            # left the rod by 0.33 L in its first second)
+            m = n + 1
+            la = 2.0 * (2 * m - 1) / (m * (m + 1))
+            if la > a:
+                a = la
+                b = 6.0 / (m * (m + 1))
+            self.n = m
+        self.x = px + a * rx
+        self.y = py + a * ry
+        k = b / dt
         self.vx += k * rx
         self.vy += k * ry
         self.t_ns = t_ns

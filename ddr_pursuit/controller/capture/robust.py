@@ -126,7 +126,7 @@ REV_TC = 1.0
 #: progress monitor (module doc, 5): over each window of MON_WINDOW [s] the predicted time to capture
 #: must fall by MON_PROGRESS of the window [-] (optimal play: by all of it), else the pursuit takes over
 MON_WINDOW = 1.0
-MON_PROGRESS = 0.25
+MON_PROGRESS = 0.5
 #: the pursuit holds at least FALLBACK_HOLD [s], doubled at each hand-over that follows a return
 #: within FALLBACK_FORGET [s] (up to FALLBACK_HOLD_MAX [s]): the hysteresis between the two laws
 FALLBACK_HOLD = 1.0
