@@ -285,7 +285,10 @@ def plot(summary: dict, path: str) -> None:
 
 
 #: chapter-3 scenarios of the tracking table (both optimal players, the pursuer wins in the ideal model)
-TRACK_SCENARIOS = ("fig3.8", "fig3.10")
+TRACK_SCENARIOS = ("fig3.6", "fig3.7", "fig3.8", "fig3.10", "fig3.12")
+#: tracking runs last this long [s] (the issue's target: the whole run within +-TRACK_TOL of L)
+TRACK_DURATION = 60.0
+TRACK_TOL = 0.1
 
 
 def track_one(task: tuple) -> dict:
@@ -309,18 +312,26 @@ def track_one(task: tuple) -> dict:
         a, b = kalata_gains(noise, DT)
         kw["pursuer_options"] = {"estimator": {"estimator_alpha": a, "estimator_beta": b}}
     if sc.game == "track":
-        r = runner.run(sc.with_(track_tol=1e6), **kw)
+        from ddr_pursuit.controller.track import TrackingGame, real_wheel_refusal
+        xp, yp, th = sc.pursuer_pose
+        phi = math.atan2(yp - sc.evader_xy[1], xp - sc.evader_xy[0])
+        why = real_wheel_refusal(TrackingGame(p), th, phi, delay=delay, accel_max=accel, tau=tau, noise=noise,
+                                 tol=TRACK_TOL, r=p.r)
+        # played told nothing (what the robot does when its file is silent), for the whole duration
+        r = runner.run(sc.with_(track_tol=1e6, duration=TRACK_DURATION), **kw)
         dev = np.abs(r.col("d") - p.L) / p.L
         return {"scenario": name, "row": row, "max_dev": float(dev.max()), "final_dev": float(dev[-1]),
-                "max_dev_after_2s": float(dev[int(2.0 / DT):].max())}
+                "max_dev_after_2s": float(dev[int(2.0 / DT):].max()), "refused": why}
     r = runner.run(sc, **kw)
     return {"scenario": name, "row": row, "outcome": r.outcome, "final_d": float(r.col("d")[-1])}
 
 
 def track_table(rows: list) -> str:
-    """Markdown: per imperfection, the chapter-3 pursuer's largest distance error and the band game."""
+    """Markdown: per imperfection, the chapter-3 pursuer's largest distance error over the run (told
+    nothing) and whether the configure-time check refuses that robot when it is declared (``refused``)
+    or accepts it (``ok`` when the run held +-TRACK_TOL, ``MISS`` when it did not); the band game."""
     by = {(r["scenario"], r["row"]): r for r in rows}
-    head = " | ".join(f"{n}: max / after 2 s / final |d-L|/L" for n in TRACK_SCENARIOS)
+    head = " | ".join(f"{n}: max |d-L|/L, declared" for n in TRACK_SCENARIOS)
     lines = [f"| imperfection | {head} | fig4.2 band game |", "|---" * (len(TRACK_SCENARIOS) + 2) + "|"]
     for row in ROWS:
         if (TRACK_SCENARIOS[0], row) not in by:
@@ -328,7 +339,8 @@ def track_table(rows: list) -> str:
         cells = []
         for n in TRACK_SCENARIOS:
             r = by[(n, row)]
-            cells.append(f"{r['max_dev']:.3f} / {r['max_dev_after_2s']:.3f} / {r['final_dev']:.3f}")
+            verdict = "refused" if r.get("refused") else ("ok" if r["max_dev"] <= TRACK_TOL else "MISS")
+            cells.append(f"{r['max_dev']:.3f}, {verdict}")
         b = by[("fig4.2", row)]
         lines.append(f"| {row} | " + " | ".join(cells) + f" | {b['outcome']} (d = {b['final_d']:.2f} m) |")
     return "\n".join(lines)

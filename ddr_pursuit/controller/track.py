@@ -32,7 +32,7 @@ from .wheels import saturate_rims, unicycle_to_rims
 __all__ = [
     "COS_EPS", "DEFAULT_ALIGN_GAIN", "wrap_angle", "align_error", "s_sign", "psi",
     "g_value", "g_max", "optimal_heading", "u3_star", "phi_dot", "phi_dot_general",
-    "omega_budget", "tracking_unicycle", "TrackingGame",
+    "omega_budget", "tracking_unicycle", "TrackingGame", "real_wheel_refusal",
 ]
 
 #: |cos delta| below this counts as det A = 0 (3.14): the rod is perpendicular to the wheels.
@@ -354,3 +354,35 @@ class TrackingGame:
                                    self.align_gain)
         left, right = unicycle_to_rims(u3, u4, self.b)
         return saturate_rims(left, right, self.vp)
+
+
+def real_wheel_refusal(game: TrackingGame, theta: float, phi: float, *, delay: float = 0.0,
+                       accel_max: float = 0.0, tau: float = 0.0, noise: float = 0.0, tol: float = 0.1,
+                       r: float = 1.0) -> str:
+    """Why a real robot cannot hold the distance within ``+-tol L`` from this start, or ``""``.
+
+    The thesis's game is won when ``Ve/Vp <= rho_c`` (Remark 3.11) with wheels that answer at once.
+    A real robot's wheels answer after about ``T = delay + tau + (Vp / r) / accel_max`` [s]
+    (observation age, motor lag, the time to reach full wheel speed); in that time the heading can
+    be ``(Vp / b) T`` [rad] off the rod, and the evader position noise ``noise`` [m] makes the rod
+    angle ``noise / L`` [rad] uncertain. The start's speed margin ``1 - (Ve/Vp) / rho_c`` [-] must
+    cover both (measured, docs/benchmarks.md: margins of 3 % are lost under a 50 ms lag or
+    4 rad/s^2, 29 % hold under both and under 5 cm of noise), and the noise alone must stay under
+    half the tolerance. ``theta``, ``phi`` [rad]: the start's heading and rod angle; ``delay`` [s],
+    ``accel_max`` [rad/s^2] (0: unlimited), ``tau`` [s], ``noise`` [m], ``r`` [m] (wheel radius).
+    """
+    L = game.L
+    band = tol * L
+    if noise > 0.5 * band:
+        return (f"the target position noise ({noise:g} m) is more than half the tolerance "
+                f"(+-{100 * tol:g} % of L = {band:g} m): the measured distance alone leaves the band")
+    rc = game.critical_ratio(theta, phi)
+    margin = 1.0 - game.rho / rc if rc > 0.0 else -math.inf
+    t = delay + tau + ((game.vp / r) / accel_max if accel_max > 0.0 else 0.0)
+    need = (game.vp / game.b) * t + noise / L
+    if margin < need:
+        return (f"the game is won at the start by a speed margin of {100 * margin:.1f} % (Ve/Vp = {game.rho:.4g} "
+                f"against the critical {rc:.4g}), but wheels that answer in {1000 * t:.0f} ms (delay {1000 * delay:g} ms, "
+                f"lag {1000 * tau:g} ms, acceleration bound {accel_max:g} rad/s^2) and {100 * noise:g} cm of target "
+                f"noise need {100 * need:.1f} %: the distance cannot be held within +-{100 * tol:g} % of L")
+    return ""

@@ -255,6 +255,13 @@ class TrackSpec(GameSpec):
         # alpha = beta = 1: two-point differencing, the least lag for noiseless positions
         # (the loop's default 0.5 lags a turning evader enough to lose fig3.10)
         est = (options or {}).get("estimator") or {"estimator_alpha": 1.0}  # e.g. gains for a noisy target
+        robot = (options or {}).get("robot")  # a real robot's delay, accel_max, tau, noise: refuse what it cannot hold
+        if robot:
+            from ddr_pursuit.controller.track import real_wheel_refusal
+            _, phi = _bearing(scenario)
+            why = real_wheel_refusal(games["track"], scenario.pursuer_pose[2], phi, r=scenario.params.r, **robot)
+            if why:
+                raise ParameterError(f"track: {why}")
         return {"track": scenario.params, "track_game": games["track"], **est}
 
     def predict(self, scenario, games):
