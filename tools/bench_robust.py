@@ -44,7 +44,11 @@ from ddr_pursuit.runtime.progress import bar
 STARTS = ((1.08, 0.0), (3.0, 0.0), (-2.0, 0.0), (0.0, 3.0), (0.0, -3.0), (0.0, 4.5), (0.0, -4.5), (1.2, 0.5),
           (-0.8, -0.9), (0.3, 1.3), (2.0, 2.0), (-2.0, 2.0), (-2.0, -3.0), (2.0, -2.0), (3.0, 3.0), (-3.5, 1.5),
           (1.0, -4.0), (-4.0, -1.0), (4.0, 1.0), (0.5, 2.5), (-0.5, -2.5), (1.5, -1.0), (-1.5, 0.8), (2.5, -3.5))
-QUICK_STARTS = STARTS[::4]
+#: the issue-21 starts (in units of l): on the x axis just outside the circle, far behind the robot,
+#: on the y axis just beyond y_c (2 l at Ve/Vp = 0.5) ahead and behind
+NEW_STARTS = ((1.05, 0.0), (-1.05, 0.0), (0.0, -6.0), (0.0, 2.1), (0.0, -2.1))
+STARTS = STARTS + NEW_STARTS
+QUICK_STARTS = STARTS[:24:4] + NEW_STARTS
 #: parameter sets: name -> (vp, ve, b, l)
 SETS = {"A": (1.0, 0.5, 1.0, 1.0), "B": (1.0, 0.5, 0.25, 0.5)}
 
@@ -76,6 +80,8 @@ ROWS = {
 DECLARED = {"robust": 1.0, "robust-none": 0.0, "robust-x0.25": 0.25, "robust-x4": 4.0}
 GAINS = (3.0, 5.0, 8.0, 12.0, 20.0, 30.0, 50.0)
 TIME_EVADERS = ("capture-optimal", "best-response")
+#: the issue-21 evaders (sim.evaders): timed against pure pursuit tuned for each of them too
+HARD_EVADERS = ("lookahead", "minimax", "juke", "jitter")
 OTHER_EVADERS = ("still", "straight", "sinusoidal", "random", "flee", "greedy", "escape", "deviate")
 DT = 0.01
 DURATION = 40.0
@@ -151,7 +157,7 @@ def run_one(task: tuple) -> dict:
 
 
 def tasks(sets, quick: bool, pursuers=("robust", "exact", "pp", "pp-rev"), gains=GAINS,
-          evaders=TIME_EVADERS + OTHER_EVADERS, rows=tuple(ROWS)) -> list:
+          evaders=TIME_EVADERS + HARD_EVADERS + OTHER_EVADERS, rows=tuple(ROWS)) -> list:
     """Every run of the study (or the part named by ``pursuers``, ``gains``, ``evaders``, ``rows``)."""
     n = len(QUICK_STARTS if quick else STARTS)
     out = []
@@ -162,7 +168,7 @@ def tasks(sets, quick: bool, pursuers=("robust", "exact", "pp", "pp-rev"), gains
                     for rb in DECLARED:
                         if rb in pursuers:
                             out.append((s, row, rb, 0.0, ev, i, quick))
-                    if ev not in TIME_EVADERS:
+                    if ev not in TIME_EVADERS + HARD_EVADERS:
                         continue
                     if "exact" in pursuers:
                         out.append((s, row, "exact", 0.0, ev, i, quick))
@@ -488,7 +494,7 @@ def main(argv: list[str] | None = None) -> int:
         print("bench_robust: --merge needs the full grid (--quick numbers its starts differently)", file=sys.stderr)
         return 2
     gains = tuple(float(g) for g in args.gains.split(",")) if args.gains else GAINS
-    evaders = tuple(args.evaders.split(",")) if args.evaders else TIME_EVADERS + OTHER_EVADERS
+    evaders = tuple(args.evaders.split(",")) if args.evaders else TIME_EVADERS + HARD_EVADERS + OTHER_EVADERS
     rows = tuple(args.rows.split(",")) if args.rows else tuple(ROWS)
     unknown = [r for r in rows if r not in ROWS]
     if unknown:
@@ -508,11 +514,14 @@ def main(argv: list[str] | None = None) -> int:
           f"{os.cpu_count()} cpus, Python {platform.python_version()}), jobs={args.jobs}, dt={DT} s")
     for s in sets:
         vp, ve, b, l = set_params(s)
-        for ev in TIME_EVADERS:
+        for ev in TIME_EVADERS + HARD_EVADERS:
+            if not any(ev in d for d in summary.get(s, {}).values()):
+                continue  # not in this part of the study
             print(f"\n## set {s}: Vp={vp:g}, Ve={ve:g}, b={b:g}, l={l:g}; evader {ev}\n")
             print(table(summary, s, ev))
-        print(f"\n## set {s}: robust law against the rest of the library (captured)\n")
-        print(other_table(summary, s))
+        if any(ev in d for d in summary.get(s, {}).values() for ev in OTHER_EVADERS):
+            print(f"\n## set {s}: robust law against the rest of the library (captured)\n")
+            print(other_table(summary, s))
     if args.no_track:
         track_work = []
     print("\n## tracking modes: chapter 3 (constant distance, graceful band) and chapter 4 (band game)\n")

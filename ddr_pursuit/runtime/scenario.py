@@ -33,6 +33,10 @@ EVADERS = Registry("ddr_pursuit.evaders", {
     "escape": "ddr_pursuit.sim.evaders:Escape",
     "deviate": "ddr_pursuit.sim.evaders:Deviate",
     "best-response": "ddr_pursuit.sim.best_response:BestResponse",
+    "lookahead": "ddr_pursuit.sim.evaders:LookAhead",
+    "minimax": "ddr_pursuit.sim.evaders:Minimax",
+    "juke": "ddr_pursuit.sim.evaders:Juke",
+    "jitter": "ddr_pursuit.sim.evaders:Jitter",
 }, what="evader")
 
 SCENARIO_SOURCES = Registry("ddr_pursuit.scenarios", {"thesis": "ddr_pursuit.sim.scenarios:lookup"},

@@ -9,7 +9,10 @@ short label the runner records whenever it changes (e.g. ``T1/T2/T3``).
 Names: ``straight``, ``sinusoidal``, ``random``, ``flee``, ``greedy``,
 ``track-optimal`` (thesis ch. 3, u1* = Ve, u2* = K), ``capture-optimal``
 (ch. 6, from ``CaptureGame.evader_heading``), ``escape`` (sec. 6.8, T1-T3),
-``deviate`` (Fig. 6.17), ``still``, ``best-response`` (:mod:`sim.best_response`: max-min
+``deviate`` (Fig. 6.17), ``still``, ``lookahead`` (argmax of the value a short time ahead, the
+robot's wheels held), ``minimax`` (max-min over the robot's reachable wheel commands a short time
+ahead), ``juke`` (zig-zag across the robot's heading line at close range), ``jitter`` (flee with a
+random direction error), ``best-response`` (:mod:`sim.best_response`: max-min
 over the pursuer's wheel commands on the game's value). A user's own strategy:
 ``path/to/file.py:ClassName`` (:mod:`sim.user_evader`).
 """
@@ -238,6 +241,162 @@ class CaptureOptimal(EvaderStrategy):
 
     def velocity(self, obs):
         return self._at(self.heading(obs))
+
+
+def _value_at(game, xp: float, yp: float, thp: float, xe: float, ye: float) -> float:
+    """The capture game's value [s] of the world state (inf where the evader escapes, 0 inside the circle)."""
+    from ddr_pursuit.controller.frames import to_reduced
+    x, y = to_reduced(xp, yp, thp, xe, ye)
+    try:
+        v = float(game.value(x, y))
+    except ValueError:  # StateError: inside the capture circle
+        return 0.0
+    return v if v == v else math.inf
+
+
+class _Replanned(EvaderStrategy):
+    """A heading chosen every ``replan`` [s] by :meth:`_solve` (world [rad]) and held in between."""
+
+    def __init__(self, ctx, replan: float = 0.1) -> None:
+        super().__init__(ctx)
+        if not replan > 0:
+            raise ParameterError(f"replan={replan!r}: must be > 0 [s]")
+        self.replan = float(replan)
+        self.reset()
+
+    def reset(self):
+        super().reset()
+        self._next = -math.inf
+        self._psi = 0.0
+
+    def velocity(self, obs):
+        if obs.t >= self._next:
+            self._next = obs.t + self.replan
+            self._psi = self._solve(obs)
+        return self._at(self._psi)
+
+
+class LookAhead(_Replanned):
+    """Looks ``horizon`` [s] ahead on the capture game's value: the heading (of ``n`` [-]) whose end
+    point has the largest value with the robot's current wheels held (its ``v``, ``omega``)."""
+
+    name = "lookahead"
+
+    def __init__(self, ctx, horizon: float = 0.3, n: int = 16, replan: float = 0.1) -> None:
+        if ctx.capture_game is None:
+            raise ParameterError("evader 'lookahead' needs a capture game (controller.capture)")
+        self.horizon, self.n = float(horizon), int(n)
+        super().__init__(ctx, replan)
+
+    def _solve(self, obs):
+        T, ve, game = self.horizon, self.ctx.ve_max, self.ctx.capture_game
+        px, py, pth = arc_step(obs.xp, obs.yp, obs.thp, obs.v, obs.omega, T)
+        best, psi = -1.0, _flee_heading(obs)
+        for k in range(self.n):
+            h = 2.0 * math.pi * k / self.n
+            v = _value_at(game, px, py, pth, obs.xe + ve * T * math.cos(h), obs.ye + ve * T * math.sin(h))
+            if v > best:
+                best, psi = v, h
+        self.mode = "lookahead"
+        return psi
+
+
+class Minimax(_Replanned):
+    """Max over ``n`` [-] headings of the min over the robot's reachable wheel commands of the value
+    ``horizon`` [s] ahead. Reachable: the corners of the wheel-speed box the robot can reach from its
+    current wheels with acceleration ``accel_max`` [rad/s^2] (0: the whole box) in the horizon, held."""
+
+    name = "minimax"
+
+    def __init__(self, ctx, horizon: float = 0.3, n: int = 12, accel_max: float = 0.0, replan: float = 0.1) -> None:
+        if ctx.capture_game is None:
+            raise ParameterError("evader 'minimax' needs a capture game (controller.capture)")
+        self.horizon, self.n, self.accel_max = float(horizon), int(n), float(accel_max)
+        super().__init__(ctx, replan)
+
+    def _replies(self, obs):
+        vp, b, T = self.ctx.vp_max, self.ctx.b, self.horizon
+        ul, ur = obs.v - obs.omega * b, obs.v + obs.omega * b  # rim speeds [m/s] (r cancels)
+        d = self.accel_max * T * 0.5 if self.accel_max > 0.0 else 2.0 * vp  # mean rim change over T [m/s], r = 1
+        out = []
+        for sl in (-1.0, 1.0):
+            for sr in (-1.0, 1.0):
+                a = max(-vp, min(vp, ul + sl * d))
+                c = max(-vp, min(vp, ur + sr * d))
+                out.append((0.5 * (a + c), (c - a) / (2.0 * b)))
+        out.append((obs.v, obs.omega))
+        return out
+
+    def _solve(self, obs):
+        T, ve, game = self.horizon, self.ctx.ve_max, self.ctx.capture_game
+        ends = [arc_step(obs.xp, obs.yp, obs.thp, v, w, T) for v, w in self._replies(obs)]
+        best, psi = -1.0, _flee_heading(obs)
+        for k in range(self.n):
+            h = 2.0 * math.pi * k / self.n
+            ex, ey = obs.xe + ve * T * math.cos(h), obs.ye + ve * T * math.sin(h)
+            v = min(_value_at(game, px, py, pth, ex, ey) for px, py, pth in ends)
+            if v > best:
+                best, psi = v, h
+        self.mode = "minimax"
+        return psi
+
+
+class Juke(EvaderStrategy):
+    """Flees until the robot is within ``near`` [x l] of it, then runs across the robot's heading
+    line (half across it, towards the other side, half away from the robot) and back again once
+    it is ``swing`` [x l] past it: a zig-zag across the line the robot drives along."""
+
+    name = "juke"
+
+    def __init__(self, ctx, near: float = 2.0, swing: float = 0.3) -> None:
+        super().__init__(ctx)
+        self.near, self.swing = float(near), float(swing)
+        self.reset()
+
+    def reset(self):
+        super().reset()
+        self._dir = 0.0
+
+    def velocity(self, obs):
+        from ddr_pursuit.controller.frames import to_reduced
+        x, y = to_reduced(obs.xp, obs.yp, obs.thp, obs.xe, obs.ye)
+        l = self.ctx.l
+        if math.hypot(x, y) > self.near * l:
+            self.mode, self._dir = "flee", 0.0
+            return self._at(_flee_heading(obs))
+        if self._dir == 0.0 or x * self._dir > self.swing * l:
+            self._dir = -1.0 if x > 0.0 else 1.0  # towards (and past) the heading line
+        self.mode = "juke"
+        # half across the line (reduced +x is the robot's right: world thp - pi/2), half away from the
+        # robot: straight across would run into the circle from a start beside it
+        cross = obs.thp - 0.5 * math.pi * self._dir
+        away = _flee_heading(obs)
+        return self._at(math.atan2(math.sin(cross) + math.sin(away), math.cos(cross) + math.cos(away)))
+
+
+class Jitter(EvaderStrategy):
+    """Flees with a random error on the direction: ``N(0, sigma)`` [rad], seeded, drawn every ``hold`` [s]."""
+
+    name = "jitter"
+
+    def __init__(self, ctx, sigma: float = 0.6, hold: float = 0.2) -> None:
+        super().__init__(ctx)
+        if not hold > 0:
+            raise ParameterError(f"hold={hold!r}: must be > 0 [s]")
+        self.sigma, self.hold = float(sigma), float(hold)
+        self.reset()
+
+    def reset(self):
+        super().reset()
+        self._rng = random.Random(self.ctx.seed)
+        self._next = -math.inf
+        self._err = 0.0
+
+    def velocity(self, obs):
+        if obs.t >= self._next:
+            self._next = obs.t + self.hold
+            self._err = self._rng.gauss(0.0, self.sigma)
+        return self._at(_flee_heading(obs) + self._err)
 
 
 class Escape(EvaderStrategy):
