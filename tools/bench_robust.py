@@ -75,8 +75,8 @@ ROWS = {
     "delay 80 ms": (0.08, 0.0, 0.0, 0.0, 1.0),
     "all combined": (0.05, 0.05, 4.0, 0.05, 1.2),
 }
-#: what the robust law is told, by pursuer name: the row's values times this factor (0: nothing
-#: declared, the robot file silent; the law's own defaults apply)
+#: what the robust law is told, by pursuer name: the row's values times this factor, every key (a 0 is
+#: declared too); 0: nothing declared, the robot file silent (the law's own defaults apply)
 DECLARED = {"robust": 1.0, "robust-none": 0.0, "robust-x0.25": 0.25, "robust-x4": 4.0}
 GAINS = (3.0, 5.0, 8.0, 12.0, 20.0, 30.0, 50.0)
 TIME_EVADERS = ("capture-optimal", "best-response")
@@ -134,7 +134,7 @@ def play(params: tuple, start: tuple, imperfection: tuple, pursuer: str = "robus
     if pursuer in DECLARED:
         f = DECLARED[pursuer]
         told = {k: min(v * f, hi) for k, v, hi in (("delay", delay, 0.5), ("noise", noise, 1.0),
-                                                   ("accel_max", accel, math.inf), ("tau", tau, 1.0)) if f and v}
+                                                   ("accel_max", accel, math.inf), ("tau", tau, 1.0)) if f}
         kw["pursuer_options"] = {"capture_options": {"policy": "robust", "period": DT, **told}}
     elif pursuer == "exact":
         kw["pursuer_options"] = {"capture_options": {"policy": "exact"}}

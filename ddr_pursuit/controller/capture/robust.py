@@ -127,6 +127,8 @@ REV_TC = 1.0
 #: must fall by MON_PROGRESS of the window [-] (optimal play: by all of it), else the pursuit takes over
 MON_WINDOW = 1.0
 MON_PROGRESS = 0.5
+#: ... judged only beyond MON_NEAR l [-] of the robot
+MON_NEAR = 1.15
 #: the pursuit holds at least FALLBACK_HOLD [s], doubled at each hand-over that follows a return
 #: within FALLBACK_FORGET [s] (up to FALLBACK_HOLD_MAX [s]): the hysteresis between the two laws
 FALLBACK_HOLD = 1.0
@@ -275,7 +277,7 @@ class RobustCapturePolicy(_Policy):
                  "_y_c", "_us_k", "_exact", "_apex_k", "in_apex", "_handover", "handovers", "_zone_on", "_exact_everywhere",
                  "monitor", "fallback", "fallbacks", "_mon_ns", "_mon_ttc", "_fb_until", "_fb_hold", "_fb_left_ns",
                  "_pp_side", "_period", "_l", "_ve_delay", "_r2", "_r2_n", "_noise", "_noise_ns", "_rev", "_lsign",
-                 "_rsign", "_ideal_ok", "noise_seen")
+                 "_rsign", "_ideal_ok", "noise_seen", "_mon_near2")
 
     def __init__(self, table, params, time_to_capture=None, imperfections: RobotImperfections | None = None,
                  period: float = 0.01, monitor: bool = True) -> None:
@@ -290,6 +292,7 @@ class RobustCapturePolicy(_Policy):
         self.imp = imp
         self._period = float(period)
         self._l = params.l
+        self._mon_near2 = (MON_NEAR * params.l) ** 2
         self._ve_delay = params.ve_max * imp.delay
         rho_max = float(getattr(table, "half_width", 0.0)) or 3.0 * (params.l + params.b)
         band = float(getattr(table, "us_band", 0.0))
@@ -636,12 +639,16 @@ class RobustCapturePolicy(_Policy):
             self._mon_ns = now_ns
             self._mon_ttc = ttc
             return False
-        if not ttc - ttc == 0.0:
-            self._mon_ns = -1  # no prediction: no judgement (the window starts again)
+        if not ttc - ttc == 0.0 or x * x + y * y < self._mon_near2:
+            # no prediction, or next to the circle (where the table's value is not the time left:
+            # measured 1.2 s at 1.006 l, captured 15 ms later): no judgement, the window starts again
+            self._mon_ns = -1
             return False
         if self._mon_ns < 0:
+            # the first window passes: at the start (and off the DS) the table's value jumps up as
+            # the evader picks its side (measured: 2.1 -> 3.3 s in 0.3 s from (1.08, 0) l)
             self._mon_ns = now_ns
-            self._mon_ttc = ttc
+            self._mon_ttc = math.inf
             return False
         el = (now_ns - self._mon_ns) * 1e-9
         if el < MON_WINDOW:
