@@ -260,3 +260,133 @@ def test_a_robot_files_noise_sets_the_track_modes_estimator_gains():
     assert c.policies[MODE_TRACK] is not None
     quiet = loads('[game]\nmode = "track"\nevader_speed = 0.3\n').scenario()
     assert build_controller(quiet, options=_at_rate(quiet, 50.0)).estimator.alpha == 1.0  # exact positions
+
+
+# -- issue 21: what nobody declared (progress monitor, measured noise, defaults) --------------------
+
+from ddr_pursuit.controller.capture import robust as _rb  # noqa: E402
+from ddr_pursuit.controller.wheels import BACKWARD as _BACKWARD, FORWARD as _FORWARD  # noqa: E402
+
+_MS = 1_000_000
+
+
+def _dist_policy(opts=None):
+    """Robust law for A whose time to capture is the distance over Vp [s] (monitor logic only)."""
+    t = _table(A)
+    return build_capture_policy(t, A, lambda x, y: math.hypot(x, y), {"policy": "robust", **(opts or {})})
+
+
+def _play(pol, seconds, evader, t0_ms=0, period_ms=10):
+    """Step ``pol`` with the robot at the origin facing +x and the evader at ``evader(t)`` [m];
+    returns the times [s] at which ``fallback`` changed."""
+    changes = []
+    was = pol.fallback
+    for k in range(int(seconds * 1000 / period_ms)):
+        t = (t0_ms + k * period_ms) * 1e-3
+        xe, ye = evader(t)
+        pol.step(0.0, 0.0, 0.0, xe, ye, math.nan, math.nan, (t0_ms + k * period_ms) * _MS)
+        if pol.fallback != was:
+            changes.append(round(t, 2))
+            was = pol.fallback
+    return changes
+
+
+def test_a_stalled_prediction_hands_over_to_the_pursuit_and_back_after_the_hold():
+    pol = _dist_policy()
+    # the evader stays 3 m ahead-left: the predicted time to capture does not fall
+    ch = _play(pol, 3.5, lambda t: (3.0, 1.0))
+    # first window (1 s) passes, the second finds no progress: hand-over at 2 s, back 1 s later
+    assert ch == [2.0, 3.0] and pol.fallbacks == 1 and pol._fb_hold == _rb.FALLBACK_HOLD
+    # a stall soon after the return doubles the hold (2 s): no chatter between the two laws
+    ch = _play(pol, 3.5, lambda t: (3.0, 1.0), t0_ms=3500)
+    assert ch == [4.0, 6.0] and pol.fallbacks == 2 and pol._fb_hold == 2.0 * _rb.FALLBACK_HOLD
+    assert not pol._ideal_ok  # a stall says the robot is not the ideal one
+
+
+def test_progress_keeps_the_law_and_the_pursuit_closes_in():
+    pol = _dist_policy()
+    assert _play(pol, 3.0, lambda t: (4.0 - 0.9 * t, 0.5)) == [] and pol.fallbacks == 0
+    pol.reset()
+    _play(pol, 2.05, lambda t: (3.0, 0.1))
+    assert pol.fallback and pol.code == _FORWARD and pol.right > pol.left > 0.0  # ahead, a little left
+    pol.reset()
+    _play(pol, 2.05, lambda t: (-3.0, 0.2))
+    assert pol.fallback and pol.code == _BACKWARD and pol.left < 0.0 and pol.right < 0.0  # behind: reverse
+
+
+def test_the_pursuit_changes_ends_only_past_a_right_angle_and_its_hysteresis():
+    pol = _dist_policy()
+    pol._pp_side = 1.0
+    for deg in (80.0, 95.0, 105.0):  # bearing from the front [deg], ccw: within 90 + 20 deg it keeps the front
+        a = math.radians(deg)
+        pol._pursue(-3.0 * math.sin(a), 3.0 * math.cos(a))
+        assert pol._pp_side == 1.0
+    a = math.radians(115.0)
+    pol._pursue(-3.0 * math.sin(a), 3.0 * math.cos(a))
+    assert pol._pp_side == -1.0 and pol.left + pol.right < 0.0  # now the back end: reversing
+
+
+def test_the_monitor_never_judges_next_to_the_circle():
+    pol = _dist_policy()
+    assert _play(pol, 4.0, lambda t: (1.1, 0.0)) == []  # 1.1 l: the table's value is not the time left there
+
+
+def test_the_pursuit_is_allocation_free():
+    import gc
+    import sys
+    pol = _dist_policy({"delay": 0.05, "noise": 0.02, "accel_max": 10.0, "tau": 0.05})
+    _play(pol, 2.5, lambda t: (3.0, 1.0))
+    assert pol.fallback
+    pol._fb_until = 1 << 62  # hold the pursuit for the measurement
+    ev = lambda t: (3.0 + 0.001 * math.sin(t), 1.0)  # noqa: E731
+    gc.collect()  # (a full collection empties the float free list: warm up after it)
+    gc.disable()
+    try:
+        _play(pol, 30.0, ev, t0_ms=2500)  # warm-up: free lists at their working level
+        n0 = sys.getallocatedblocks()
+        _play(pol, 60.0, ev, t0_ms=32500)
+        grown = sys.getallocatedblocks() - n0
+    finally:
+        gc.enable()
+    assert pol.fallback and abs(grown) <= 2, grown
+
+
+def test_undeclared_keys_get_the_conservative_defaults_and_declared_zeros_stay_ideal():
+    t = _table(A)
+    pol = build_capture_policy(t, A, None, {"policy": "robust"})
+    assert pol.imp.undeclared == frozenset(_rb.UNDECLARED) and pol.imp.accel_max == _rb.UNDECLARED["accel_max"]
+    assert pol._handover  # played as ideal until the robot shows otherwise
+    pol = build_capture_policy(t, A, None, {"policy": "robust", "delay": 0.0, "noise": 0.0, "tau": 0.0,
+                                            "accel_max": 0.0})
+    assert pol.imp.undeclared == frozenset() and pol.imp.accel_max == 0.0 and pol._handover
+    with pytest.raises(ParameterError, match="monitor"):
+        build_capture_policy(t, A, None, {"policy": "robust", "monitor": 1})
+
+
+def test_the_evader_noise_is_measured_from_the_residuals():
+    import random
+    rng = random.Random(5)
+    pol = _dist_policy({"monitor": False})
+    for k in range(300):  # 3 s of an evader at 0.4 m/s seen with 5 cm of noise, nothing declared
+        pol.step(0.0, 0.0, 0.0, 3.0 + 0.004 * k + rng.gauss(0, 0.05), 1.0 + rng.gauss(0, 0.05), math.nan, math.nan,
+                 k * 10 * _MS)
+    assert 0.035 < pol.noise_seen < 0.07 and not pol._ideal_ok
+    assert pol._fa < 0.5 and pol._gate > 0.2  # the filter and its gate follow the measurement
+    pol = _dist_policy({"monitor": False})
+    for k in range(300):
+        pol.step(0.0, 0.0, 0.0, 3.0 + 0.004 * k, 1.0, math.nan, math.nan, k * 10 * _MS)
+    assert pol.noise_seen < 1e-3 and pol._ideal_ok and pol._fa == 1.0
+
+
+def test_wheel_reversals_say_the_robot_is_not_ideal():
+    pol = _dist_policy()
+    for k in range(6):  # command reversals at 10 Hz
+        pol.left = pol.wmax if k % 2 else -pol.wmax
+        pol.right = pol.left
+        pol._watch(0.1)
+    assert not pol._ideal_ok
+    pol = _dist_policy()
+    for k in range(50):  # one reversal a second: an ideal robot's rate
+        pol.left = pol.wmax if (k // 10) % 2 else -pol.wmax
+        pol._watch(0.1)
+    assert pol._ideal_ok
