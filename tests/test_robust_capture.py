@@ -326,9 +326,25 @@ def test_the_pursuit_changes_ends_only_past_a_right_angle_and_its_hysteresis():
     assert pol._pp_side == -1.0 and pol.left + pol.right < 0.0  # now the back end: reversing
 
 
-def test_the_monitor_never_judges_next_to_the_circle():
+def test_next_to_the_circle_the_monitor_judges_over_three_windows():
     pol = _dist_policy()
-    assert _play(pol, 4.0, lambda t: (1.1, 0.0)) == []  # 1.1 l: the table's value is not the time left there
+    # 1.1 l: the table's value is not the time left there; the first window passes (3 s), the second
+    # finds no progress
+    assert _play(pol, 6.5, lambda t: (1.1, 0.0)) == [6.0]
+
+
+def test_a_predicted_capture_that_is_not_seen_keeps_closing_in():
+    pol = _dist_policy({"delay": 0.4})  # told 0.4 s: the prediction runs far ahead of what is seen
+    for k in range(100):  # driving at the evader 1.15 m ahead (the pose as seen stays): 0.4 m predicted
+        pol.step(0.0, 0.0, 0.0, 1.15, 0.0, math.nan, math.nan, k * 10 * _MS)
+    assert pol.x * pol.x + pol.y * pol.y <= pol.l2 and pol.code != CODE_CAPTURED
+    assert pol.left > 0.0 and pol.right > 0.0  # on at the evader that is seen
+
+
+def test_no_monitor_where_the_pursuit_is_no_rescue():
+    p = CaptureParams(1.0, 0.9, 0.25, 0.5)
+    pol = build_capture_policy(_table(p), p, None, {"policy": "robust"})
+    assert not pol.monitor and _dist_policy().monitor
 
 
 def test_the_pursuit_is_allocation_free():

@@ -127,8 +127,11 @@ REV_TC = 1.0
 #: must fall by MON_PROGRESS of the window [-] (optimal play: by all of it), else the pursuit takes over
 MON_WINDOW = 1.0
 MON_PROGRESS = 0.5
-#: ... judged only beyond MON_NEAR l [-] of the robot
+#: the monitor runs up to this Ve/Vp [-] (beyond it a pure pursuit loses where the law wins)
+MON_MAX_RATIO = 0.8
+#: ... over MON_NEAR_WINDOWS windows [-] within MON_NEAR l [-] of the robot
 MON_NEAR = 1.15
+MON_NEAR_WINDOWS = 3.0
 #: the pursuit holds at least FALLBACK_HOLD [s], doubled at each hand-over that follows a return
 #: within FALLBACK_FORGET [s] (up to FALLBACK_HOLD_MAX [s]): the hysteresis between the two laws
 FALLBACK_HOLD = 1.0
@@ -277,12 +280,14 @@ class RobustCapturePolicy(_Policy):
                  "_y_c", "_us_k", "_exact", "_apex_k", "in_apex", "_handover", "handovers", "_zone_on", "_exact_everywhere",
                  "monitor", "fallback", "fallbacks", "_mon_ns", "_mon_ttc", "_fb_until", "_fb_hold", "_fb_left_ns",
                  "_pp_side", "_period", "_l", "_ve_delay", "_r2", "_r2_n", "_noise", "_noise_ns", "_rev", "_lsign",
-                 "_rsign", "_ideal_ok", "noise_seen", "_mon_near2")
+                 "_rsign", "_ideal_ok", "noise_seen", "_mon_near2", "_ox", "_oy")
 
     def __init__(self, table, params, time_to_capture=None, imperfections: RobotImperfections | None = None,
                  period: float = 0.01, monitor: bool = True) -> None:
         self._ttc = time_to_capture
-        self.monitor = bool(monitor)
+        # above MON_MAX_RATIO the pursuit is no rescue (measured: B at Ve/Vp = 0.9 with 50 ms of delay,
+        # the law alone 1.53 x the value, handing over 4 times a timeout)
+        self.monitor = bool(monitor) and params.ve_max <= MON_MAX_RATIO * params.vp_max + 1e-12
         self._control = table.control  # bound once: the DS coin of the first decision
         self.b = params.b
         self.omega_max = params.vp_max / params.b
@@ -359,6 +364,7 @@ class RobustCapturePolicy(_Policy):
         if hasattr(self, "_fa") and self._noise != self.imp.noise:
             self._set_noise(self.imp.noise)
         self._r2 = 0.0
+        self._ox = self._oy = _NAN
         self._r2_n = 0
         self._noise_ns = 0
         self.noise_seen = _NAN
@@ -599,8 +605,17 @@ class RobustCapturePolicy(_Policy):
         if not (x - x == 0.0 and y - y == 0.0):  # no valid input (NaN pose, no evader yet): stop
             self._halt(STOP, _NAN)
             return
+        seen = self.monitor and self._observe(xp, yp, th, xe, ye)
         if x * x + y * y <= self.l2:
-            self._halt(CODE_CAPTURED, 0.0)
+            ox = self._ox
+            oy = self._oy
+            if not seen or ox * ox + oy * oy <= self.l2:
+                self._halt(CODE_CAPTURED, 0.0)
+                return
+            # the prediction says caught, the observation does not (a delay or lag declared too long
+            # predicts too far: a stop there let the evader wait at the edge for ever): close in on it
+            self._pursue(ox, oy)
+            self.ttc = 0.0 * ox
             return
         ay = y if y > 0.0 else -y
         ax = x if x > 0.0 else -x
@@ -613,9 +628,8 @@ class RobustCapturePolicy(_Policy):
         if self._handover:  # every tick: the exact law's layer and hysteresis state stay current
             self._exact.step(self._px, self._py, self._pth, ex, ey, vx0, vy0, now_ns)
         ttc = self._ttc(x, y) if self._ttc is not None else sqrt(x * x + y * y) / self.umax
-        if self.monitor and self._stalled(x, y, ttc, now_ns):
+        if seen and self._observed_stall(now_ns):
             self.in_apex = False
-            self._pursue(x, y)
             self.ttc = ttc
             return
         if zone and exact and self._exact_zone(x, y):
@@ -623,6 +637,34 @@ class RobustCapturePolicy(_Policy):
         self.in_apex = False
         self._law(x, y, dt, zone)
         self.ttc = ttc
+
+    def _observe(self, xp: float, yp: float, th: float, xe: float, ye: float) -> bool:
+        """The *observed* reduced state [m] into ``_ox, _oy`` (pose as seen, evader as filtered, nothing
+        predicted); False when it is not valid. The monitor and the pursuit use it: a declared delay or
+        lag that is wrong makes the prediction wrong, and the law that always closes in must not lean
+        on it (measured: told 4x the delay, the robot stopped on a predicted capture 0.1 l short)."""
+        if self._fn >= 1:
+            xe = self._fx * 1.0
+            ye = self._fy * 1.0
+        dx = xe - xp
+        dy = ye - yp
+        s = sin(th)
+        c = cos(th)
+        x = dx * s - dy * c
+        y = dx * c + dy * s
+        self._ox = x
+        self._oy = y
+        return x - x == 0.0 and y - y == 0.0
+
+    def _observed_stall(self, now_ns: int) -> bool:
+        """The monitor on the observed state (:meth:`_observe`); True (command set) while the pursuit drives."""
+        x = self._ox
+        y = self._oy
+        ttc = self._ttc(x, y) if self._ttc is not None else sqrt(x * x + y * y) / self.umax
+        if self._stalled(x, y, ttc, now_ns):
+            self._pursue(x, y)
+            return True
+        return False
 
     def _stalled(self, x: float, y: float, ttc: float, now_ns: int) -> bool:
         """The progress monitor (module doc, 5): True while the pursuit has the robot.
@@ -639,10 +681,8 @@ class RobustCapturePolicy(_Policy):
             self._mon_ns = now_ns
             self._mon_ttc = ttc
             return False
-        if not ttc - ttc == 0.0 or x * x + y * y < self._mon_near2:
-            # no prediction, or next to the circle (where the table's value is not the time left:
-            # measured 1.2 s at 1.006 l, captured 15 ms later): no judgement, the window starts again
-            self._mon_ns = -1
+        if not ttc - ttc == 0.0:
+            self._mon_ns = -1  # no prediction: no judgement (the window starts again)
             return False
         if self._mon_ns < 0:
             # the first window passes: at the start (and off the DS) the table's value jumps up as
@@ -651,7 +691,9 @@ class RobustCapturePolicy(_Policy):
             self._mon_ttc = math.inf
             return False
         el = (now_ns - self._mon_ns) * 1e-9
-        if el < MON_WINDOW:
+        # next to the circle the table's value is not the time left (measured 1.2 s at 1.006 l, captured
+        # 15 ms later): a longer window there
+        if el < (MON_WINDOW * MON_NEAR_WINDOWS if x * x + y * y < self._mon_near2 else MON_WINDOW):
             return False
         if self._mon_ttc - ttc >= MON_PROGRESS * el:
             self._mon_ns = now_ns
