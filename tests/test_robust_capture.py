@@ -406,3 +406,40 @@ def test_wheel_reversals_say_the_robot_is_not_ideal():
         pol.left = pol.wmax if (k // 10) % 2 else -pol.wmax
         pol._watch(0.1)
     assert pol._ideal_ok
+
+
+def _closed_loop(pol, lag_ticks, seconds=3.0, evader=lambda t: (3.0 * math.cos(0.5 * t), 3.0 * math.sin(0.5 * t))):
+    """The policy on an ideal unicycle (A: b = r = 1) at 100 Hz, the whole observation ``lag_ticks``
+    periods late, stamped on arrival (the policy cannot see the age)."""
+    x = y = th = 0.0
+    hist = []
+    for k in range(int(seconds * 100)):
+        t = k * 0.01
+        hist.append((x, y, th) + evader(t))
+        xo, yo, tho, xe, ye = hist[max(0, len(hist) - 1 - lag_ticks)]
+        pol.step(xo, yo, tho, xe, ye, math.nan, math.nan, k * 10 * _MS)
+        v = 0.5 * (pol.left + pol.right)
+        w = 0.5 * (pol.right - pol.left)
+        x += v * math.cos(th + 0.005 * w) * 0.01
+        y += v * math.sin(th + 0.005 * w) * 0.01
+        th += w * 0.01
+
+
+@pytest.mark.parametrize("told", [None, 0.2, 0.0125], ids=["undeclared", "told-x4", "told-x0.25"])
+def test_the_observation_age_is_measured_and_replaces_a_wrong_or_missing_declaration(told):
+    # the ideal wheels declared (the age is measured against the wheel model: with the undeclared
+    # default bound of 6 rad/s^2 the model itself lags these ideal wheels by about the delay)
+    opts = {"monitor": False, "accel_max": 0.0}
+    pol = _dist_policy(opts if told is None else {**opts, "delay": told})
+    _closed_loop(pol, 5)
+    assert pol.delay_seen == pytest.approx(0.05, abs=0.011)
+    assert pol._delay == pol.delay_seen and pol._ve_delay == pytest.approx(A.ve_max * pol._delay)
+
+
+def test_a_right_declaration_is_kept_and_no_turning_believes_nothing():
+    pol = _dist_policy({"monitor": False, "delay": 0.05, "accel_max": 0.0})
+    _closed_loop(pol, 5)
+    assert abs(pol.delay_seen - 0.05) <= 0.011 and pol._delay == 0.05
+    pol = _dist_policy({"monitor": False, "accel_max": 0.0})
+    _closed_loop(pol, 5, evader=lambda t: (3.0 + 0.9 * t, 0.0))  # dead ahead: the robot never turns
+    assert math.isnan(pol.delay_seen) and pol._delay == 0.0

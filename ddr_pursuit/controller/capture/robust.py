@@ -49,6 +49,16 @@ wheel. With a late, noisy estimate or wheels that cannot jump from ``+wmax`` to
    each time the law stalls again soon after getting it back (hysteresis: no chatter between the
    two), and then hands it back. ``fallbacks`` counts the hand-overs, ``fallback`` says who drives.
 
+6. **Measured, not asked: the evader noise and the observation's age.** The evader filter's mean
+   squared residual gives the position noise (``noise_seen`` [m]), which then sizes the filter, the
+   hysteresis and the margins whatever was declared. The observed heading's increments, compared
+   with the wheel model's increments some grid steps earlier, give the observation's age relative to
+   that model (``delay_seen`` [s]; it includes any lag the model lacks): it replaces an undeclared
+   delay, and a declared one that is off by more than half. Where the observation is stamped on
+   arrival this is the only way to know it. Missing keys get :data:`UNDECLARED`'s values, and an
+   undeclared robot is played as ideal (the exact law near the axis) until a stall, a measured
+   noise or a burst of wheel reversals says otherwise.
+
 ``code`` is the nearest bang-bang command (forward / backward while the turn is
 below half the maximum rate, else cw / ccw), so summaries and telemetry keep their
 names; ``ttc`` [s] the table's value at the predicted state.
@@ -127,6 +137,16 @@ REV_TC = 1.0
 #: must fall by MON_PROGRESS of the window [-] (optimal play: by all of it), else the pursuit takes over
 MON_WINDOW = 1.0
 MON_PROGRESS = 0.5
+#: the observation's age is measured (module doc, 6): the observed heading's increments against the
+#: model's, on a grid of about DELAY_ID_GRID [s], for ages up to DELAY_ID_MAX [s], each squared
+#: mismatch averaged over DELAY_ID_TC [s]; the best age is believed once it beats the mean mismatch by
+#: DELAY_ID_CONTRAST [-] while the robot turns (mean square increment above DELAY_ID_POWER [rad^2])
+DELAY_ID_GRID = 0.01
+DELAY_ID_MAX = 0.15
+DELAY_ID_TC = 0.5
+DELAY_ID_CONTRAST = 0.5
+DELAY_ID_POWER = 1e-7
+DELAY_ID_MIN_S = 0.3
 #: the monitor runs up to this Ve/Vp [-] (beyond it a pure pursuit loses where the law wins)
 MON_MAX_RATIO = 0.8
 #: ... over MON_NEAR_WINDOWS windows [-] within MON_NEAR l [-] of the robot
@@ -280,7 +300,9 @@ class RobustCapturePolicy(_Policy):
                  "_y_c", "_us_k", "_exact", "_apex_k", "in_apex", "_handover", "handovers", "_zone_on", "_exact_everywhere",
                  "monitor", "fallback", "fallbacks", "_mon_ns", "_mon_ttc", "_fb_until", "_fb_hold", "_fb_left_ns",
                  "_pp_side", "_period", "_l", "_ve_delay", "_r2", "_r2_n", "_noise", "_noise_ns", "_rev", "_lsign",
-                 "_rsign", "_ideal_ok", "noise_seen", "_mon_near2", "_ox", "_oy")
+                 "_rsign", "_ideal_ok", "noise_seen", "_mon_near2", "_ox", "_oy", "_delay", "delay_seen",
+                 "_id_m", "_id_k", "_id_cnt", "_id_oacc", "_id_macc", "_id_mod", "_id_head", "_id_err", "_id_pow",
+                 "_id_n", "_th_prev", "_id_min_n")
 
     def __init__(self, table, params, time_to_capture=None, imperfections: RobotImperfections | None = None,
                  period: float = 0.01, monitor: bool = True) -> None:
@@ -298,7 +320,15 @@ class RobustCapturePolicy(_Policy):
         self._period = float(period)
         self._l = params.l
         self._mon_near2 = (MON_NEAR * params.l) ** 2
+        self._delay = imp.delay
+        self._ve = params.ve_max
         self._ve_delay = params.ve_max * imp.delay
+        m = max(1, int(round(DELAY_ID_GRID / self._period)))
+        self._id_m = m
+        self._id_k = max(1, int(DELAY_ID_MAX / (m * self._period)))
+        self._id_min_n = self._id_k + int(DELAY_ID_MIN_S / (m * self._period))
+        self._id_mod = array("d", bytes(8 * (self._id_k + 1)))
+        self._id_err = array("d", bytes(8 * (self._id_k + 1)))
         rho_max = float(getattr(table, "half_width", 0.0)) or 3.0 * (params.l + params.b)
         band = float(getattr(table, "us_band", 0.0))
         # region I for the assumed evader and for faster ones (the straight set shrinks with Ve):
@@ -312,7 +342,7 @@ class RobustCapturePolicy(_Policy):
         self._ve = params.ve_max
         self._band = band * 1.0001
         # history of (dt [s], ds [m], dth [rad]) per period, newest at _head, enough for the delay at 1 kHz
-        self._cap = max(8, int(math.ceil(imp.delay / 0.001)) + 4)
+        self._cap = max(8, int(math.ceil(max(imp.delay, DELAY_ID_MAX) / 0.001)) + 4)
         self._ring = array("d", bytes(8 * 3 * self._cap))
         self._alpha_rot = imp.accel_max * params.r / (BRAKE * params.b) if imp.accel_max > 0.0 else math.inf
         self._k_tau = 1.0 / (LAG_K * imp.tau) if imp.tau > 0.0 else math.inf
@@ -365,6 +395,20 @@ class RobustCapturePolicy(_Policy):
             self._set_noise(self.imp.noise)
         self._r2 = 0.0
         self._ox = self._oy = _NAN
+        if hasattr(self, "_id_err"):
+            for k in range(self._id_k + 1):
+                self._id_err[k] = 0.0
+                self._id_mod[k] = 0.0
+            if self._delay != self.imp.delay:
+                self._use_delay(self.imp.delay)
+        self._id_cnt = 0
+        self._id_oacc = 0.0
+        self._id_macc = 0.0
+        self._id_head = 0
+        self._id_pow = 0.0
+        self._id_n = 0
+        self._th_prev = _NAN
+        self.delay_seen = _NAN
         self._r2_n = 0
         self._noise_ns = 0
         self.noise_seen = _NAN
@@ -493,7 +537,7 @@ class RobustCapturePolicy(_Policy):
     def _predict_pose(self, xp: float, yp: float, th: float) -> None:
         """Pose ``delay`` after the observed one [m, m, rad] into ``_px, _py, _pth``, from the
         modelled motion since then (slots, not a tuple: nothing built per tick)."""
-        left = self.imp.delay
+        left = self._delay
         if left > 0.0 and self._count > 0:
             ring = self._ring
             cap = self._cap
@@ -523,6 +567,7 @@ class RobustCapturePolicy(_Policy):
         self._step(xp, yp, th, xe, ye, vx, vy, now_ns)
         if last is not None and now_ns > last:
             self._watch((now_ns - last) * 1e-9)
+            self._identify(th)
             if self._r2_n >= NOISE_MIN_N and (now_ns - self._noise_ns) * 1e-9 >= NOISE_EVERY:
                 self._noise_ns = now_ns
                 self._measure_noise()
@@ -547,6 +592,73 @@ class RobustCapturePolicy(_Policy):
         self._rev -= self._rev * (k if k < 1.0 else 1.0)
         if self._rev > REV_LATCH:
             self._ideal_ok = False
+
+    def _use_delay(self, delay: float) -> None:
+        """Predict across ``delay`` [s] from now on (and size what depends on it)."""
+        self._delay = delay
+        self._ve_delay = self._ve * delay
+        self._set_noise(self._noise)
+
+    def _identify(self, th: float) -> None:
+        """Measure the observation's age (module doc, 6) from the observed heading ``th`` [rad].
+
+        The observed heading's increment over a grid step is compared with the model's increment
+        (the wheel model run on the commands) ``k`` grid steps earlier, for every ``k`` up to
+        ``DELAY_ID_MAX``; the ``k`` with the least mean squared mismatch is the age, believed once it
+        is clearly the best while the robot turns. It replaces an undeclared delay, and a declared
+        one that is off by more than half (the prediction then runs too short or too far)."""
+        tp = self._th_prev
+        self._th_prev = th
+        d = th - tp
+        if not d - d == 0.0:
+            return
+        if d > math.pi:
+            d -= 2.0 * math.pi
+        elif d < -math.pi:
+            d += 2.0 * math.pi
+        self._id_oacc += d
+        self._id_macc += self._ring[3 * self._head + 2]
+        self._id_cnt += 1
+        if self._id_cnt < self._id_m:
+            return
+        o = self._id_oacc
+        K = self._id_k
+        h = self._id_head + 1
+        if h > K:
+            h = 0
+        mod = self._id_mod
+        mod[h] = self._id_macc
+        self._id_head = h
+        self._id_oacc = 0.0
+        self._id_macc = 0.0
+        self._id_cnt = 0
+        self._id_n += 1
+        w = self._id_m * self._period / DELAY_ID_TC
+        self._id_pow += (o * o - self._id_pow) * w
+        err = self._id_err
+        best = 0
+        be = math.inf
+        tot = 0.0
+        j = h
+        for k in range(K + 1):
+            r = o - mod[j]
+            e = err[k]
+            e += (r * r - e) * w
+            err[k] = e
+            tot += e
+            if e < be:
+                be = e
+                best = k
+            j = j - 1 if j > 0 else K
+        if self._id_n < self._id_min_n or self._id_pow < DELAY_ID_POWER or be > DELAY_ID_CONTRAST * tot / (K + 1):
+            return
+        seen = best * self._id_m * self._period
+        self.delay_seen = seen
+        told = self.imp.delay
+        use = seen if ("delay" in self.imp.undeclared or seen > 1.5 * told + 0.5 * self._period
+                       or seen < told / 1.5 - 0.5 * self._period) else told
+        if use != self._delay:
+            self._use_delay(use)
 
     def _measure_noise(self) -> None:
         """The evader position noise [m] from the filter's mean squared residual: for the steady-state
@@ -577,7 +689,7 @@ class RobustCapturePolicy(_Policy):
                 dt = 0.1
             self._advance_model(dt)
         self._filter(xe, ye, now_ns)
-        delay = self.imp.delay
+        delay = self._delay
         if self._fn >= 2:
             vx = self._fvx * 1.0  # fresh floats on both branches (see _law)
             vy = self._fvy * 1.0
