@@ -127,11 +127,12 @@ UNDECLARED = {"delay": 0.0, "accel_max": 6.0, "tau": 0.0, "noise": 0.0}
 NOISE_TC = 1.0
 NOISE_EVERY = 0.25
 NOISE_MIN_N = 50
+NOISE_JUMP = 0.1
 #: an undeclared robot is played as ideal (the exact law near the axis) until it shows it is not: a
 #: stall, a measured noise above NOISE_IDEAL [m], or more than REV_LATCH wheel reversals within about
 #: REV_TC [s] (a leaky count; the ideal robot makes 0.2 per second, an unknown 30 ms delay 3)
 NOISE_IDEAL = 0.003
-REV_LATCH = 3.0
+REV_LATCH = 5.0
 REV_TC = 1.0
 #: progress monitor (module doc, 5): over each window of MON_WINDOW [s] the predicted time to capture
 #: must fall by MON_PROGRESS of the window [-] (optimal play: by all of it), else the pursuit takes over
@@ -488,15 +489,17 @@ class RobustCapturePolicy(_Policy):
         py = self._fy + self._fvy * dt
         rx = zx - px
         ry = zy - py
-        if n > 0:  # the residuals measure the noise (module doc, 5); a jump counts as at most 0.5 m
-            r2 = rx * rx + ry * ry
-            if r2 > 0.25:
-                r2 = 0.25 * 1.0
-            w = dt / NOISE_TC
-            self._r2 += (r2 - self._r2) * (w if w < 1.0 else 1.0)
-            self._r2_n += 1
         g = self._gate + 2.0 * self.umax * dt
-        if n == 0 or rx * rx + ry * ry > g * g:
+        r2 = rx * rx + ry * ry
+        if n > 0:
+            # the residuals measure the noise (module doc, 6); a jump (a new or re-acquired target, more
+            # than NOISE_JUMP [m] beyond the gate) is no noise
+            j = g + NOISE_JUMP
+            if r2 < j * j:
+                w = dt / NOISE_TC
+                self._r2 += (r2 - self._r2) * (w if w < 1.0 else 1.0)
+                self._r2_n += 1
+        if n == 0 or r2 > g * g:
             # the first sample, or no evader moves like that: a new target (re-acquired, or
             # another one) and the track starts again here
             self._fx = zx
@@ -506,6 +509,8 @@ class RobustCapturePolicy(_Policy):
             self._ft = t_ns
             self._fn = 1
             self._fss = False
+            if n > 0 and r2 > (g + NOISE_JUMP) ** 2:
+                self._mon_ns = -1  # a new target: the progress monitor starts again
             return
         n += 1
         a = 2.0 * (2 * n - 1) / (n * (n + 1))
