@@ -118,9 +118,9 @@ ZONE_K = 0.4
 ZONE_CLOSING = 0.2
 #: longest sub-step of the wheel model [s]
 MODEL_SUBSTEP = 0.002
-#: what the law assumes for a key the robot file leaves out: an acceleration bound [rad/s^2] that costs
-#: +0.6 % in the ideal model and keeps braking in time on a 4 rad/s^2 drive (measured, docs/benchmarks.md);
-#: no delay, lag or noise (the progress monitor and the noise estimate carry those)
+#: what the law assumes for a key the robot file leaves out: an acceleration bound [rad/s^2] that keeps
+#: braking in time on a 4 rad/s^2 drive (it costs +0.3 % (A) and +3 % (B) in the ideal model, measured,
+#: docs/benchmarks.md); no delay, lag or noise (measured instead; the progress monitor carries the rest)
 UNDECLARED = {"delay": 0.0, "accel_max": 6.0, "tau": 0.0, "noise": 0.0}
 #: the evader position noise is measured from the filter's residuals [m] (time constant NOISE_TC [s],
 #: applied every NOISE_EVERY [s] once NOISE_MIN_N samples are in): the declaration is only its start
@@ -303,7 +303,7 @@ class RobustCapturePolicy(_Policy):
                  "_pp_side", "_period", "_l", "_ve_delay", "_r2", "_r2_n", "_noise", "_noise_ns", "_rev", "_lsign",
                  "_rsign", "_ideal_ok", "noise_seen", "_mon_near2", "_ox", "_oy", "_delay", "delay_seen",
                  "_id_m", "_id_k", "_id_cnt", "_id_oacc", "_id_macc", "_id_mod", "_id_head", "_id_err", "_id_pow",
-                 "_id_n", "_th_prev", "_id_min_n")
+                 "_id_n", "_th_prev", "_id_min_n", "_alpha_real")
 
     def __init__(self, table, params, time_to_capture=None, imperfections: RobotImperfections | None = None,
                  period: float = 0.01, monitor: bool = True) -> None:
@@ -346,6 +346,9 @@ class RobustCapturePolicy(_Policy):
         self._cap = max(8, int(math.ceil(max(imp.delay, DELAY_ID_MAX) / 0.001)) + 4)
         self._ring = array("d", bytes(8 * 3 * self._cap))
         self._alpha_rot = imp.accel_max * params.r / (BRAKE * params.b) if imp.accel_max > 0.0 else math.inf
+        # (applying an undeclared bound only once the robot shows it is not ideal cost +40 % on
+        # b = 0.25 with 4 rad/s^2: 1.84 against 1.33 x the value; it saved 3 % in the ideal model)
+        self._alpha_real = self._alpha_rot
         self._k_tau = 1.0 / (LAG_K * imp.tau) if imp.tau > 0.0 else math.inf
         self._set_noise(imp.noise)
         # the axis zone (module doc, 4): y_c per speed level, the exact law's US layer beyond it
@@ -596,7 +599,13 @@ class RobustCapturePolicy(_Policy):
         k = dt / REV_TC
         self._rev -= self._rev * (k if k < 1.0 else 1.0)
         if self._rev > REV_LATCH:
-            self._ideal_ok = False
+            self._not_ideal()
+
+    def _not_ideal(self) -> None:
+        """The robot is not the ideal one (a stall, measured noise, a burst of reversals, a heading that
+        lags the model): no exact-law hand-over any more."""
+        self._ideal_ok = False
+        self._alpha_rot = self._alpha_real
 
     def _use_delay(self, delay: float) -> None:
         """Predict across ``delay`` [s] from now on (and size what depends on it)."""
@@ -659,6 +668,8 @@ class RobustCapturePolicy(_Policy):
             return
         seen = best * self._id_m * self._period
         self.delay_seen = seen
+        if best > 1 and self._ideal_ok:
+            self._not_ideal()  # the heading lags the model: a delay, lag or bound the model lacks
         told = self.imp.delay
         use = seen if ("delay" in self.imp.undeclared or seen > 1.5 * told + 0.5 * self._period
                        or seen < told / 1.5 - 0.5 * self._period) else told
@@ -674,7 +685,7 @@ class RobustCapturePolicy(_Policy):
         sig = sqrt(self._r2 / (2.0 * f))
         self.noise_seen = sig
         if sig > NOISE_IDEAL:
-            self._ideal_ok = False
+            self._not_ideal()
         new = sig if sig >= 1e-3 else 0.0 * sig
         if new > 1.0:
             new = 1.0 * 1.0
@@ -823,7 +834,7 @@ class RobustCapturePolicy(_Policy):
         self._fb_until = now_ns + int(hold * 1e9)
         self.fallback = True
         self.fallbacks += 1
-        self._ideal_ok = False
+        self._not_ideal()
         side = self._side
         self._pp_side = side if side != 0.0 else (1.0 if y >= 0.0 else -1.0)
         return True
