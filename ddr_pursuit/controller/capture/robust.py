@@ -125,8 +125,8 @@ UNDECLARED = {"delay": 0.0, "accel_max": 6.0, "tau": 0.0, "noise": 0.0}
 #: the evader position noise is measured from the filter's residuals [m] (time constant NOISE_TC [s],
 #: applied every NOISE_EVERY [s] once NOISE_MIN_N samples are in): the declaration is only its start
 NOISE_TC = 1.0
-NOISE_EVERY = 0.25
-NOISE_MIN_N = 50
+NOISE_EVERY = 0.1
+NOISE_MIN_N = 20
 NOISE_JUMP = 0.1
 #: an undeclared robot is played as ideal (the exact law near the axis) until it shows it is not: a
 #: stall, a measured noise above NOISE_IDEAL [m], or more than REV_LATCH wheel reversals within about
@@ -349,7 +349,9 @@ class RobustCapturePolicy(_Policy):
         # (applying an undeclared bound only once the robot shows it is not ideal cost +40 % on
         # b = 0.25 with 4 rad/s^2: 1.84 against 1.33 x the value; it saved 3 % in the ideal model)
         self._alpha_real = self._alpha_rot
-        self._k_tau = 1.0 / (LAG_K * imp.tau) if imp.tau > 0.0 else math.inf
+        # (never below the pursuit's gain, which closes in on every row told nothing: a lag declared 4x too
+        # long lowered it to 2.5 1/s, measured 1.95 x the tuned pure pursuit at b = 0.25)
+        self._k_tau = max(1.0 / (LAG_K * imp.tau), PP_GAIN) if imp.tau > 0.0 else math.inf
         self._set_noise(imp.noise)
         # the axis zone (module doc, 4): y_c per speed level, the exact law's US layer beyond it
         self._y_c = array("d", (params.l * params.vp_max * (1.0 + APEX_MARGIN) / (params.ve_max * SPEED_LEVELS[i]) for i in range(self._nlev)))
@@ -499,9 +501,11 @@ class RobustCapturePolicy(_Policy):
             # than NOISE_JUMP [m] beyond the gate) is no noise
             j = g + NOISE_JUMP
             if r2 < j * j:
-                w = dt / NOISE_TC
-                self._r2 += (r2 - self._r2) * (w if w < 1.0 else 1.0)
                 self._r2_n += 1
+                w = dt / NOISE_TC
+                if w < 1.0 / self._r2_n:
+                    w = 1.0 / self._r2_n  # the plain mean of the first samples: no slow rise from 0
+                self._r2 += (r2 - self._r2) * (w if w < 1.0 else 1.0)
         if n == 0 or r2 > g * g:
             # the first sample, or no evader moves like that: a new target (re-acquired, or
             # another one) and the track starts again here
