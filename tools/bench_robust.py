@@ -74,6 +74,7 @@ ROWS = {
     "delay 30 ms": (0.03, 0.0, 0.0, 0.0, 1.0),
     "delay 80 ms": (0.08, 0.0, 0.0, 0.0, 1.0),
     "all combined": (0.05, 0.05, 4.0, 0.05, 1.2),
+    "delay 50 ms + accel 4": (0.05, 0.0, 4.0, 0.0, 1.0),
 }
 #: what the robust law is told, by pursuer name: the row's values times this factor, every key (a 0 is
 #: declared too); 0: nothing declared, the robot file silent (the law's own defaults apply)
