@@ -148,6 +148,7 @@ DELAY_ID_TC = 0.5
 DELAY_ID_CONTRAST = 0.5
 DELAY_ID_POWER = 1e-7
 DELAY_ID_MIN_S = 0.3
+DELAY_ID_EVERY = 3
 #: the monitor runs up to this Ve/Vp [-] (beyond it a pure pursuit loses where the law wins)
 MON_MAX_RATIO = 0.8
 #: ... over MON_NEAR_WINDOWS windows [-] within MON_NEAR l [-] of the robot
@@ -651,7 +652,9 @@ class RobustCapturePolicy(_Policy):
         self._id_macc = 0.0
         self._id_cnt = 0
         self._id_n += 1
-        w = self._id_m * self._period / DELAY_ID_TC
+        if self._id_n % DELAY_ID_EVERY:
+            return  # the comparison on every DELAY_ID_EVERY-th sample only: the step's cost (docs/benchmarks.md)
+        w = DELAY_ID_EVERY * self._id_m * self._period / DELAY_ID_TC
         self._id_pow += (o * o - self._id_pow) * w
         err = self._id_err
         best = 0
