@@ -39,3 +39,40 @@ def test_reversals_count_crossings_between_the_half_rate_bands():
 def test_one_benchmark_run_reports_outcome_ratio_and_switches():
     r = br.run_one(("A", "delay 50 ms", "robust", 0.0, "capture-optimal", 0, True))
     assert r["outcome"] == "captured" and 0.99 < r["ratio"] < 1.02 and math.isfinite(r["rev_per_s"])
+
+
+def test_declared_variants_tell_the_law_the_row_times_their_factor(monkeypatch):
+    seen = {}
+
+    def fake_run(sc, **kw):
+        seen[kw.get("pursuer", "optimal")] = kw["pursuer_options"]
+        raise RuntimeError("stop")
+    from ddr_pursuit.sim import runner
+    monkeypatch.setattr(runner, "run", fake_run)
+    row = br.ROWS["realistic"]  # 50 ms, 2 cm, 10 rad/s^2, 50 ms lag
+    for pur, f in (("robust-none", 0.0), ("robust-x4", 4.0), ("robust", 1.0)):
+        with pytest.raises(RuntimeError):
+            br.play(br.set_params("A"), (3.0, 0.0), row, pur)
+        co = seen["optimal"]["capture_options"]
+        told = {k: v for k, v in co.items() if k not in ("policy", "period")}
+        if f == 0.0:
+            assert told == {}  # nothing declared: the law's own defaults
+        else:
+            assert told == {"delay": 0.05 * f, "noise": 0.02 * f, "accel_max": 10.0 * f, "tau": 0.05 * f}
+
+
+def test_the_hard_evaders_and_variants_get_their_runs_and_tuned_baselines():
+    work = br.tasks(["A"], True, ("robust-none", "pp-rev"), (5.0,), ("juke", "still"), ("ideal",))
+    kinds = {(t[2], t[4]) for t in work}
+    assert ("robust-none", "juke") in kinds and ("pp-rev", "juke") in kinds  # pure pursuit tuned per evader too
+    assert ("robust-none", "still") in kinds and ("pp-rev", "still") not in kinds
+    assert len({t[5] for t in work}) == len(br.QUICK_STARTS) and set(br.NEW_STARTS) <= set(br.QUICK_STARTS)
+
+
+def test_the_table_shows_each_variant_against_the_best_pure_pursuit():
+    res = (_runs("pp-rev", 8.0, [("captured", 1.1), ("captured", 1.1)])
+           + _runs("robust-none", 0.0, [("captured", 1.0), ("captured", 1.2)])
+           + _runs("robust-x4", 0.0, [("captured", 1.0), ("timeout", None)]))
+    md = br.table(br.summarize(res), "A", "capture-optimal")
+    assert "robust-none / best pp" in md and "robust-x4 / best pp" in md
+    assert "| 1.000 | nan |" in md  # 1.1 / 1.1; a variant that lost a run has no ratio
