@@ -6,16 +6,26 @@ Few starts, generous margins, outcomes and time ratios only (never wall-clock). 
 import math
 
 import pytest
-from hypothesis import given, settings, strategies as st
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from ddr_pursuit.controller.capture import CaptureGame
-from ddr_pursuit.controller.capture.robust import (CAPTURE_POLICIES, RobotImperfections, RobustCapturePolicy,
-                                       build_capture_policy, kalata_gains, region1_halfwidths)
+from ddr_pursuit.controller.capture import robust as _rb
+from ddr_pursuit.controller.capture.robust import (
+    CAPTURE_POLICIES,
+    RobotImperfections,
+    RobustCapturePolicy,
+    build_capture_policy,
+    kalata_gains,
+    region1_halfwidths,
+)
 from ddr_pursuit.controller.errors import ParameterError
 from ddr_pursuit.controller.params import CaptureParams
 from ddr_pursuit.controller.policies import CODE_CAPTURED, CapturePolicy
-from ddr_pursuit.sim import runner, scenarios
+from ddr_pursuit.controller.wheels import BACKWARD as _BACKWARD
+from ddr_pursuit.controller.wheels import FORWARD as _FORWARD
 from ddr_pursuit.runtime.games import capture_table
+from ddr_pursuit.sim import runner, scenarios
 from ddr_pursuit.sim.plant import DDRPlant, PlantConfig
 from tools import bench_robust as br
 
@@ -264,8 +274,6 @@ def test_a_robot_files_noise_sets_the_track_modes_estimator_gains():
 
 # -- issue 21: what nobody declared (progress monitor, measured noise, defaults) --------------------
 
-from ddr_pursuit.controller.capture import robust as _rb  # noqa: E402
-from ddr_pursuit.controller.wheels import BACKWARD as _BACKWARD, FORWARD as _FORWARD  # noqa: E402
 
 _MS = 1_000_000
 

@@ -8,7 +8,6 @@ import pytest
 
 from ddr_pursuit.controller.errors import ParameterError
 from ddr_pursuit.controller.estimator import AlphaBetaEstimator
-from ddr_pursuit.controller.params import TrackParams
 from ddr_pursuit.controller.track import TrackingGame, real_wheel_refusal
 from ddr_pursuit.sim import runner, scenarios
 
