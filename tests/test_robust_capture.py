@@ -451,3 +451,14 @@ def test_a_right_declaration_is_kept_and_no_turning_believes_nothing():
     pol = _dist_policy({"monitor": False, "accel_max": 0.0})
     _closed_loop(pol, 5, evader=lambda t: (3.0 + 0.9 * t, 0.0))  # dead ahead: the robot never turns
     assert math.isnan(pol.delay_seen) and pol._delay == 0.0
+
+
+def test_a_bound_the_robot_visibly_beats_is_raised_never_lowered():
+    pol = _dist_policy({"monitor": False, "accel_max": 1.0})  # told 1 rad/s^2
+    _closed_loop(pol, 0)  # ideal wheels: the heading's turn rate jumps
+    assert pol.accel_seen > 4.0 and pol._amax > 1.0 and pol._alpha_rot == pytest.approx(pol._amax / _rb.BRAKE)
+    pol = _dist_policy({"monitor": False, "accel_max": 100.0})
+    _closed_loop(pol, 0)
+    assert pol._amax == 100.0  # a looser bound than seen stays
+    pol.reset()
+    assert pol._amax == 100.0 and pol.accel_seen == 0.0

@@ -55,7 +55,8 @@ wheel. With a late, noisy estimate or wheels that cannot jump from ``+wmax`` to
    with the wheel model's increments some grid steps earlier, give the observation's age relative to
    that model (``delay_seen`` [s]; it includes any lag the model lacks): it replaces an undeclared
    delay, and a declared one that is off by more than half. Where the observation is stamped on
-   arrival this is the only way to know it. Missing keys get :data:`UNDECLARED`'s values, and an
+   arrival this is the only way to know it. A wheel acceleration bound the observed heading visibly
+   beats (``accel_seen`` [rad/s^2]) is raised towards what was seen, never lowered. Missing keys get :data:`UNDECLARED`'s values, and an
    undeclared robot is played as ideal (the exact law near the axis) until a stall, a measured
    noise or a burst of wheel reversals says otherwise.
 
@@ -304,7 +305,8 @@ class RobustCapturePolicy(_Policy):
                  "_pp_side", "_period", "_l", "_ve_delay", "_r2", "_r2_n", "_noise", "_noise_ns", "_rev", "_lsign",
                  "_rsign", "_ideal_ok", "noise_seen", "_mon_near2", "_ox", "_oy", "_delay", "delay_seen",
                  "_id_m", "_id_k", "_id_cnt", "_id_oacc", "_id_macc", "_id_mod", "_id_head", "_id_err", "_id_pow",
-                 "_id_n", "_th_prev", "_id_min_n", "_alpha_real")
+                 "_id_n", "_th_prev", "_id_min_n", "_alpha_real", "_amax", "_rate_prev",
+                 "accel_seen", "_r_over_b")
 
     def __init__(self, table, params, time_to_capture=None, imperfections: RobotImperfections | None = None,
                  period: float = 0.01, monitor: bool = True) -> None:
@@ -346,6 +348,8 @@ class RobustCapturePolicy(_Policy):
         # history of (dt [s], ds [m], dth [rad]) per period, newest at _head, enough for the delay at 1 kHz
         self._cap = max(8, int(math.ceil(max(imp.delay, DELAY_ID_MAX) / 0.001)) + 4)
         self._ring = array("d", bytes(8 * 3 * self._cap))
+        self._amax = imp.accel_max
+        self._r_over_b = params.r / params.b
         self._alpha_rot = imp.accel_max * params.r / (BRAKE * params.b) if imp.accel_max > 0.0 else math.inf
         # (applying an undeclared bound only once the robot shows it is not ideal cost +40 % on
         # b = 0.25 with 4 rad/s^2: 1.84 against 1.33 x the value; it saved 3 % in the ideal model)
@@ -416,6 +420,10 @@ class RobustCapturePolicy(_Policy):
         self._id_n = 0
         self._th_prev = _NAN
         self.delay_seen = _NAN
+        self._rate_prev = _NAN
+        self.accel_seen = 0.0
+        if hasattr(self, "_amax") and self._amax != self.imp.accel_max:
+            self._use_accel(self.imp.accel_max)
         self._r2_n = 0
         self._noise_ns = 0
         self.noise_seen = _NAN
@@ -461,7 +469,7 @@ class RobustCapturePolicy(_Policy):
         tau = imp.tau
         n = int(dt / MODEL_SUBSTEP) + 1
         h = dt / n
-        amax = imp.accel_max * h if imp.accel_max > 0.0 else math.inf
+        amax = self._amax * h if self._amax > 0.0 else math.inf
         decay = exp(-h / tau) if tau > 0.0 else 0.0
         lag_int = tau * (1.0 - decay)
         wl, il = _wheel(self._wl, self.left, n, h, decay, lag_int, amax)
@@ -612,6 +620,33 @@ class RobustCapturePolicy(_Policy):
         self._ideal_ok = False
         self._alpha_rot = self._alpha_real
 
+    def _use_accel(self, a: float) -> None:
+        """Model and brake with the wheel acceleration bound ``a`` [rad/s^2] (0: none) from now on."""
+        self._amax = a
+        self._alpha_rot = a * self._r_over_b / BRAKE if a > 0.0 else math.inf
+        self._alpha_real = self._alpha_rot
+
+    def _seen_accel(self, o: float) -> None:
+        """The wheel acceleration [rad/s^2] the observed heading shows (``o`` [rad]: its increment over the
+        last grid step): a body turn-rate change ``dw`` [rad/s] in a step needs wheels counter-accelerating
+        at ``dw / step * b / r``. A bound the robot visibly beats by half is wrong: it is raised by a
+        quarter at each such step, up to what was seen (a bound declared 4x too low braked far too early:
+        1.5 x the tuned pure pursuit at b = 0.25). Never lowered."""
+        step = self._id_m * self._period
+        rate = o / step
+        prev = self._rate_prev
+        self._rate_prev = rate
+        if not prev - prev == 0.0:
+            return
+        d = rate - prev
+        seen = (d if d > 0.0 else -d) / step / self._r_over_b
+        if seen > self.accel_seen:
+            self.accel_seen = seen
+        a = self._amax
+        if a > 0.0 and seen > 1.5 * a:
+            up = 1.25 * a
+            self._use_accel(up if up < seen else seen)
+
     def _use_delay(self, delay: float) -> None:
         """Predict across ``delay`` [s] from now on (and size what depends on it)."""
         self._delay = delay
@@ -641,6 +676,7 @@ class RobustCapturePolicy(_Policy):
         if self._id_cnt < self._id_m:
             return
         o = self._id_oacc
+        self._seen_accel(o)
         K = self._id_k
         h = self._id_head + 1
         if h > K:
