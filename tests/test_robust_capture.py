@@ -462,3 +462,9 @@ def test_a_bound_the_robot_visibly_beats_is_raised_never_lowered():
     assert pol._amax == 100.0  # a looser bound than seen stays
     pol.reset()
     assert pol._amax == 100.0 and pol.accel_seen == 0.0
+
+
+def test_the_undeclared_default_bound_is_not_raised():
+    pol = _dist_policy({"monitor": False})
+    _closed_loop(pol, 0)
+    assert pol.accel_seen > 6.0 and pol._amax == _rb.UNDECLARED["accel_max"]

@@ -56,7 +56,8 @@ wheel. With a late, noisy estimate or wheels that cannot jump from ``+wmax`` to
    that model (``delay_seen`` [s]; it includes any lag the model lacks): it replaces an undeclared
    delay, and a declared one that is off by more than half. Where the observation is stamped on
    arrival this is the only way to know it. A wheel acceleration bound the observed heading visibly
-   beats (``accel_seen`` [rad/s^2]) is raised towards what was seen, never lowered. Missing keys get :data:`UNDECLARED`'s values, and an
+   beats (``accel_seen`` [rad/s^2]) is raised towards what was seen, never lowered (a declared one; the
+   undeclared default stays). Missing keys get :data:`UNDECLARED`'s values, and an
    undeclared robot is played as ideal (the exact law near the axis) until a stall, a measured
    noise or a burst of wheel reversals says otherwise.
 
@@ -306,7 +307,7 @@ class RobustCapturePolicy(_Policy):
                  "_rsign", "_ideal_ok", "noise_seen", "_mon_near2", "_ox", "_oy", "_delay", "delay_seen",
                  "_id_m", "_id_k", "_id_cnt", "_id_oacc", "_id_macc", "_id_mod", "_id_head", "_id_err", "_id_pow",
                  "_id_n", "_th_prev", "_id_min_n", "_alpha_real", "_amax", "_rate_prev",
-                 "accel_seen", "_r_over_b")
+                 "accel_seen", "_r_over_b", "_accel_told")
 
     def __init__(self, table, params, time_to_capture=None, imperfections: RobotImperfections | None = None,
                  period: float = 0.01, monitor: bool = True) -> None:
@@ -349,6 +350,7 @@ class RobustCapturePolicy(_Policy):
         self._cap = max(8, int(math.ceil(max(imp.delay, DELAY_ID_MAX) / 0.001)) + 4)
         self._ring = array("d", bytes(8 * 3 * self._cap))
         self._amax = imp.accel_max
+        self._accel_told = "accel_max" not in imp.undeclared
         self._r_over_b = params.r / params.b
         self._alpha_rot = imp.accel_max * params.r / (BRAKE * params.b) if imp.accel_max > 0.0 else math.inf
         # (applying an undeclared bound only once the robot shows it is not ideal cost +40 % on
@@ -643,7 +645,9 @@ class RobustCapturePolicy(_Policy):
         if seen > self.accel_seen:
             self.accel_seen = seen
         a = self._amax
-        if a > 0.0 and seen > 1.5 * a:
+        # (a declared bound only: raising the undeclared default on a chattering robot chattered more,
+        # 5 cm of noise at b = 0.25: 5.2 reversals/s against 3.4)
+        if a > 0.0 and seen > 1.5 * a and self._accel_told:
             up = 1.25 * a
             self._use_accel(up if up < seen else seen)
 
