@@ -44,7 +44,11 @@ from ddr_pursuit.runtime.progress import bar
 STARTS = ((1.08, 0.0), (3.0, 0.0), (-2.0, 0.0), (0.0, 3.0), (0.0, -3.0), (0.0, 4.5), (0.0, -4.5), (1.2, 0.5),
           (-0.8, -0.9), (0.3, 1.3), (2.0, 2.0), (-2.0, 2.0), (-2.0, -3.0), (2.0, -2.0), (3.0, 3.0), (-3.5, 1.5),
           (1.0, -4.0), (-4.0, -1.0), (4.0, 1.0), (0.5, 2.5), (-0.5, -2.5), (1.5, -1.0), (-1.5, 0.8), (2.5, -3.5))
-QUICK_STARTS = STARTS[::4]
+#: the issue-21 starts (in units of l): on the x axis just outside the circle, far behind the robot,
+#: on the y axis just beyond y_c (2 l at Ve/Vp = 0.5) ahead and behind
+NEW_STARTS = ((1.05, 0.0), (-1.05, 0.0), (0.0, -6.0), (0.0, 2.1), (0.0, -2.1))
+STARTS = STARTS + NEW_STARTS
+QUICK_STARTS = STARTS[:24:4] + NEW_STARTS
 #: parameter sets: name -> (vp, ve, b, l)
 SETS = {"A": (1.0, 0.5, 1.0, 1.0), "B": (1.0, 0.5, 0.25, 0.5)}
 
@@ -67,9 +71,18 @@ ROWS = {
     "lag 50 ms": (0.0, 0.0, 0.0, 0.05, 1.0),
     "evader +20 %": (0.0, 0.0, 0.0, 0.0, 1.2),
     "realistic": (0.05, 0.02, 10.0, 0.05, 1.0),
+    "delay 30 ms": (0.03, 0.0, 0.0, 0.0, 1.0),
+    "delay 80 ms": (0.08, 0.0, 0.0, 0.0, 1.0),
+    "all combined": (0.05, 0.05, 4.0, 0.05, 1.2),
+    "delay 50 ms + accel 4": (0.05, 0.0, 4.0, 0.0, 1.0),
 }
+#: what the robust law is told, by pursuer name: the row's values times this factor, every key (a 0 is
+#: declared too); 0: nothing declared, the robot file silent (the law's own defaults apply)
+DECLARED = {"robust": 1.0, "robust-none": 0.0, "robust-x0.25": 0.25, "robust-x4": 4.0}
 GAINS = (3.0, 5.0, 8.0, 12.0, 20.0, 30.0, 50.0)
 TIME_EVADERS = ("capture-optimal", "best-response")
+#: the issue-21 evaders (sim.evaders): timed against pure pursuit tuned for each of them too
+HARD_EVADERS = ("lookahead", "minimax", "juke", "jitter")
 OTHER_EVADERS = ("still", "straight", "sinusoidal", "random", "flee", "greedy", "escape", "deviate")
 DT = 0.01
 DURATION = 40.0
@@ -119,9 +132,11 @@ def play(params: tuple, start: tuple, imperfection: tuple, pursuer: str = "robus
         kw["sensing"] = Sensing(delay, noise, DT, seed=1000 + seed)
     if evader == "best-response":
         kw["evader_options"] = {"accel_max": accel, "tau": tau}
-    if pursuer == "robust":
-        kw["pursuer_options"] = {"capture_options": {"policy": "robust", "delay": delay, "noise": noise,
-                                                     "accel_max": accel, "tau": tau, "period": DT}}
+    if pursuer in DECLARED:
+        f = DECLARED[pursuer]
+        told = {k: min(v * f, hi) for k, v, hi in (("delay", delay, 0.5), ("noise", noise, 1.0),
+                                                   ("accel_max", accel, math.inf), ("tau", tau, 1.0)) if f}
+        kw["pursuer_options"] = {"capture_options": {"policy": "robust", "period": DT, **told}}
     elif pursuer == "exact":
         kw["pursuer_options"] = {"capture_options": {"policy": "exact"}}
     else:
@@ -143,7 +158,7 @@ def run_one(task: tuple) -> dict:
 
 
 def tasks(sets, quick: bool, pursuers=("robust", "exact", "pp", "pp-rev"), gains=GAINS,
-          evaders=TIME_EVADERS + OTHER_EVADERS, rows=tuple(ROWS)) -> list:
+          evaders=TIME_EVADERS + HARD_EVADERS + OTHER_EVADERS, rows=tuple(ROWS)) -> list:
     """Every run of the study (or the part named by ``pursuers``, ``gains``, ``evaders``, ``rows``)."""
     n = len(QUICK_STARTS if quick else STARTS)
     out = []
@@ -151,9 +166,10 @@ def tasks(sets, quick: bool, pursuers=("robust", "exact", "pp", "pp-rev"), gains
         for row in rows:
             for i in range(n):
                 for ev in evaders:
-                    if "robust" in pursuers:
-                        out.append((s, row, "robust", 0.0, ev, i, quick))
-                    if ev not in TIME_EVADERS:
+                    for rb in DECLARED:
+                        if rb in pursuers:
+                            out.append((s, row, rb, 0.0, ev, i, quick))
+                    if ev not in TIME_EVADERS + HARD_EVADERS:
                         continue
                     if "exact" in pursuers:
                         out.append((s, row, "exact", 0.0, ev, i, quick))
@@ -205,19 +221,29 @@ def _cell(st: dict | None, gain: bool = False) -> str:
 
 
 def table(summary: dict, s: str, ev: str) -> str:
-    """Markdown table for one parameter set and evader."""
-    lines = [f"| imperfection | robust (default): captured, mean (max) time / value, reversals/s | exact bang-bang "
-             f"| best pure pursuit, forward | best pure pursuit, reversing | robust / best pp |",
-             "|---|---|---|---|---|---|"]
+    """Markdown table for one parameter set and evader: each robust variant that ran (told exactly,
+    told nothing, told x0.25 / x4), the exact law, the best tuned pure pursuits, and each robust
+    variant's mean over the best pure pursuit's."""
+    rows = summary.get(s, {})
+    variants = [v for v in DECLARED if any(v in rows.get(r, {}).get(ev, {}) for r in rows)] or ["robust"]
+    head = " | ".join(f"{v}: captured, mean (max) time / value, reversals/s" for v in variants)
+    lines = [f"| imperfection | {head} | exact bang-bang | best pure pursuit, forward "
+             f"| best pure pursuit, reversing | " + " | ".join(f"{v} / best pp" for v in variants) + " |",
+             "|---" * (4 + 2 * len(variants)) + "|"]
     for row in ROWS:
-        d = summary.get(s, {}).get(row, {}).get(ev, {})
-        rb = d.get("robust")
+        if row not in rows:
+            continue
+        d = rows[row].get(ev, {})
         pps = [p for p in (d.get("pp"), d.get("pp-rev")) if p and p["captured"] == p["n"]]
         best = min((p["mean"] for p in pps), default=math.nan)
-        ratio = rb["mean"] / best if rb and rb["captured"] and math.isfinite(best) else math.nan
-        rcell = _cell(rb) + (f", {rb['rev_per_s']:.2f}/s" if rb else "")
-        lines.append(f"| {row} | {rcell} | {_cell(d.get('exact'))} | {_cell(d.get('pp'), True)} "
-                     f"| {_cell(d.get('pp-rev'), True)} | {ratio:.3f} |")
+        cells, ratios = [], []
+        for v in variants:
+            rb = d.get(v)
+            cells.append(_cell(rb) + (f", {rb['rev_per_s']:.2f}/s" if rb else ""))
+            q = rb["mean"] / best if rb and rb["captured"] == rb["n"] and math.isfinite(best) else math.nan
+            ratios.append(f"{q:.3f}")
+        lines.append(f"| {row} | " + " | ".join(cells) + f" | {_cell(d.get('exact'))} | {_cell(d.get('pp'), True)} "
+                     f"| {_cell(d.get('pp-rev'), True)} | " + " | ".join(ratios) + " |")
     return "\n".join(lines)
 
 
@@ -266,7 +292,10 @@ def plot(summary: dict, path: str) -> None:
 
 
 #: chapter-3 scenarios of the tracking table (both optimal players, the pursuer wins in the ideal model)
-TRACK_SCENARIOS = ("fig3.8", "fig3.10")
+TRACK_SCENARIOS = ("fig3.6", "fig3.7", "fig3.8", "fig3.10", "fig3.12")
+#: tracking runs last this long [s] (the issue's target: the whole run within +-TRACK_TOL of L)
+TRACK_DURATION = 60.0
+TRACK_TOL = 0.1
 
 
 def track_one(task: tuple) -> dict:
@@ -290,18 +319,26 @@ def track_one(task: tuple) -> dict:
         a, b = kalata_gains(noise, DT)
         kw["pursuer_options"] = {"estimator": {"estimator_alpha": a, "estimator_beta": b}}
     if sc.game == "track":
-        r = runner.run(sc.with_(track_tol=1e6), **kw)
+        from ddr_pursuit.controller.track import TrackingGame, real_wheel_refusal
+        xp, yp, th = sc.pursuer_pose
+        phi = math.atan2(yp - sc.evader_xy[1], xp - sc.evader_xy[0])
+        why = real_wheel_refusal(TrackingGame(p), th, phi, delay=delay, accel_max=accel, tau=tau, noise=noise,
+                                 tol=TRACK_TOL, r=p.r)
+        # played told nothing (what the robot does when its file is silent), for the whole duration
+        r = runner.run(sc.with_(track_tol=1e6, duration=TRACK_DURATION), **kw)
         dev = np.abs(r.col("d") - p.L) / p.L
         return {"scenario": name, "row": row, "max_dev": float(dev.max()), "final_dev": float(dev[-1]),
-                "max_dev_after_2s": float(dev[int(2.0 / DT):].max())}
+                "max_dev_after_2s": float(dev[int(2.0 / DT):].max()), "refused": why}
     r = runner.run(sc, **kw)
     return {"scenario": name, "row": row, "outcome": r.outcome, "final_d": float(r.col("d")[-1])}
 
 
 def track_table(rows: list) -> str:
-    """Markdown: per imperfection, the chapter-3 pursuer's largest distance error and the band game."""
+    """Markdown: per imperfection, the chapter-3 pursuer's largest distance error over the run (told
+    nothing) and whether the configure-time check refuses that robot when it is declared (``refused``)
+    or accepts it (``ok`` when the run held +-TRACK_TOL, ``MISS`` when it did not); the band game."""
     by = {(r["scenario"], r["row"]): r for r in rows}
-    head = " | ".join(f"{n}: max / after 2 s / final |d-L|/L" for n in TRACK_SCENARIOS)
+    head = " | ".join(f"{n}: max |d-L|/L, declared" for n in TRACK_SCENARIOS)
     lines = [f"| imperfection | {head} | fig4.2 band game |", "|---" * (len(TRACK_SCENARIOS) + 2) + "|"]
     for row in ROWS:
         if (TRACK_SCENARIOS[0], row) not in by:
@@ -309,7 +346,8 @@ def track_table(rows: list) -> str:
         cells = []
         for n in TRACK_SCENARIOS:
             r = by[(n, row)]
-            cells.append(f"{r['max_dev']:.3f} / {r['max_dev_after_2s']:.3f} / {r['final_dev']:.3f}")
+            verdict = "refused" if r.get("refused") else ("ok" if r["max_dev"] <= TRACK_TOL else "MISS")
+            cells.append(f"{r['max_dev']:.3f}, {verdict}")
         b = by[("fig4.2", row)]
         lines.append(f"| {row} | " + " | ".join(cells) + f" | {b['outcome']} (d = {b['final_d']:.2f} m) |")
     return "\n".join(lines)
@@ -457,7 +495,7 @@ def main(argv: list[str] | None = None) -> int:
         print("bench_robust: --merge needs the full grid (--quick numbers its starts differently)", file=sys.stderr)
         return 2
     gains = tuple(float(g) for g in args.gains.split(",")) if args.gains else GAINS
-    evaders = tuple(args.evaders.split(",")) if args.evaders else TIME_EVADERS + OTHER_EVADERS
+    evaders = tuple(args.evaders.split(",")) if args.evaders else TIME_EVADERS + HARD_EVADERS + OTHER_EVADERS
     rows = tuple(args.rows.split(",")) if args.rows else tuple(ROWS)
     unknown = [r for r in rows if r not in ROWS]
     if unknown:
@@ -477,11 +515,14 @@ def main(argv: list[str] | None = None) -> int:
           f"{os.cpu_count()} cpus, Python {platform.python_version()}), jobs={args.jobs}, dt={DT} s")
     for s in sets:
         vp, ve, b, l = set_params(s)
-        for ev in TIME_EVADERS:
+        for ev in TIME_EVADERS + HARD_EVADERS:
+            if not any(ev in d for d in summary.get(s, {}).values()):
+                continue  # not in this part of the study
             print(f"\n## set {s}: Vp={vp:g}, Ve={ve:g}, b={b:g}, l={l:g}; evader {ev}\n")
             print(table(summary, s, ev))
-        print(f"\n## set {s}: robust law against the rest of the library (captured)\n")
-        print(other_table(summary, s))
+        if any(ev in d for d in summary.get(s, {}).values() for ev in OTHER_EVADERS):
+            print(f"\n## set {s}: robust law against the rest of the library (captured)\n")
+            print(other_table(summary, s))
     if args.no_track:
         track_work = []
     print("\n## tracking modes: chapter 3 (constant distance, graceful band) and chapter 4 (band game)\n")

@@ -40,6 +40,27 @@ wheel. With a late, noisy estimate or wheels that cannot jump from ``+wmax`` to
    evader directly, gain ``ZONE_K / dt`` [1/s] (not lowered for the lag). Region I's half-width in the radial bin that
    holds the capture circle is the circle's (a 0 there turned the robot away 2 mm before capture).
 
+5. **A progress monitor for what nobody declared.** Every law above leans on the declared robot;
+   an undeclared delay, noise, lag or acceleration bound can hold it on a switching line where it
+   stops closing in. Under optimal play the predicted time to capture (the table's value at the
+   predicted state) falls by one second per second; when over ``MON_WINDOW`` it falls by less
+   than ``MON_PROGRESS`` of that, a reversing pure pursuit (:meth:`RobustCapturePolicy._pursue`,
+   which needs no model and always closes in) takes the robot for ``FALLBACK_HOLD`` [s], doubled
+   each time the law stalls again soon after getting it back (hysteresis: no chatter between the
+   two), and then hands it back. ``fallbacks`` counts the hand-overs, ``fallback`` says who drives.
+
+6. **Measured, not asked: the evader noise and the observation's age.** The evader filter's mean
+   squared residual gives the position noise (``noise_seen`` [m]), which then sizes the filter, the
+   hysteresis and the margins whatever was declared. The observed heading's increments, compared
+   with the wheel model's increments some grid steps earlier, give the observation's age relative to
+   that model (``delay_seen`` [s]; it includes any lag the model lacks): it replaces an undeclared
+   delay, and a declared one that is off by more than half. Where the observation is stamped on
+   arrival this is the only way to know it. A wheel acceleration bound the observed heading visibly
+   beats (``accel_seen`` [rad/s^2]) is raised towards what was seen, never lowered (a declared one; the
+   undeclared default stays). Missing keys get :data:`UNDECLARED`'s values, and an
+   undeclared robot is played as ideal (the exact law near the axis) until a stall, a measured
+   noise or a burst of wheel reversals says otherwise.
+
 ``code`` is the nearest bang-bang command (forward / backward while the turn is
 below half the maximum rate, else cw / ccw), so summaries and telemetry keep their
 names; ``ttc`` [s] the table's value at the predicted state.
@@ -60,6 +81,7 @@ __all__ = ["RobustCapturePolicy", "RobotImperfections", "region1_halfwidths", "k
            "default_capture_policy", "ROBUST_VERIFIED_RATIO"]
 
 _NAN = math.nan
+_HALF_PI = 0.5 * math.pi
 #: rough bound on the evader's acceleration [m/s^2] used for the filter's tracking index
 _EVADER_ACCEL = 2.0
 #: boundary-layer width in units of the prediction's uncertainty [-] (measured, see docs/benchmarks.md)
@@ -98,6 +120,51 @@ ZONE_K = 0.4
 ZONE_CLOSING = 0.2
 #: longest sub-step of the wheel model [s]
 MODEL_SUBSTEP = 0.002
+#: what the law assumes for a key the robot file leaves out: an acceleration bound [rad/s^2] that keeps
+#: braking in time on a 4 rad/s^2 drive (it costs +0.3 % (A) and +3 % (B) in the ideal model, measured,
+#: docs/benchmarks.md); no delay, lag or noise (measured instead; the progress monitor carries the rest)
+UNDECLARED = {"delay": 0.0, "accel_max": 6.0, "tau": 0.0, "noise": 0.0}
+#: the evader position noise is measured from the filter's residuals [m] (time constant NOISE_TC [s],
+#: applied every NOISE_EVERY [s] once NOISE_MIN_N samples are in): the declaration is only its start
+NOISE_TC = 1.0
+NOISE_EVERY = 0.1
+NOISE_MIN_N = 20
+NOISE_JUMP = 0.1
+#: an undeclared robot is played as ideal (the exact law near the axis) until it shows it is not: a
+#: stall, a measured noise above NOISE_IDEAL [m], or more than REV_LATCH wheel reversals within about
+#: REV_TC [s] (a leaky count; the ideal robot makes 0.2 per second, an unknown 30 ms delay 3)
+NOISE_IDEAL = 0.003
+REV_LATCH = 5.0
+REV_TC = 1.0
+#: progress monitor (module doc, 5): over each window of MON_WINDOW [s] the predicted time to capture
+#: must fall by MON_PROGRESS of the window [-] (optimal play: by all of it), else the pursuit takes over
+MON_WINDOW = 1.0
+MON_PROGRESS = 0.5
+#: the observation's age is measured (module doc, 6): the observed heading's increments against the
+#: model's, on a grid of about DELAY_ID_GRID [s], for ages up to DELAY_ID_MAX [s], each squared
+#: mismatch averaged over DELAY_ID_TC [s]; the best age is believed once it beats the mean mismatch by
+#: DELAY_ID_CONTRAST [-] while the robot turns (mean square increment above DELAY_ID_POWER [rad^2])
+DELAY_ID_GRID = 0.01
+DELAY_ID_MAX = 0.15
+DELAY_ID_TC = 0.5
+DELAY_ID_CONTRAST = 0.5
+DELAY_ID_POWER = 1e-7
+DELAY_ID_MIN_S = 0.3
+DELAY_ID_EVERY = 3
+#: the monitor runs up to this Ve/Vp [-] (beyond it a pure pursuit loses where the law wins)
+MON_MAX_RATIO = 0.8
+#: ... over MON_NEAR_WINDOWS windows [-] within MON_NEAR l [-] of the robot
+MON_NEAR = 1.15
+MON_NEAR_WINDOWS = 3.0
+#: the pursuit holds at least FALLBACK_HOLD [s], doubled at each hand-over that follows a return
+#: within FALLBACK_FORGET [s] (up to FALLBACK_HOLD_MAX [s]): the hysteresis between the two laws
+FALLBACK_HOLD = 1.0
+FALLBACK_HOLD_MAX = 8.0
+FALLBACK_FORGET = 4.0
+#: heading gain of the reversing pursuit [1/s] (told nothing, it is the law that always closes in)
+PP_GAIN = 5.0
+#: the pursuit changes ends (front / back) only past a right angle by this much [rad]: no chatter at 90 deg
+PP_END_HYST = 0.35
 
 
 class RobotImperfections:
@@ -113,11 +180,15 @@ class RobotImperfections:
         First-order motor lag time constant [s]; 0 = none.
     noise : float
         Standard deviation of the evader position measurement [m]; 0 = exact.
+    undeclared : iterable of str
+        The names above that nobody declared (their values are then :data:`UNDECLARED`'s defaults):
+        the policy treats the robot as ideal only until it measures otherwise (module doc, 5).
     """
 
-    __slots__ = ("delay", "accel_max", "tau", "noise")
+    __slots__ = ("delay", "accel_max", "tau", "noise", "undeclared")
 
-    def __init__(self, delay: float = 0.0, accel_max: float = 0.0, tau: float = 0.0, noise: float = 0.0) -> None:
+    def __init__(self, delay: float = 0.0, accel_max: float = 0.0, tau: float = 0.0, noise: float = 0.0,
+                 undeclared=()) -> None:
         for name, v, hi in (("delay", delay, 0.5), ("accel_max", accel_max, math.inf), ("tau", tau, 1.0),
                             ("noise", noise, 1.0)):
             if isinstance(v, bool) or not (isinstance(v, (int, float)) and math.isfinite(v) and 0.0 <= v <= hi):
@@ -126,6 +197,9 @@ class RobotImperfections:
         self.accel_max = float(accel_max)
         self.tau = float(tau)
         self.noise = float(noise)
+        self.undeclared = frozenset(undeclared)
+        if not self.undeclared <= set(UNDECLARED):
+            raise ParameterError(f"undeclared={sorted(self.undeclared)!r}: names among {sorted(UNDECLARED)}")
 
     def __repr__(self) -> str:
         return (f"RobotImperfections(delay={self.delay!r}, accel_max={self.accel_max!r}, tau={self.tau!r}, "
@@ -227,11 +301,20 @@ class RobustCapturePolicy(_Policy):
     __slots__ = ("_ttc", "_control", "l2", "b", "omega_max", "imp", "_fa", "_fb", "_fx", "_fy", "_fvx", "_fvy", "_fn", "_ft", "_fss", "_gate", "_hw", "_inv_hw", "_nhw",
                  "_wl", "_wr", "_ring", "_cap", "_head", "_count", "_last_ns", "_side", "_hyst",
                  "_alpha_rot", "_k_tau", "_eps", "_nlev", "_lev", "_ve", "_ve_seen", "_band", "_px", "_py", "_pth", "x", "y",
-                 "_y_c", "_us_k", "_exact", "_apex_k", "in_apex", "_handover", "handovers", "_zone_on", "_exact_everywhere")
+                 "_y_c", "_us_k", "_exact", "_apex_k", "in_apex", "_handover", "handovers", "_zone_on", "_exact_everywhere",
+                 "monitor", "fallback", "fallbacks", "_mon_ns", "_mon_ttc", "_fb_until", "_fb_hold", "_fb_left_ns",
+                 "_pp_side", "_period", "_l", "_ve_delay", "_r2", "_r2_n", "_noise", "_noise_ns", "_rev", "_lsign",
+                 "_rsign", "_ideal_ok", "noise_seen", "_mon_near2", "_ox", "_oy", "_delay", "delay_seen",
+                 "_id_m", "_id_k", "_id_cnt", "_id_oacc", "_id_macc", "_id_mod", "_id_head", "_id_err", "_id_pow",
+                 "_id_n", "_th_prev", "_id_min_n", "_alpha_real", "_amax", "_rate_prev",
+                 "accel_seen", "_r_over_b", "_accel_told")
 
     def __init__(self, table, params, time_to_capture=None, imperfections: RobotImperfections | None = None,
-                 period: float = 0.01) -> None:
+                 period: float = 0.01, monitor: bool = True) -> None:
         self._ttc = time_to_capture
+        # above MON_MAX_RATIO the pursuit is no rescue (measured: B at Ve/Vp = 0.9 with 50 ms of delay,
+        # the law alone 1.53 x the value, handing over 4 times a timeout)
+        self.monitor = bool(monitor) and params.ve_max <= MON_MAX_RATIO * params.vp_max + 1e-12
         self._control = table.control  # bound once: the DS coin of the first decision
         self.b = params.b
         self.omega_max = params.vp_max / params.b
@@ -239,10 +322,18 @@ class RobustCapturePolicy(_Policy):
         if not isinstance(imp, RobotImperfections):
             raise ParameterError(f"imperfections={imp!r}: must be a RobotImperfections")
         self.imp = imp
-        alpha, beta = kalata_gains(imp.noise, float(period))
-        self._fa = alpha
-        self._gate = 6.0 * imp.noise  # [m]: a residual beyond it (and two periods of motion) restarts the track
-        self._fb = beta if alpha < 1.0 else 1.0
+        self._period = float(period)
+        self._l = params.l
+        self._mon_near2 = (MON_NEAR * params.l) ** 2
+        self._delay = imp.delay
+        self._ve = params.ve_max
+        self._ve_delay = params.ve_max * imp.delay
+        m = max(1, int(round(DELAY_ID_GRID / self._period)))
+        self._id_m = m
+        self._id_k = max(1, int(DELAY_ID_MAX / (m * self._period)))
+        self._id_min_n = self._id_k + int(DELAY_ID_MIN_S / (m * self._period))
+        self._id_mod = array("d", bytes(8 * (self._id_k + 1)))
+        self._id_err = array("d", bytes(8 * (self._id_k + 1)))
         rho_max = float(getattr(table, "half_width", 0.0)) or 3.0 * (params.l + params.b)
         band = float(getattr(table, "us_band", 0.0))
         # region I for the assumed evader and for faster ones (the straight set shrinks with Ve):
@@ -256,19 +347,19 @@ class RobustCapturePolicy(_Policy):
         self._ve = params.ve_max
         self._band = band * 1.0001
         # history of (dt [s], ds [m], dth [rad]) per period, newest at _head, enough for the delay at 1 kHz
-        self._cap = max(8, int(math.ceil(imp.delay / 0.001)) + 4)
+        self._cap = max(8, int(math.ceil(max(imp.delay, DELAY_ID_MAX) / 0.001)) + 4)
         self._ring = array("d", bytes(8 * 3 * self._cap))
+        self._amax = imp.accel_max
+        self._accel_told = "accel_max" not in imp.undeclared
+        self._r_over_b = params.r / params.b
         self._alpha_rot = imp.accel_max * params.r / (BRAKE * params.b) if imp.accel_max > 0.0 else math.inf
-        self._k_tau = 1.0 / (LAG_K * imp.tau) if imp.tau > 0.0 else math.inf
-        self._hyst = 3.0 * imp.noise
-        # what the prediction cannot know [m]: the evader's turn inside the delay, the noise
-        # what the prediction cannot know [m]: the evader's turn inside the delay, the noise
-        unc = params.ve_max * imp.delay + 3.0 * imp.noise
-        self._eps = LAYER * unc
-        # stop only when the estimate is inside the circle by more than it can be wrong: a stop
-        # on a wrong "captured" lets an evader at the edge wait there for ever
-        lc = params.l - unc
-        self.l2 = lc * lc if lc > 0.0 else 0.0
+        # (applying an undeclared bound only once the robot shows it is not ideal cost +40 % on
+        # b = 0.25 with 4 rad/s^2: 1.84 against 1.33 x the value; it saved 3 % in the ideal model)
+        self._alpha_real = self._alpha_rot
+        # (never below the pursuit's gain, which closes in on every row told nothing: a lag declared 4x too
+        # long lowered it to 2.5 1/s, measured 1.95 x the tuned pure pursuit at b = 0.25)
+        self._k_tau = max(1.0 / (LAG_K * imp.tau), PP_GAIN) if imp.tau > 0.0 else math.inf
+        self._set_noise(imp.noise)
         # the axis zone (module doc, 4): y_c per speed level, the exact law's US layer beyond it
         self._y_c = array("d", (params.l * params.vp_max * (1.0 + APEX_MARGIN) / (params.ve_max * SPEED_LEVELS[i]) for i in range(self._nlev)))
         self._us_k = math.tan(max(us_band_for(params, float(period)), band))
@@ -283,7 +374,8 @@ class RobustCapturePolicy(_Policy):
         # the exact law is exact for the ideal robot only (measured: with a 50 ms lag its in-place
         # rotations went back and forth at y_c for ever, A at Ve/Vp = 0.7; with 2 cm noise +13 %
         # over the pursuit below, with 50 ms delay 3 of 6 captured at Ve/Vp = 0.9 against 6 of 6)
-        self._handover = imp.tau == 0.0 and imp.accel_max == 0.0 and imp.noise == 0.0 and imp.delay == 0.0
+        # (an undeclared key counts as ideal here until the robot shows otherwise: ``_ideal_ok``)
+        self._handover = all(getattr(imp, k) == 0.0 or k in imp.undeclared for k in UNDECLARED)
         # ... and everywhere, not only on the axis, where the continuous law's sampled play costs more than
         # 1 % in the ideal model (measured through the loop, `check self-play`: +1.3 % at 50 Hz with Ve/Vp 0.5,
         # b/l 0.25; +38 % at Ve/Vp 0.7, b/l 1; +26 % at 0.9, b/l 0.5 on the US; at <= 0.5 and 100 Hz it is within
@@ -292,8 +384,55 @@ class RobustCapturePolicy(_Policy):
                                                      or float(period) >= 0.02 - 1e-12)
         super().__init__(params.vp_max, params.r)  # last: it calls reset()
 
+    def _set_noise(self, noise: float) -> None:
+        """Everything sized from the evader position noise ``noise`` [m]: the filter's gains and gate,
+        the front / back hysteresis, the US boundary layer and the capture margin (configure time,
+        and when the measured noise moves; floats only)."""
+        self._noise = noise
+        alpha, beta = kalata_gains(noise, self._period)
+        self._fa = alpha
+        self._fb = beta if alpha < 1.0 else 1.0
+        self._gate = 6.0 * noise  # [m]: a residual beyond it (and two periods of motion) restarts the track
+        self._hyst = 3.0 * noise
+        # what the prediction cannot know [m]: the evader's turn inside the delay, the noise
+        unc = self._ve_delay + 3.0 * noise
+        self._eps = LAYER * unc
+        # stop only when the estimate is inside the circle by more than it can be wrong: a stop
+        # on a wrong "captured" lets an evader at the edge wait there for ever
+        lc = self._l - unc
+        self.l2 = lc * lc if lc > 0.0 else 0.0
+
     def reset(self) -> None:
         super().reset()
+        if hasattr(self, "_fa") and self._noise != self.imp.noise:
+            self._set_noise(self.imp.noise)
+        self._r2 = 0.0
+        self._ox = self._oy = _NAN
+        if hasattr(self, "_id_err"):
+            for k in range(self._id_k + 1):
+                self._id_err[k] = 0.0
+                self._id_mod[k] = 0.0
+            if self._delay != self.imp.delay:
+                self._use_delay(self.imp.delay)
+        self._id_cnt = 0
+        self._id_oacc = 0.0
+        self._id_macc = 0.0
+        self._id_head = 0
+        self._id_pow = 0.0
+        self._id_n = 0
+        self._th_prev = _NAN
+        self.delay_seen = _NAN
+        self._rate_prev = _NAN
+        self.accel_seen = 0.0
+        if hasattr(self, "_amax") and self._amax != self.imp.accel_max:
+            self._use_accel(self.imp.accel_max)
+        self._r2_n = 0
+        self._noise_ns = 0
+        self.noise_seen = _NAN
+        self._rev = 0.0
+        self._lsign = 0.0
+        self._rsign = 0.0
+        self._ideal_ok = True
         self._fn = 0
         self._fss = False
         self._fx = self._fy = self._fvx = self._fvy = _NAN
@@ -311,6 +450,14 @@ class RobustCapturePolicy(_Policy):
         self._px = self._py = self._pth = _NAN
         self.in_apex = False
         self.handovers = 0
+        self.fallback = False
+        self.fallbacks = 0
+        self._mon_ns = -1
+        self._mon_ttc = _NAN
+        self._fb_until = 0
+        self._fb_hold = FALLBACK_HOLD
+        self._fb_left_ns = -(1 << 62)
+        self._pp_side = 1.0
         if hasattr(self, "_exact"):
             self._exact.reset()
 
@@ -324,7 +471,7 @@ class RobustCapturePolicy(_Policy):
         tau = imp.tau
         n = int(dt / MODEL_SUBSTEP) + 1
         h = dt / n
-        amax = imp.accel_max * h if imp.accel_max > 0.0 else math.inf
+        amax = self._amax * h if self._amax > 0.0 else math.inf
         decay = exp(-h / tau) if tau > 0.0 else 0.0
         lag_int = tau * (1.0 - decay)
         wl, il = _wheel(self._wl, self.left, n, h, decay, lag_int, amax)
@@ -359,7 +506,18 @@ class RobustCapturePolicy(_Policy):
         rx = zx - px
         ry = zy - py
         g = self._gate + 2.0 * self.umax * dt
-        if n == 0 or rx * rx + ry * ry > g * g:
+        r2 = rx * rx + ry * ry
+        if n > 0:
+            # the residuals measure the noise (module doc, 6); a jump (a new or re-acquired target, more
+            # than NOISE_JUMP [m] beyond the gate) is no noise
+            j = g + NOISE_JUMP
+            if r2 < j * j:
+                self._r2_n += 1
+                w = dt / NOISE_TC
+                if w < 1.0 / self._r2_n:
+                    w = 1.0 / self._r2_n  # the plain mean of the first samples: no slow rise from 0
+                self._r2 += (r2 - self._r2) * (w if w < 1.0 else 1.0)
+        if n == 0 or r2 > g * g:
             # the first sample, or no evader moves like that: a new target (re-acquired, or
             # another one) and the track starts again here
             self._fx = zx
@@ -369,6 +527,8 @@ class RobustCapturePolicy(_Policy):
             self._ft = t_ns
             self._fn = 1
             self._fss = False
+            if n > 0 and r2 > (g + NOISE_JUMP) ** 2:
+                self._mon_ns = -1  # a new target: the progress monitor starts again
             return
         n += 1
         a = 2.0 * (2 * n - 1) / (n * (n + 1))
@@ -400,7 +560,7 @@ class RobustCapturePolicy(_Policy):
     def _predict_pose(self, xp: float, yp: float, th: float) -> None:
         """Pose ``delay`` after the observed one [m, m, rad] into ``_px, _py, _pth``, from the
         modelled motion since then (slots, not a tuple: nothing built per tick)."""
-        left = self.imp.delay
+        left = self._delay
         if left > 0.0 and self._count > 0:
             ring = self._ring
             cap = self._cap
@@ -426,6 +586,161 @@ class RobustCapturePolicy(_Policy):
         self._pth = th
 
     def step(self, xp, yp, th, xe, ye, vx, vy, now_ns) -> None:
+        last = self._last_ns
+        self._step(xp, yp, th, xe, ye, vx, vy, now_ns)
+        if last is not None and now_ns > last:
+            self._watch((now_ns - last) * 1e-9)
+            self._identify(th)
+            if self._r2_n >= NOISE_MIN_N and (now_ns - self._noise_ns) * 1e-9 >= NOISE_EVERY:
+                self._noise_ns = now_ns
+                self._measure_noise()
+
+    def _watch(self, dt: float) -> None:
+        """Leaky count of wheel-command reversals (past half the wheel rate, either way) over the
+        period ``dt`` [s]; past ``REV_LATCH`` the robot is not the ideal one (module doc, 5)."""
+        half = 0.5 * self.wmax
+        v = self.left
+        sg = 1.0 if v > half else (-1.0 if v < -half else 0.0)
+        if sg != 0.0:
+            if sg != self._lsign and self._lsign != 0.0:
+                self._rev += 1.0
+            self._lsign = sg
+        v = self.right
+        sg = 1.0 if v > half else (-1.0 if v < -half else 0.0)
+        if sg != 0.0:
+            if sg != self._rsign and self._rsign != 0.0:
+                self._rev += 1.0
+            self._rsign = sg
+        k = dt / REV_TC
+        self._rev -= self._rev * (k if k < 1.0 else 1.0)
+        if self._rev > REV_LATCH:
+            self._not_ideal()
+
+    def _not_ideal(self) -> None:
+        """The robot is not the ideal one (a stall, measured noise, a burst of reversals, a heading that
+        lags the model): no exact-law hand-over any more."""
+        self._ideal_ok = False
+        self._alpha_rot = self._alpha_real
+
+    def _use_accel(self, a: float) -> None:
+        """Model and brake with the wheel acceleration bound ``a`` [rad/s^2] (0: none) from now on."""
+        self._amax = a
+        self._alpha_rot = a * self._r_over_b / BRAKE if a > 0.0 else math.inf
+        self._alpha_real = self._alpha_rot
+
+    def _seen_accel(self, o: float) -> None:
+        """The wheel acceleration [rad/s^2] the observed heading shows (``o`` [rad]: its increment over the
+        last grid step): a body turn-rate change ``dw`` [rad/s] in a step needs wheels counter-accelerating
+        at ``dw / step * b / r``. A bound the robot visibly beats by half is wrong: it is raised by a
+        quarter at each such step, up to what was seen (a bound declared 4x too low braked far too early:
+        1.5 x the tuned pure pursuit at b = 0.25). Never lowered."""
+        step = self._id_m * self._period
+        rate = o / step
+        prev = self._rate_prev
+        self._rate_prev = rate
+        if not prev - prev == 0.0:
+            return
+        d = rate - prev
+        seen = (d if d > 0.0 else -d) / step / self._r_over_b
+        if seen > self.accel_seen:
+            self.accel_seen = seen
+        a = self._amax
+        # (a declared bound only: raising the undeclared default on a chattering robot chattered more,
+        # 5 cm of noise at b = 0.25: 5.2 reversals/s against 3.4)
+        if a > 0.0 and seen > 1.5 * a and self._accel_told:
+            up = 1.25 * a
+            self._use_accel(up if up < seen else seen)
+
+    def _use_delay(self, delay: float) -> None:
+        """Predict across ``delay`` [s] from now on (and size what depends on it)."""
+        self._delay = delay
+        self._ve_delay = self._ve * delay
+        self._set_noise(self._noise)
+
+    def _identify(self, th: float) -> None:
+        """Measure the observation's age (module doc, 6) from the observed heading ``th`` [rad].
+
+        The observed heading's increment over a grid step is compared with the model's increment
+        (the wheel model run on the commands) ``k`` grid steps earlier, for every ``k`` up to
+        ``DELAY_ID_MAX``; the ``k`` with the least mean squared mismatch is the age, believed once it
+        is clearly the best while the robot turns. It replaces an undeclared delay, and a declared
+        one that is off by more than half (the prediction then runs too short or too far)."""
+        tp = self._th_prev
+        self._th_prev = th
+        d = th - tp
+        if not d - d == 0.0:
+            return
+        if d > math.pi:
+            d -= 2.0 * math.pi
+        elif d < -math.pi:
+            d += 2.0 * math.pi
+        self._id_oacc += d
+        self._id_macc += self._ring[3 * self._head + 2]
+        self._id_cnt += 1
+        if self._id_cnt < self._id_m:
+            return
+        o = self._id_oacc
+        self._seen_accel(o)
+        K = self._id_k
+        h = self._id_head + 1
+        if h > K:
+            h = 0
+        mod = self._id_mod
+        mod[h] = self._id_macc
+        self._id_head = h
+        self._id_oacc = 0.0
+        self._id_macc = 0.0
+        self._id_cnt = 0
+        self._id_n += 1
+        if self._id_n % DELAY_ID_EVERY:
+            return  # the comparison on every DELAY_ID_EVERY-th sample only: the step's cost (docs/benchmarks.md)
+        w = DELAY_ID_EVERY * self._id_m * self._period / DELAY_ID_TC
+        self._id_pow += (o * o - self._id_pow) * w
+        err = self._id_err
+        best = 0
+        be = math.inf
+        tot = 0.0
+        j = h
+        for k in range(K + 1):
+            r = o - mod[j]
+            e = err[k]
+            e += (r * r - e) * w
+            err[k] = e
+            tot += e
+            if e < be:
+                be = e
+                best = k
+            j = j - 1 if j > 0 else K
+        if self._id_n < self._id_min_n or self._id_pow < DELAY_ID_POWER or be > DELAY_ID_CONTRAST * tot / (K + 1):
+            return
+        seen = best * self._id_m * self._period
+        self.delay_seen = seen
+        if best > 1 and self._ideal_ok:
+            self._not_ideal()  # the heading lags the model: a delay, lag or bound the model lacks
+        told = self.imp.delay
+        use = seen if ("delay" in self.imp.undeclared or seen > 1.5 * told + 0.5 * self._period
+                       or seen < told / 1.5 - 0.5 * self._period) else told
+        if use != self._delay:
+            self._use_delay(use)
+
+    def _measure_noise(self) -> None:
+        """The evader position noise [m] from the filter's mean squared residual: for the steady-state
+        gain ``alpha`` the residual's variance is ``noise^2 / (1 - alpha)`` per axis (two-point
+        differencing, alpha = 1: ``6 noise^2``). Replaces the declared value once it moves."""
+        a = self._fa
+        f = 6.0 if a >= 5.0 / 6.0 else 1.0 / (1.0 - a)
+        sig = sqrt(self._r2 / (2.0 * f))
+        self.noise_seen = sig
+        if sig > NOISE_IDEAL:
+            self._not_ideal()
+        new = sig if sig >= 1e-3 else 0.0 * sig
+        if new > 1.0:
+            new = 1.0 * 1.0
+        cur = self._noise
+        if new - cur > 0.2 * cur + 5e-4 or cur - new > 0.2 * cur + 5e-4:
+            self._set_noise(new)
+
+    def _step(self, xp, yp, th, xe, ye, vx, vy, now_ns) -> None:
         vx0 = vx
         vy0 = vy
         last = self._last_ns
@@ -437,7 +752,7 @@ class RobustCapturePolicy(_Policy):
                 dt = 0.1
             self._advance_model(dt)
         self._filter(xe, ye, now_ns)
-        delay = self.imp.delay
+        delay = self._delay
         if self._fn >= 2:
             vx = self._fvx * 1.0  # fresh floats on both branches (see _law)
             vy = self._fvy * 1.0
@@ -465,24 +780,132 @@ class RobustCapturePolicy(_Policy):
         if not (x - x == 0.0 and y - y == 0.0):  # no valid input (NaN pose, no evader yet): stop
             self._halt(STOP, _NAN)
             return
+        seen = self.monitor and self._observe(xp, yp, th, xe, ye)
         if x * x + y * y <= self.l2:
-            self._halt(CODE_CAPTURED, 0.0)
+            ox = self._ox
+            oy = self._oy
+            if not seen or ox * ox + oy * oy <= self.l2:
+                self._halt(CODE_CAPTURED, 0.0)
+                return
+            # the prediction says caught, the observation does not (a delay or lag declared too long
+            # predicts too far: a stop there let the evader wait at the edge for ever): close in on it
+            self._pursue(ox, oy)
+            self.ttc = 0.0 * ox
             return
         ay = y if y > 0.0 else -y
         ax = x if x > 0.0 else -x
         # the exact law knows the assumed Ve only: an evader seen faster gets the pursuit (measured:
         # 62 wheel reversals/s and a timeout, A at 0.6 with the evader 20 % faster, start (0.3, 1.3) l)
-        exact = self._handover and self._lev == 0
+        exact = self._handover and self._lev == 0 and self._ideal_ok
         zone = (exact and self._exact_everywhere) or (
             ax <= ay * (self._apex_k if ay <= self._y_c[self._lev] else self._us_k)
-            and (exact or (self._zone_on[self._lev] == 1 and not self._handover)))
+            and (exact or (self._zone_on[self._lev] == 1 and not (self._handover and self._ideal_ok))))
         if self._handover:  # every tick: the exact law's layer and hysteresis state stay current
             self._exact.step(self._px, self._py, self._pth, ex, ey, vx0, vy0, now_ns)
+        ttc = self._ttc(x, y) if self._ttc is not None else sqrt(x * x + y * y) / self.umax
+        if seen and self._observed_stall(now_ns):
+            self.in_apex = False
+            self.ttc = ttc
+            return
         if zone and exact and self._exact_zone(x, y):
             return
         self.in_apex = False
         self._law(x, y, dt, zone)
-        self.ttc = self._ttc(x, y) if self._ttc is not None else _NAN
+        self.ttc = ttc
+
+    def _observe(self, xp: float, yp: float, th: float, xe: float, ye: float) -> bool:
+        """The *observed* reduced state [m] into ``_ox, _oy`` (pose as seen, evader as filtered, nothing
+        predicted); False when it is not valid. The monitor and the pursuit use it: a declared delay or
+        lag that is wrong makes the prediction wrong, and the law that always closes in must not lean
+        on it (measured: told 4x the delay, the robot stopped on a predicted capture 0.1 l short)."""
+        if self._fn >= 1:
+            xe = self._fx * 1.0
+            ye = self._fy * 1.0
+        dx = xe - xp
+        dy = ye - yp
+        s = sin(th)
+        c = cos(th)
+        x = dx * s - dy * c
+        y = dx * c + dy * s
+        self._ox = x
+        self._oy = y
+        return x - x == 0.0 and y - y == 0.0
+
+    def _observed_stall(self, now_ns: int) -> bool:
+        """The monitor on the observed state (:meth:`_observe`); True (command set) while the pursuit drives."""
+        x = self._ox
+        y = self._oy
+        ttc = self._ttc(x, y) if self._ttc is not None else sqrt(x * x + y * y) / self.umax
+        if self._stalled(x, y, ttc, now_ns):
+            self._pursue(x, y)
+            return True
+        return False
+
+    def _stalled(self, x: float, y: float, ttc: float, now_ns: int) -> bool:
+        """The progress monitor (module doc, 5): True while the pursuit has the robot.
+
+        Over each ``MON_WINDOW`` [s] the predicted time to capture ``ttc`` [s] must fall by
+        ``MON_PROGRESS`` of the elapsed time, else the pursuit takes over for a hold [s] that
+        doubles when the law stalls again soon after getting the robot back (no chatter between
+        the two). ``(x, y)`` [m] is the reduced state (the pursuit's first end), ``now_ns`` [ns]."""
+        if self.fallback:
+            if now_ns < self._fb_until:
+                return True
+            self.fallback = False  # back to the law; a fresh window judges it
+            self._fb_left_ns = now_ns
+            self._mon_ns = now_ns
+            self._mon_ttc = ttc
+            return False
+        if not ttc - ttc == 0.0:
+            self._mon_ns = -1  # no prediction: no judgement (the window starts again)
+            return False
+        if self._mon_ns < 0:
+            # the first window passes: at the start (and off the DS) the table's value jumps up as
+            # the evader picks its side (measured: 2.1 -> 3.3 s in 0.3 s from (1.08, 0) l)
+            self._mon_ns = now_ns
+            self._mon_ttc = math.inf
+            return False
+        el = (now_ns - self._mon_ns) * 1e-9
+        # next to the circle the table's value is not the time left (measured 1.2 s at 1.006 l, captured
+        # 15 ms later): a longer window there
+        if el < (MON_WINDOW * MON_NEAR_WINDOWS if x * x + y * y < self._mon_near2 else MON_WINDOW):
+            return False
+        if self._mon_ttc - ttc >= MON_PROGRESS * el:
+            self._mon_ns = now_ns
+            self._mon_ttc = ttc
+            return False
+        hold = self._fb_hold * 2.0 if (now_ns - self._fb_left_ns) * 1e-9 < FALLBACK_FORGET else FALLBACK_HOLD
+        if hold > FALLBACK_HOLD_MAX:
+            hold = FALLBACK_HOLD_MAX * 1.0
+        self._fb_hold = hold
+        self._fb_until = now_ns + int(hold * 1e9)
+        self.fallback = True
+        self.fallbacks += 1
+        self._not_ideal()
+        side = self._side
+        self._pp_side = side if side != 0.0 else (1.0 if y >= 0.0 else -1.0)
+        return True
+
+    def _pursue(self, x: float, y: float) -> None:
+        """Reversing pure pursuit at the reduced state ``(x, y)`` [m]: ``omega = PP_GAIN e`` [rad/s]
+        with ``e`` [rad] the evader's bearing from the chosen end, ``v = +-Vp max(cos e, 0)`` [m/s],
+        rims scaled together (curvature kept). It changes ends only ``PP_END_HYST`` [rad] past a
+        right angle. Always closes in: needs no model of the robot or the evader."""
+        side = self._pp_side
+        e = atan2(-x, y) if side > 0.0 else atan2(x, -y)  # ccw-positive bearing from the front / back
+        if e > _HALF_PI + PP_END_HYST or e < -_HALF_PI - PP_END_HYST:
+            side = -side
+            self._pp_side = side
+            e = atan2(-x, y) if side > 0.0 else atan2(x, -y)
+        c = cos(e)
+        v = side * self.umax * c if c > 0.0 else 0.0 * c
+        w = PP_GAIN * e
+        b = self.b
+        self._set_rims(v - w * b, v + w * b)
+        if -0.5 * self.umax < w * b < 0.5 * self.umax:
+            self.code = FORWARD if side > 0.0 else BACKWARD
+        else:
+            self.code = CW if w < 0.0 else CCW
 
     def _exact_zone(self, x: float, y: float) -> bool:
         """Take the command of the exact law (:class:`controller.policies.CapturePolicy`, stepped this
@@ -567,7 +990,7 @@ CAPTURE_POLICIES = {
     "exact": "the thesis's bang-bang law with its sampled-data layers (controller.policies.CapturePolicy)",
 }
 _EXACT_OPTIONS = {"position_resolution", "heading_resolution", "latency", "steer_band"}
-_ROBUST_OPTIONS = {"delay", "accel_max", "tau", "noise", "period"}
+_ROBUST_OPTIONS = {"delay", "accel_max", "tau", "noise", "period", "monitor"}
 
 
 #: the largest speed ratio Ve/Vp [-] at which the robust law is verified (docs/benchmarks.md: 0.5 to 0.9,
@@ -610,6 +1033,12 @@ def build_capture_policy(table, params, time_to_capture=None, options: dict | No
         from ..policies import CapturePolicy
         return CapturePolicy(table, params, time_to_capture, **opts)
     period = opts.pop("period", 0.01)
+    monitor = opts.pop("monitor", True)
+    if not isinstance(monitor, bool):
+        raise ParameterError(f"monitor={monitor!r}: must be true or false")
     if not (isinstance(period, (int, float)) and math.isfinite(period) and 0.0 < period <= 0.1):
         raise ParameterError(f"period={period!r}: must be in (0, 0.1] [s]")
-    return RobustCapturePolicy(table, params, time_to_capture, RobotImperfections(**opts), period=period)
+    told = {k: opts.get(k, UNDECLARED[k]) for k in UNDECLARED}
+    imp = RobotImperfections(**told, undeclared=[k for k in UNDECLARED if k not in opts])
+    return RobustCapturePolicy(table, params, time_to_capture, imp, period=period,
+                               monitor=monitor)
