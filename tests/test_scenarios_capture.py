@@ -84,10 +84,12 @@ def test_dispersal_surface_start_is_seeded_mixed_and_symmetric():
     runner.run(sc, seed=6)  # another run in between must not change the next one
     b = runner.run(sc, seed=5)
     assert np.array_equal(a.data, b.data)
-    firsts, times = set(), []
+    by_sense: dict[str, set[float]] = {"cw": set(), "ccw": set()}
     for seed in range(8):
         r = runner.run(sc, seed=seed)
-        firsts.add(r.events[0][2])
-        times.append(r.capture_time)
-    assert firsts == {"cw", "ccw"}  # both rotation senses are optimal on the DS (thesis 6.6.3)
-    assert max(times) - min(times) < 0.02
+        by_sense[r.events[0][2]].add(round(r.capture_time, 9))
+    assert by_sense["cw"] and by_sense["ccw"]  # both rotation senses are optimal on the DS (thesis 6.6.3)
+    assert by_sense["cw"] == by_sense["ccw"]  # mirror images: the same capture times either way
+    times = by_sense["cw"]
+    # the seeds differ by the evader's own mixed choice, a tick or two of the 10 ms lockstep at most
+    assert max(times) - min(times) <= 2.5 * sc.dt
