@@ -9,7 +9,14 @@ import numpy as np
 import pytest
 
 from ddr_pursuit.controller.capture import CaptureGame
-from ddr_pursuit.controller.capture.layer import BAND_MAX, GAIN_PERIODS, LAYER_PERIODS, OFFSET_PERIODS, singular_turn, us_band_for
+from ddr_pursuit.controller.capture.layer import (
+    BAND_MAX,
+    GAIN_PERIODS,
+    LAYER_PERIODS,
+    OFFSET_PERIODS,
+    singular_turn,
+    us_band_for,
+)
 from ddr_pursuit.controller.capture.quadrant1 import escape_heading
 from ddr_pursuit.controller.errors import ParameterError
 from ddr_pursuit.controller.params import CaptureParams

@@ -5,10 +5,24 @@ import math
 import pytest
 
 from ddr_pursuit.controller.capture.algorithm1 import algorithm1_region, r_barrier, ts_quartic
-from ddr_pursuit.controller.capture.arcs import arc_point, tributary_point, us_closing_speed, us_gradient_angle, us_value
-from ddr_pursuit.controller.capture.primary import (barrier_end, barrier_splits, lambda_up, primary_inverse,
-                                        primary_point, switch_time, ts_point, usable_backward,
-                                        usable_forward)
+from ddr_pursuit.controller.capture.arcs import (
+    arc_point,
+    tributary_point,
+    us_closing_speed,
+    us_gradient_angle,
+    us_value,
+)
+from ddr_pursuit.controller.capture.primary import (
+    barrier_end,
+    barrier_splits,
+    lambda_up,
+    primary_inverse,
+    primary_point,
+    switch_time,
+    ts_point,
+    usable_backward,
+    usable_forward,
+)
 from ddr_pursuit.controller.capture.quadrant1 import in_region1
 from ddr_pursuit.controller.params import CaptureParams
 

@@ -4,7 +4,8 @@ import random
 
 import numpy as np
 import pytest
-from hypothesis import given, settings, strategies as st
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from ddr_pursuit.controller.capture import CaptureGame, CapturePolicyTable
 from ddr_pursuit.controller.capture.primary import primary_point, switch_time, ts_point

@@ -1,7 +1,8 @@
 """The partition table next to region I's boundary: the exact test decides there, not a cell's centre."""
 import numpy as np
 import pytest
-from hypothesis import given, settings, strategies as st
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from ddr_pursuit.controller.capture import CaptureGame, CapturePolicyTable
 from ddr_pursuit.controller.capture.table import EDGE_CELLS, edge_flags

@@ -84,7 +84,6 @@ def test_value_is_continuous_across_the_ts(g):
         s = p.s_c + (p.S - p.s_c) * k / 10
         x, y = ts_point(p, s)
         eps = 1e-5
-        inside, outside = g.classify(x - eps * math.cos(s), y + eps * math.sin(s) * 0), None
         # step along the line's retro direction: just before / just after the switch
         dx, dy = -p.ve_max * math.sin(s), p.vp_max - p.ve_max * math.cos(s)
         a = g.classify(x - eps * dx, y - eps * dy)
@@ -201,6 +200,7 @@ def test_value_matches_independent_straight_escape_maximum(g, pt):
     assert v_num == pytest.approx(v, abs=0.02 + 0.005 * v)
     # the evader's optimal heading (6.13) achieves that maximum (the maximum is flat in psi)
     import numpy as np
+
     from ddr_pursuit.controller.capture.rotation import _times
     t_grid = np.arange(0.0, 3 * v + 5, 0.004 * g.params.b / g.params.vp_max)
     t_ours = float(_times(g.params, pt[0], pt[1], np.array([g.evader_heading(*pt)]), t_grid)[0])

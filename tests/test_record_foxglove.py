@@ -175,7 +175,7 @@ def _declared_in(ours: dict, theirs: dict, where: str) -> None:
 def test_the_3d_view_conforms_to_foxglove_s_published_schemas(foxglove_schemas, recorded):
     import jsonschema
     from mcap.reader import make_reader
-    for name, schema in record_foxglove.SCHEMAS.items():
+    for schema in record_foxglove.SCHEMAS.values():
         _declared_in(schema, foxglove_schemas[schema["title"]], schema["title"])
     validators = {record_foxglove.TOPICS[k]: jsonschema.Draft7Validator(foxglove_schemas[s["title"]])
                   for k, s in record_foxglove.SCHEMAS.items()}

@@ -68,6 +68,7 @@ def test_no_baseline_pursuer_beats_the_value_against_the_optimal_evader(xy):
 def test_random_deviations_from_the_optimal_evader_never_help_it():
     """N seeded evaders mixing the optimal heading with random detours (the value is the max)."""
     import random
+
     from ddr_pursuit.sim import evaders
 
     class Mixed(evaders.CaptureOptimal):

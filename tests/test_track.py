@@ -10,8 +10,18 @@ import pytest
 from ddr_pursuit.controller.errors import ParameterError, StateError
 from ddr_pursuit.controller.params import TrackParams
 from ddr_pursuit.controller.track import (
-    COS_EPS, TrackingGame, align_error, g_max, g_value, optimal_heading, phi_dot, psi, s_sign,
-    tracking_unicycle, u3_star, wrap_angle,
+    COS_EPS,
+    TrackingGame,
+    align_error,
+    g_max,
+    g_value,
+    optimal_heading,
+    phi_dot,
+    psi,
+    s_sign,
+    tracking_unicycle,
+    u3_star,
+    wrap_angle,
 )
 
 D = math.radians

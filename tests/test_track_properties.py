@@ -3,7 +3,8 @@ from __future__ import annotations
 
 import math
 
-from hypothesis import given, settings, strategies as st
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from ddr_pursuit.controller.params import TrackParams
 from ddr_pursuit.controller.track import TrackingGame, align_error, g_max, g_value, optimal_heading, s_sign

@@ -382,6 +382,7 @@ def perf(n: int = 20000) -> list[dict]:
     law for the ideal robot and for the "realistic" row (50 ms of delay at 100 Hz: a 5-period
     prediction), on a moving evader at 100 Hz time stamps."""
     import time as _t
+
     from ddr_pursuit.controller.capture.robust import build_capture_policy
     from ddr_pursuit.controller.params import CaptureParams
     from ddr_pursuit.runtime.games import capture_table

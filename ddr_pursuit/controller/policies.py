@@ -17,9 +17,9 @@ from __future__ import annotations
 import math
 from math import atan2, cos, sin, sqrt, tan
 
-from .errors import ParameterError
 from .band import PHASES
 from .capture.layer import singular_turn, us_band_for
+from .errors import ParameterError
 from .wheels import BACKWARD, CCW, CONTROL_NAMES, CONTROL_SIGNS, CW, FORWARD
 
 __all__ = ["CapturePolicy", "TrackPolicy", "BandPolicy", "CODE_NONE", "CODE_CAPTURED", "CODE_LABELS",

@@ -21,7 +21,7 @@ from __future__ import annotations
 import math
 import random
 from dataclasses import dataclass
-from typing import Any, Callable
+from typing import Any
 
 from ddr_pursuit.controller.errors import ParameterError
 from ddr_pursuit.runtime.scenario import EVADERS
@@ -507,7 +507,7 @@ def make_evader(name: str, ctx: EvaderContext, **options) -> EvaderStrategy:
     return strat
 
 
-def evader_context(scenario, games: dict, seed: int, ve_true: float | None = None) -> "EvaderContext":
+def evader_context(scenario, games: dict, seed: int, ve_true: float | None = None) -> EvaderContext:
     """What an evader strategy may know of the game: speeds [m/s] (its own ``ve_true`` when it differs from
     the ``ve_max`` the pursuer assumes), b [m], the game's length [m], games."""
     prm = scenario.params

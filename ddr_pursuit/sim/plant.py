@@ -101,7 +101,7 @@ class PlantConfig:
         object.__setattr__(self, "ticks_per_rev", int(self.ticks_per_rev))
 
     @classmethod
-    def ideal(cls, vp_max: float, b: float, r: float = 1.0, **kw) -> "PlantConfig":
+    def ideal(cls, vp_max: float, b: float, r: float = 1.0, **kw) -> PlantConfig:
         """The thesis's kinematic robot with rim-speed bound ``vp_max`` [m/s]."""
         return cls(b=b, r=r, wheel_rate_max=check_positive("vp_max", vp_max) / check_positive("r", r), **kw)
 

@@ -12,7 +12,8 @@ Names: ``optimal`` (the game of the scenario: capture, track or band),
 from __future__ import annotations
 
 import math
-from typing import Any, Callable
+from collections.abc import Callable
+from typing import Any
 
 from ddr_pursuit.controller.errors import ParameterError
 from ddr_pursuit.controller.wheels import CONTROL_NAMES, saturate_rims

@@ -18,20 +18,18 @@ from __future__ import annotations
 import math
 from collections import deque
 
-import numpy as np
-
 from ddr_pursuit.controller.errors import ParameterError
+from ddr_pursuit.runtime.games import build_controller, games_for, predict, spec
+from ddr_pursuit.runtime.outcome import summarize
+from ddr_pursuit.runtime.record import COLUMNS, Recorder, SimResult
+from ddr_pursuit.runtime.scenario import Scenario
 
 from .evader import Evader, Observation
 from .evaders import evader_context, make_evader
-from ddr_pursuit.runtime.games import build_controller, games_for, predict, spec
-from ddr_pursuit.runtime.outcome import summarize
+from .plant import DDRPlant, PlantConfig
 from .plant_transport import Odometry as _Odometry
 from .plant_transport import PlantTransport, SimulatedEvader
-from ddr_pursuit.runtime.record import COLUMNS, Recorder, SimResult
-from .plant import DDRPlant, PlantConfig
 from .pursuers import BASELINES, LoopPursuer, Pursuer, direct_pursuer, make_pursuer
-from ddr_pursuit.runtime.scenario import Scenario
 
 __all__ = ["SimResult", "run", "summarize", "run_with_baselines", "games_for", "predict", "COLUMNS", "evader_context"]
 

@@ -126,7 +126,8 @@ def _pct(shares: dict) -> str:
 
 def text(s: dict) -> str:
     """The human summary of :func:`summarize`'s ``s``."""
-    f = (lambda v, u="": "-" if v is None else f"{v:.3f}{u}")
+    def f(v, u=""):
+        return "-" if v is None else f"{v:.3f}{u}"
     st = s["stops"]
     why = ", ".join(f"{k} {v}" for k, v in st["by_reason"].items()) or "none"
     rate = "-" if s["rate_hz"] is None else f"{s['rate_hz']:g}"
