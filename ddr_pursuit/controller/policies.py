@@ -15,6 +15,7 @@ through: the loop turns them into a zero command and a fault count.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from math import atan2, cos, sin, sqrt, tan
 
 from .band import PHASES
@@ -294,6 +295,11 @@ def _straight(control, x: float, y: float, k: float) -> int:
     return code
 
 
+
+def _no_wheel_law(*args) -> tuple[float, float]:
+    """The stand-in of a game without ``wheel_speeds``: never called (its step takes the rod's law)."""
+    raise AssertionError("tracking step without a wheel law")
+
 class TrackPolicy(_Policy):
     """Chapter 3: constant-distance tracking; needs the evader velocity.
 
@@ -334,15 +340,19 @@ class TrackPolicy(_Policy):
         self.dist_gain = float(dist_gain)
         self.band = float(band)
         self._chase = False
-        self._wheel_speeds = game.wheel_speeds if hasattr(game, "wheel_speeds") else None
+        wheel_speeds = getattr(game, "wheel_speeds", None)
+        self._unicycle: Callable[..., tuple[float, float]] | None = None  # a band game without the rod
         self._M = getattr(game, "M", None)
         if all(hasattr(game, a) for a in ("L", "vp", "b", "align_gain")):
             from .track import band_hold_unicycle, tracking_unicycle
             self._unicycle = tracking_unicycle
             self._hold = band_hold_unicycle
             self._L, self._vp, self._b, self._align = game.L, game.vp, game.b, game.align_gain
-        else:
-            self._unicycle = None
+        if wheel_speeds is None and self._unicycle is None:
+            raise ParameterError(f"{type(game).__name__}: neither a wheel_speeds law nor the rod (L, vp, b, "
+                                 "align_gain) to track with")
+        # the game's own law, or (a game with the rod only) one step never takes: the unicycle branch runs
+        self._wheel_speeds: Callable[..., tuple[float, float]] = wheel_speeds or _no_wheel_law
 
     def step(self, xp, yp, th, xe, ye, vx, vy, now_ns) -> None:
         dx = xp - xe

@@ -161,7 +161,7 @@ class _LoopObserver:
     def __init__(self, rec: Recorder, ctl, tr, ev, labels: tuple, period_ns: int, dt: float) -> None:
         self.rec, self.ctl, self.tr, self.ev, self.labels = rec, ctl, tr, ev, labels
         self.period_ns, self.dt = period_ns, dt
-        self.t0 = None
+        self.t0: int | None = None
         self.emode = None
 
     def __call__(self, t: float, now_ns: int) -> bool:
@@ -170,7 +170,11 @@ class _LoopObserver:
         t = ((now_ns - self.t0) // self.period_ns) * self.dt
         c = self.ctl
         w = c.wheel_cmd
-        go_on = self.rec.add(t, *self.tr.truth(), w[0], w[1], c.ttc)
+        truth = self.tr.truth()
+        if truth is None:  # the lockstep plant always knows the true state; anything else cannot be scored
+            raise RuntimeError("the SIL runner needs a transport with ground truth")
+        xp, yp, thp, xe, ye = truth
+        go_on = self.rec.add(t, xp, yp, thp, xe, ye, w[0], w[1], c.ttc)
         if self.rec.outcome is not None:
             return False  # decided at this instant: the pursuer's reply to it is not part of the game
         code = c.code
@@ -197,7 +201,7 @@ class _World:
         self.own_pose = odometry or latency > 0
         self.pobs = Observation() if self.own_pose else self.obs
         self.odo = _Odometry(cfg.b, cfg.r, scenario.pursuer_pose, self.plant.encoder_angles) if odometry else None
-        self.hist = deque(maxlen=latency + 1)  # the poses the pursuer saw, newest last
+        self.hist: deque[tuple[float, float, float]] = deque(maxlen=latency + 1)  # the poses the pursuer saw, newest last
         self.emode = None
 
     def step(self, rec: Recorder, t: float, dt: float, last: bool) -> bool:
