@@ -269,10 +269,13 @@ def test_a_chase_through_mavproxy_drives_and_stops_the_rover(capsys, tmp_path):
     assert sim.ended and sim.vx == 0.0 and sim.yaw_rate == 0.0   # ... and was left stopped: its last command
     sim.step(final=True)                                         # (the world froze at the capture: apply it once)
     assert sim.plant.wheel_command == (0.0, 0.0)
-    # no halt (pose, heartbeat, streams) on the way. The outcome is not asserted: the simulated Rover freezes its
-    # world when *its* record says captured, and the bridge, seeing the evader through GLOBAL_POSITION_INT (1e-7 deg,
-    # about 1 cm), can then sit just outside the capture radius until the 10 s run out (3 of 11 runs here)
-    assert s["halts"] == 0 and s["outcome"] in ("captured", "timeout"), (s["outcome"], s["halt_reason"])
+    # no halt (pose, heartbeat, streams) on the way, and the capture. The simulated Rover freezes its world when
+    # *its* record says captured; the bridge sees the evader through GLOBAL_POSITION_INT (1e-7 deg: 1.1 cm north,
+    # 0.9 cm east here), so it either decides the capture itself or is left within that quantum of the radius
+    assert s["halts"] == 0, s["halt_reason"]
+    quantum = 2 * 1.2e-2                                         # two GPS steps of the evader's position [m]
+    assert s["outcome"] == "captured" or (                       # the bridge's decision, or the rover's own record
+        s["outcome"] == "timeout" and sim.capture_time is not None and s["min_distance"] <= sc.params.l + quantum), s
 
 
 def run_json_real(capsys, *argv):
