@@ -19,7 +19,19 @@ from ddr_pursuit.runtime.options import WheelMap
 
 from .schema import SCHEMA, SECTIONS, RobotFileError, check_value, key, show, suggest
 
-__all__ = ["RobotFile", "load", "loads"]
+__all__ = ["RobotFile", "load", "loads", "IMPERFECTIONS"]
+
+#: robot-file key -> the name the capture law (controller.capture.robust) and the track game's
+#: real-wheel refusal (controller.track.real_wheel_refusal) give it
+IMPERFECTIONS = {"robot.sensing_delay": "delay", "robot.sensing_noise": "noise",
+                 "robot.max_wheel_accel": "accel_max", "robot.motor_lag": "tau"}
+#: what the capture law does with an undeclared imperfection ({} : its UNDECLARED default)
+_CAPTURE_UNDECLARED = {
+    "delay": "undeclared: the capture law measures the observation's age on line (starts from {:g} s)",
+    "noise": "undeclared: the capture law measures the target noise from its filter's residuals (starts from {:g} m)",
+    "accel_max": "undeclared: the capture law assumes a conservative {:g} rad/s^2",
+    "tau": "undeclared: the capture law measures the wheels' lag in the observation's age (starts from {:g} s)",
+}
 
 
 class RobotFile:
@@ -87,20 +99,51 @@ class RobotFile:
         sc = sc.with_(name=f"robot-file:{self.source}", title=f"robot file {self.source}",
                       params=replace(sc.params, r=v["robot.wheel_radius"]), pursuer_pose=(0.0, 0.0, 0.0),
                       evader_xy=evader)
-        if mode == "track" and v["robot.sensing_noise"] > 0.0:
-            # a noisy target: the loop's estimator with the steady-state (Kalata) gains for that noise
-            # at the control rate (100 Hz when the file leaves it to the transport)
-            from ddr_pursuit.controller.capture.robust import kalata_gains
-            a, b = kalata_gains(v["robot.sensing_noise"], 1.0 / (v["game.rate"] or 100.0))
-            return sc.with_(pursuer_options={"estimator": {"estimator_alpha": a, "estimator_beta": b}})
+        told = {name: value for name, value in self.imperfections().items() if value is not None}
+        if mode == "track":
+            return sc.with_(pursuer_options=self._track_options(told)) if told else sc
         if mode != "capture":
             return sc
-        # the robust capture law is told the robot's imperfections (controller.capture.robust)
-        opts = {"capture_options": {"delay": v["robot.sensing_delay"], "noise": v["robot.sensing_noise"],
-                                    "accel_max": v["robot.max_wheel_accel"], "tau": v["robot.motor_lag"]}}
+        # the robust capture law is told what the file declares; a key it leaves out is undeclared
+        # (absent from capture_options: the law measures it and assumes its conservative default)
+        opts: dict = {"capture_options": told}
         if v["game.table_resolution"] > 0:
             opts["table_resolution"] = v["game.table_resolution"]
         return sc.with_(pursuer_options=opts)
+
+    def imperfections(self) -> dict:
+        """The law's name (:data:`IMPERFECTIONS`) -> the declared value ([s], [m], [rad/s^2], [s]), or None
+        where the file leaves the key out: undeclared, which is not the same as a declared 0 (ideal)."""
+        return {name: (self.values[path] if path in self.given else None) for path, name in IMPERFECTIONS.items()}
+
+    def undeclared(self) -> dict:
+        """``section.name`` -> what the run does about each imperfection key the file leaves out (for
+        ``config check``): the capture law measures it or assumes a conservative default; the track game's
+        real-wheel check cannot count it."""
+        from ddr_pursuit.controller.capture.robust import UNDECLARED
+        mode = self.values["game.mode"]
+        out = {}
+        for path, name in IMPERFECTIONS.items():
+            if path in self.given:
+                continue
+            if mode == "capture":
+                out[path] = _CAPTURE_UNDECLARED[name].format(UNDECLARED[name])
+            elif mode == "track":
+                out[path] = "not counted by the track game's real-wheel check (declare it to be refused in time)"
+            else:
+                out[path] = "not used by the band game"
+        return out
+
+    def _track_options(self, told: dict) -> dict:
+        """The track game's pursuer options: the declared imperfections for its real-wheel refusal
+        (``robot``) and, for a noisy target, the loop's estimator with the steady-state (Kalata) gains for
+        that noise at the control rate (100 Hz when the file leaves it to the transport)."""
+        opts: dict = {"robot": dict(told)}
+        if told.get("noise", 0.0) > 0.0:
+            from ddr_pursuit.controller.capture.robust import kalata_gains
+            a, b = kalata_gains(told["noise"], 1.0 / (self.values["game.rate"] or 100.0))
+            opts["estimator"] = {"estimator_alpha": a, "estimator_beta": b}
+        return opts
 
     def winnable(self) -> tuple[bool, str]:
         """Whether the game is won for the assumed Ve, and why (the thesis's criterion in words)."""
@@ -161,11 +204,26 @@ class RobotFile:
         self._check_continuous()
         self._check_imperfections()
         try:
-            self.scenario()
+            sc = self.scenario()
         except ValueError as e:  # a start on the capture circle, a game's own rule
             raise RobotFileError(f"{self.source}: {e}") from None
+        self._check_track_wheels(sc)
         self._check_table()
         self._check_outputs()
+
+    def _check_track_wheels(self, sc) -> None:
+        """The track game refuses, at configure time, a start whose speed margin the declared imperfections
+        eat (controller.track.real_wheel_refusal): the run's own controller build, so the same reason."""
+        told = (sc.pursuer_options or {}).get("robot")
+        if sc.game != "track" or not told:
+            return
+        from ddr_pursuit.runtime.games import spec
+        track = spec("track")
+        try:
+            track.controller_kwargs(sc, track.games(sc), 0, sc.pursuer_options)
+        except ValueError as e:
+            keys = ", ".join(f"{p} = {self.values[p]!r}" for p in IMPERFECTIONS if p in self.given)
+            raise RobotFileError(f"{keys}: {e}") from None
 
     def _check_outputs(self) -> None:
         """The files a run writes: named by their kind (the folder is checked when the run starts)."""
