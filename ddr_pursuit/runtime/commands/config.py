@@ -8,14 +8,17 @@ Examples::
     ddr-pursuit config doc                                          # the key reference of docs/robot-file.md
 
 The report lists the keys the file left to their defaults (among the sections its
-transport reads) and warns about values outside what real robots have (a motor
+transport reads), says which of the robot's imperfection keys (sensing delay and noise,
+wheel acceleration bound, motor lag) are undeclared -- left out, which is not a declared
+0: the capture law measures them or assumes conservative values -- and warns about values outside what real robots have (a motor
 speed in rpm where rad/s is meant, a wheel radius in cm): a warning names the
 unit the key is in and what the value would be in the likely other unit.
 
 Exit status: 0 the file is valid (whether or not the game is winnable, with or
 without warnings; a partition picture skipped for want of matplotlib is a
 warning on stderr), 1 the picture could not be written, 2 the file is invalid
-(the key, value and rule on one line).
+(the key, value and rule on one line; a track game whose declared imperfections eat its
+speed margin is refused so, with the reason).
 """
 from __future__ import annotations
 
@@ -55,11 +58,21 @@ def _text(d: dict, source: str) -> str:
     if "plot" in d:
         lines.append(f"  partition picture: {d['plot']}")
     lines += [f"  warning: {w}" for w in d["warnings"]]
-    return "\n".join(lines + _defaults_text(d["defaults"], d["sections_missing"]))
+    return "\n".join(lines + _defaults_text(d["defaults"], d["sections_missing"], d["undeclared"]) + _undeclared_text(d["undeclared"]))
 
 
-def _defaults_text(defaults: dict, missing: list) -> list[str]:
-    """The defaults the file left out, one wrapped paragraph per section (a missing section said so)."""
+def _undeclared_text(undeclared: dict) -> list[str]:
+    """The imperfection keys the file leaves out: undeclared (not a declared 0), and what the run does."""
+    if not undeclared:
+        return ["  undeclared: none (the file declares every imperfection key; a 0 is a declared ideal)"]
+    lines = [f"  undeclared (left out, not a declared 0; write the key to declare it, 0 for ideal), "
+             f"{len(undeclared)} keys:"]
+    return lines + [f"    {path}: {what}" for path, what in undeclared.items()]
+
+
+def _defaults_text(defaults: dict, missing: list, undeclared: dict) -> list[str]:
+    """The defaults the file left out, one wrapped paragraph per section (a missing section said so); an
+    ``undeclared`` imperfection key is shown as such, not as the 0 it would be if declared."""
     from ddr_pursuit.runtime.robotfile.render import toml_value
     from ddr_pursuit.runtime.robotfile.schema import key
     if not defaults:
@@ -69,6 +82,7 @@ def _defaults_text(defaults: dict, missing: list) -> list[str]:
     for path, value in defaults.items():
         k = key(path)
         by_section.setdefault(k.section, []).append(
+            f"{k.name} undeclared" if path in undeclared else
             f"{k.name} = {toml_value(value)}" + ("" if k.unit == "-" else f" {k.unit}"))
     for section, items in by_section.items():
         head = f"[{section}]" + (" (no such section in the file)" if section in missing else "")
@@ -108,7 +122,8 @@ def _report(rf) -> dict:
     d = rf.derived()
     filled = defaults(rf)
     sections = {p.split(".")[0] for p in filled}
-    d.update(warnings=warnings(rf), defaults=filled, sections_missing=sorted(sections - rf.sections))
+    d.update(warnings=warnings(rf), defaults=filled, sections_missing=sorted(sections - rf.sections),
+             undeclared=rf.undeclared())
     return d
 
 

@@ -27,10 +27,10 @@ IMPERFECTIONS = {"robot.sensing_delay": "delay", "robot.sensing_noise": "noise",
                  "robot.max_wheel_accel": "accel_max", "robot.motor_lag": "tau"}
 #: what the capture law does with an undeclared imperfection ({} : its UNDECLARED default)
 _CAPTURE_UNDECLARED = {
-    "delay": "undeclared: the capture law measures the observation's age on line (starts from {:g} s)",
-    "noise": "undeclared: the capture law measures the target noise from its filter's residuals (starts from {:g} m)",
-    "accel_max": "undeclared: the capture law assumes a conservative {:g} rad/s^2",
-    "tau": "undeclared: the capture law measures the wheels' lag in the observation's age (starts from {:g} s)",
+    "delay": "the capture law measures the observation's age on line (starts from {:g} s)",
+    "noise": "the capture law measures the target noise from its filter's residuals (starts from {:g} m)",
+    "accel_max": "the capture law assumes a conservative {:g} rad/s^2",
+    "tau": "the capture law measures the wheels' lag in the observation's age (starts from {:g} s)",
 }
 
 
@@ -120,13 +120,16 @@ class RobotFile:
         """``section.name`` -> what the run does about each imperfection key the file leaves out (for
         ``config check``): the capture law measures it or assumes a conservative default; the track game's
         real-wheel check cannot count it."""
-        from ddr_pursuit.controller.capture.robust import UNDECLARED
+        from ddr_pursuit.controller.capture.robust import UNDECLARED, default_capture_policy
         mode = self.values["game.mode"]
+        exact = mode == "capture" and default_capture_policy(self.params()) == "exact"
         out = {}
         for path, name in IMPERFECTIONS.items():
             if path in self.given:
                 continue
-            if mode == "capture":
+            if exact:  # Ve/Vp beyond where the robust law is verified: the thesis's exact law plays
+                out[path] = "not used: the capture game plays the exact law at this Ve/Vp (it measures nothing)"
+            elif mode == "capture":
                 out[path] = _CAPTURE_UNDECLARED[name].format(UNDECLARED[name])
             elif mode == "track":
                 out[path] = "not counted by the track game's real-wheel check (declare it to be refused in time)"
