@@ -17,14 +17,10 @@ from dataclasses import replace
 
 from ddr_pursuit.runtime.options import WheelMap
 
-from .schema import SCHEMA, SECTIONS, RobotFileError, check_value, key, show, suggest
+from .schema import IMPERFECTIONS, SCHEMA, SECTIONS, RobotFileError, check_value, key, show, suggest
 
 __all__ = ["RobotFile", "load", "loads", "IMPERFECTIONS"]
 
-#: robot-file key -> the name the capture law (controller.capture.robust) and the track game's
-#: real-wheel refusal (controller.track.real_wheel_refusal) give it
-IMPERFECTIONS = {"robot.sensing_delay": "delay", "robot.sensing_noise": "noise",
-                 "robot.max_wheel_accel": "accel_max", "robot.motor_lag": "tau"}
 #: what the capture law does with an undeclared imperfection ({} : its UNDECLARED default)
 _CAPTURE_UNDECLARED = {
     "delay": "the capture law measures the observation's age on line (starts from {:g} s)",

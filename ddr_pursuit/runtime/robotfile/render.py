@@ -1,7 +1,7 @@
 """Text generated from :data:`ddr_pursuit.runtime.robotfile.schema.SCHEMA`: the commented template and ``docs/robot-file.md``."""
 from __future__ import annotations
 
-from .schema import SCHEMA, SECTIONS, Key
+from .schema import IMPERFECTIONS, SCHEMA, SECTIONS, Key
 
 __all__ = ["DRIVES", "example", "markdown", "toml_value", "BEGIN", "END", "splice"]
 
@@ -33,17 +33,21 @@ def _comment(k: Key) -> str:
 
 
 def example(drive: str = "odrive") -> str:
-    """A commented robot file for ``drive`` (a :data:`DRIVES` key): every key that applies, at its default."""
+    """A commented robot file for ``drive`` (a :data:`DRIVES` key): every key that applies, at its default
+    (an imperfection key commented out, so that the template does not declare an ideal robot)."""
     sets = DRIVES[drive]
     lines = [f"# ddr-pursuit robot file ({drive}); check it with: ddr-pursuit config check FILE",
-             "# Every key is optional: a missing key takes the value shown here."]
+             "# Every key is optional: a missing key takes the value shown here. The robot's imperfections",
+             "# (sensing_delay, sensing_noise, max_wheel_accel, motor_lag) are commented out: left out, they",
+             "# are undeclared (measured or assumed conservatively); uncomment one only with a measured value."]
     for section, what in SECTIONS.items():
         keys = [k for k in SCHEMA if k.section == section and (k.drives is None or drive in k.drives)]
         if not keys:
             continue
         lines += ["", f"[{section}]  # {what}"]
         for k in keys:
-            lines += [_comment(k), f"{k.name} = {toml_value(sets.get(k.path, k.default))}"]
+            line = f"{k.name} = {toml_value(sets.get(k.path, k.default))}"
+            lines += [_comment(k), f"# {line}" if k.path in IMPERFECTIONS else line]
     return "\n".join(lines) + "\n"
 
 
@@ -54,7 +58,8 @@ def markdown() -> str:
         out += ["", f"### [{section}]", "", what[0].upper() + what[1:] + ".", "",
                 "| key | type | unit | default | rule | meaning |", "|---|---|---|---|---|---|"]
         for k in (k for k in SCHEMA if k.section == section):
-            out.append(f"| `{k.name}` | {k.type.__name__} | {k.unit} | `{toml_value(k.default)}` | "
+            default = "undeclared" if k.path in IMPERFECTIONS else f"`{toml_value(k.default)}`"
+            out.append(f"| `{k.name}` | {k.type.__name__} | {k.unit} | {default} | "
                        f"{k.rule()} | {k.doc} |")
     return "\n".join(out).lstrip("\n") + "\n"
 

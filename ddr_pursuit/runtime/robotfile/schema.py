@@ -20,7 +20,7 @@ from ddr_pursuit.runtime.options import ON_CAPTURE
 from ddr_pursuit.runtime.scenario import EVADERS
 from ddr_pursuit.runtime.targets import TARGETS
 
-__all__ = ["Key", "SCHEMA", "SECTIONS", "RobotFileError", "key", "check_value", "suggest", "show"]
+__all__ = ["Key", "SCHEMA", "SECTIONS", "IMPERFECTIONS", "RobotFileError", "key", "check_value", "suggest", "show"]
 
 
 class RobotFileError(ValueError):
@@ -89,6 +89,14 @@ SECTIONS: dict[str, str] = {
     "log": "logging and the run summary",
 }
 
+#: robot-file key -> the name the capture law (controller.capture.robust) and the track game's real-wheel
+#: refusal (controller.track.real_wheel_refusal) give it. Left out of a file such a key is undeclared, which
+#: is not a declared 0: the template shows it commented out
+IMPERFECTIONS = {"robot.sensing_delay": "delay", "robot.sensing_noise": "noise",
+                 "robot.max_wheel_accel": "accel_max", "robot.motor_lag": "tau"}
+_LEFT_OUT = (" Left out: undeclared, which the capture law measures or assumes conservatively and the track "
+             "game's real-wheel check cannot count; write it, even as 0, to declare it.")
+
 SCHEMA: tuple[Key, ...] = (
     # -- robot ------------------------------------------------------------------------------------------------
     _k("robot", "wheel_radius", float, 0.05, "Radius of each drive wheel.", "m", 1e-3, 5.0),
@@ -102,14 +110,14 @@ SCHEMA: tuple[Key, ...] = (
        "the motor is mounted mirrored (usual on a symmetric base).", choices=(1, -1)),
     _k("robot", "max_motor_speed", float, 62.8, "Highest motor shaft speed the drive may be asked for; the robot's "
        "top speed is Vp = max_motor_speed x wheel_radius / gear_ratio.", "rad/s", 0.0, 1e5, lo_open=True),
-    _k("robot", "max_wheel_accel", float, 0.0, "Wheel acceleration bound of the drive (0: unlimited); the capture "
-       "game's robust pursuer plans with it (its accel_max).", "rad/s^2", 0.0, 1e5),
-    _k("robot", "motor_lag", float, 0.0, "First-order time constant of the wheel speed response (0: ideal); the "
-       "capture game's robust pursuer plans with it (its tau).", "s", 0.0, 10.0),
-    _k("robot", "sensing_delay", float, 0.0, "Age of a target position when it reaches the controller; the capture "
-       "game's robust pursuer predicts over it (its delay).", "s", 0.0, 5.0),
-    _k("robot", "sensing_noise", float, 0.0, "Standard deviation of the target position noise; for the robust "
-       "capture pursuer's noise, and the slack of the target plausibility gate.", "m", 0.0, 10.0),
+    _k("robot", "max_wheel_accel", float, 0.0, "Wheel acceleration bound of the drive (0: declared unlimited); the "
+       "capture game's robust pursuer plans with it (its accel_max)." + _LEFT_OUT, "rad/s^2", 0.0, 1e5),
+    _k("robot", "motor_lag", float, 0.0, "First-order time constant of the wheel speed response (0: declared "
+       "ideal); the capture game's robust pursuer plans with it (its tau)." + _LEFT_OUT, "s", 0.0, 10.0),
+    _k("robot", "sensing_delay", float, 0.0, "Age of a target position when it reaches the controller (0: declared "
+       "fresh); the capture game's robust pursuer predicts over it (its delay)." + _LEFT_OUT, "s", 0.0, 5.0),
+    _k("robot", "sensing_noise", float, 0.0, "Standard deviation of the target position noise (0: declared exact); "
+       "for the robust capture pursuer's noise, and the slack of the target plausibility gate." + _LEFT_OUT, "m", 0.0, 10.0),
     # -- game -------------------------------------------------------------------------------------------------
     _k("game", "mode", str, "capture", "The game: capture (time-optimal capture, thesis chapter 6), track "
        "(constant distance, chapter 3) or band (bounded distance, chapter 4).", choices=_GAMES),
