@@ -61,11 +61,18 @@ def test_the_template_is_valid_and_names_every_key_that_applies(drive, capsys):
     assert rf["output.transport"] == DRIVES[drive]["output.transport"]
     import tomllib
     doc = tomllib.loads(text)
+    from ddr_pursuit.runtime.robotfile.schema import IMPERFECTIONS
     for k in SCHEMA:
+        applies = k.drives is None or drive in k.drives
+        if k.path in IMPERFECTIONS:  # commented out: the template must not declare an ideal robot
+            assert k.name not in doc.get(k.section, {}) and f"\n# {k.name} = " in text, (drive, k.path)
+            assert f"# {k.doc}" in text
+            continue
         shown = k.name in doc.get(k.section, {})
-        assert shown == (k.drives is None or drive in k.drives), (drive, k.path)
+        assert shown == applies, (drive, k.path)
         if shown:
             assert f"# {k.doc}" in text  # with its sentence
+    assert rf.imperfections() == dict.fromkeys(IMPERFECTIONS.values())  # all undeclared
 
 
 def test_docs_reference_is_current():
@@ -247,7 +254,7 @@ def test_run_config_carries_the_mavlink_and_ros2_keys():
     assert o.transport == "ros2" and r.domain_id == 9  # the flag wins over domain_id = 7
     assert r.target_topic == "/person" and r.odom_topic == "/diff_drive_controller/odom"
     assert r.cmd_vel_topic == "/diff_drive_controller/cmd_vel_unstamped" and r.timeout_s == 0.5
-    assert o.scenario.game == "track" and o.scenario.params.L == 1.2
+    assert o.scenario.game == "band" and (o.scenario.params.L_min, o.scenario.params.L_max) == (0.9, 2.0)
 
 
 @pytest.mark.parametrize("ve, winnable, outcome", [(0.787, False, "escaped"), (0.5, True, "captured")])
@@ -363,6 +370,6 @@ def test_imperfections_beyond_the_robust_pursuer_are_refused_naming_the_key(path
     """In range for the key, beyond the capture law's: refused when the file is read, not mid-run."""
     with pytest.raises(RobotFileError, match=f"^{path} = {value!r}: beyond .*robust pursuer.*{law}"):
         loads(_one(path, value))
-    loads(_one(path, value) + '[game]\nmode = "track"\nevader_speed = 0.3\n')  # no capture law to tell
+    loads(_one(path, value) + '[game]\nmode = "band"\nevader_speed = 0.3\n')  # no capture law to tell
     edge = {"robot.sensing_delay": 0.5, "robot.motor_lag": 1.0, "robot.sensing_noise": 1.0}[path]
     assert loads(_one(path, edge))[path] == edge  # the law's own bound is inside

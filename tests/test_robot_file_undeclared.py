@@ -1,0 +1,99 @@
+"""A robot file that leaves out an imperfection key is undeclared, not a declared 0 (issue 21).
+
+The capture law (controller.capture.robust) measures or assumes conservatively what nobody declared,
+and plays a declared 0 as ideal; the track game refuses, at configure time, a start whose speed margin
+the declared imperfections eat (controller.track.real_wheel_refusal). Both must be reached from the
+robot file as they are from the law's own options.
+"""
+import json
+
+import pytest
+
+from ddr_pursuit.controller.capture import robust as _rb
+from ddr_pursuit.controller.status import MODE_CAPTURE
+from ddr_pursuit.runtime.cli import main as cli
+from ddr_pursuit.runtime.games import build_controller
+from ddr_pursuit.runtime.robotfile import loads
+from ddr_pursuit.runtime.robotfile.schema import IMPERFECTIONS, RobotFileError
+from ddr_pursuit.runtime.session_run import _at_rate
+
+ZEROS = "[robot]\nsensing_delay = 0\nsensing_noise = 0.0\nmax_wheel_accel = 0\nmotor_lag = 0.0\n"
+#: Ve/Vp = 0.3 / 3.14, L = 1 m: a margin of about 90 % at the aligned start
+TRACK = '[game]\nmode = "track"\nevader_speed = 0.3\n'
+
+
+def _law(text: str):
+    sc = loads(text + "[game]\ntable_resolution = 0.02\n").scenario()
+    return build_controller(sc, options=_at_rate(sc, 100.0)).policies[MODE_CAPTURE]
+
+
+def test_a_silent_robot_file_gives_the_capture_law_every_imperfection_undeclared():
+    rf = loads("")
+    assert rf.imperfections() == {"delay": None, "noise": None, "accel_max": None, "tau": None}
+    assert rf.scenario().pursuer_options["capture_options"] == {}  # nothing told: none is a declared 0
+    pol = _law("")
+    assert pol.imp.undeclared == frozenset(_rb.UNDECLARED)
+    assert pol.imp.accel_max == _rb.UNDECLARED["accel_max"] > 0.0  # the conservative bound, not "unlimited"
+
+
+def test_zeros_written_in_the_file_stay_declared_zeros():
+    rf = loads(ZEROS)
+    assert rf.imperfections() == {"delay": 0.0, "noise": 0.0, "accel_max": 0.0, "tau": 0.0}
+    pol = _law(ZEROS)
+    assert pol.imp.undeclared == frozenset()
+    assert (pol.imp.delay, pol.imp.noise, pol.imp.accel_max, pol.imp.tau) == (0.0, 0.0, 0.0, 0.0)
+
+
+@pytest.mark.parametrize("path", sorted(IMPERFECTIONS))
+def test_each_key_left_out_alone_is_the_one_undeclared(path):
+    section, name = path.split(".")
+    others = "".join(f"{p.split('.')[1]} = 0.0\n" for p in IMPERFECTIONS if p != path)
+    pol = _law(f"[{section}]\n{others}")
+    assert pol.imp.undeclared == {IMPERFECTIONS[path]}
+    assert loads(f"[{section}]\n{others}").undeclared().keys() == {path}
+
+
+def test_config_check_says_which_keys_are_undeclared_and_what_the_law_does(tmp_path, capsys):
+    f = tmp_path / "robot.toml"
+    f.write_text("[robot]\nmotor_lag = 0.0\nsensing_delay = 0.03\n")
+    assert cli(["config", "check", str(f)]) == 0
+    out = capsys.readouterr().out
+    tail = out[out.index("  undeclared"):]
+    assert "2 keys" in tail and "robot.max_wheel_accel" in tail and "robot.sensing_noise" in tail
+    assert "robot.motor_lag" not in tail and "robot.sensing_delay" not in tail  # declared (one as 0)
+    assert f"conservative {_rb.UNDECLARED['accel_max']:g} rad/s^2" in tail and "measures" in tail
+    assert "max_wheel_accel undeclared" in out and "max_wheel_accel = 0.0" not in out  # not shown as a 0
+    assert cli(["config", "check", "--json", str(f)]) == 0
+    d = json.loads(capsys.readouterr().out)
+    assert sorted(d["undeclared"]) == ["robot.max_wheel_accel", "robot.sensing_noise"]
+    f.write_text(ZEROS)
+    assert cli(["config", "check", str(f)]) == 0
+    assert "undeclared: none" in capsys.readouterr().out
+
+
+def test_a_track_robot_file_with_a_thin_margin_is_refused_with_the_reason(tmp_path, capsys):
+    text = TRACK + "[robot]\nmotor_lag = 0.05\nmax_wheel_accel = 4.0\n"
+    with pytest.raises(RobotFileError, match=r"robot\.max_wheel_accel = 4\.0, robot\.motor_lag = 0\.05: track: .*"
+                                             r"speed margin of 90\.\d % .*cannot be held within \+-10 % of L"):
+        loads(text)
+    f = tmp_path / "robot.toml"
+    f.write_text(text)
+    for argv in (["config", "check", str(f)], ["run", "--config", str(f), "--sil", "--transport", "plant"]):
+        assert cli(argv) == 2
+        err = capsys.readouterr().err
+        assert "speed margin" in err and "lag 50 ms, acceleration bound 4 rad/s^2" in err
+
+
+def test_a_track_robot_file_whose_margin_holds_is_valid_and_its_controller_is_told():
+    rf = loads(TRACK + "[robot]\nsensing_noise = 0.02\nmotor_lag = 0.0\n")
+    opts = rf.scenario().pursuer_options
+    assert opts["robot"] == {"noise": 0.02, "tau": 0.0}  # the declared values only
+    assert set(opts["estimator"]) == {"estimator_alpha", "estimator_beta"}
+    assert rf.undeclared().keys() == {"robot.sensing_delay", "robot.max_wheel_accel"}
+    build_controller(rf.scenario(), options=opts)  # the run's own build accepts it
+
+
+def test_a_silent_track_file_is_not_refused_and_says_the_check_cannot_count_it():
+    rf = loads(TRACK)
+    assert not rf.scenario().pursuer_options
+    assert all("cannot count" in w or "not counted" in w for w in rf.undeclared().values())
