@@ -66,7 +66,7 @@ def _undeclared_text(undeclared: dict) -> list[str]:
     if not undeclared:
         return ["  undeclared: none (the file declares every imperfection key; a 0 is a declared ideal)"]
     lines = [f"  undeclared (left out, not a declared 0; write the key to declare it, 0 for ideal), "
-             f"{len(undeclared)} keys:"]
+             f"{len(undeclared)} key{'s' if len(undeclared) > 1 else ''}:"]
     return lines + [f"    {path}: {what}" for path, what in undeclared.items()]
 
 
