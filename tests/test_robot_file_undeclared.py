@@ -97,3 +97,15 @@ def test_a_silent_track_file_is_not_refused_and_says_the_check_cannot_count_it()
     rf = loads(TRACK)
     assert not rf.scenario().pursuer_options
     assert all("cannot count" in w or "not counted" in w for w in rf.undeclared().values())
+
+
+def test_none_in_the_games_options_is_undeclared_for_the_law_and_the_track_check():
+    sc = loads("[game]\ntable_resolution = 0.02\n").scenario()
+    opts = {"capture_options": {"delay": None, "noise": None, "accel_max": 0.0, "tau": None, "period": 0.01},
+            "table_resolution": 0.02}
+    pol = build_controller(sc, options=opts).policies[MODE_CAPTURE]
+    assert pol.imp.undeclared == {"delay", "noise", "tau"} and pol.imp.accel_max == 0.0
+    track = loads(TRACK).scenario()
+    build_controller(track, options={"robot": {"delay": None, "accel_max": None, "tau": None, "noise": None}})
+    with pytest.raises(ValueError, match="speed margin"):
+        build_controller(track, options={"robot": {"delay": None, "accel_max": 4.0, "tau": 0.05, "noise": None}})

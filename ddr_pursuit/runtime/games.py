@@ -205,7 +205,9 @@ class CaptureSpec(GameSpec):
         res = (options or {}).get("table_resolution")  # a robot file's game.table_resolution [m]
         kw = {"capture": scenario.params, "capture_table": capture_table(scenario.params, seed, res)}
         if options and options.get("capture_options"):
-            kw["capture_options"] = options["capture_options"]
+            # None = undeclared: left out, so the law measures it or assumes its conservative default
+            # (controller.capture.robust.UNDECLARED), never the declared 0 of an ideal robot
+            kw["capture_options"] = {k: v for k, v in options["capture_options"].items() if v is not None}
         return kw
 
     def predict(self, scenario, games):
@@ -255,7 +257,9 @@ class TrackSpec(GameSpec):
         # alpha = beta = 1: two-point differencing, the least lag for noiseless positions
         # (the loop's default 0.5 lags a turning evader enough to lose fig3.10)
         est = (options or {}).get("estimator") or {"estimator_alpha": 1.0}  # e.g. gains for a noisy target
-        robot = (options or {}).get("robot")  # a real robot's delay, accel_max, tau, noise: refuse what it cannot hold
+        # a real robot's declared delay, accel_max, tau, noise (None: undeclared, not counted): refuse what it
+        # cannot hold
+        robot = {k: v for k, v in ((options or {}).get("robot") or {}).items() if v is not None}
         if robot:
             from ddr_pursuit.controller.track import real_wheel_refusal
             _, phi = _bearing(scenario)
