@@ -286,6 +286,7 @@ class LookAhead(_Replanned):
     point has the largest value with the robot's current wheels held (its ``v``, ``omega``)."""
 
     name = "lookahead"
+    games = ("capture",)  # it reads the capture game's value
 
     def __init__(self, ctx, horizon: float = 0.3, n: int = 16, replan: float = 0.1) -> None:
         if ctx.capture_game is None:
@@ -312,6 +313,7 @@ class Minimax(_Replanned):
     current wheels with acceleration ``accel_max`` [rad/s^2] (0: the whole box) in the horizon, held."""
 
     name = "minimax"
+    games = ("capture",)  # it reads the capture game's value
 
     def __init__(self, ctx, horizon: float = 0.3, n: int = 12, accel_max: float = 0.0, replan: float = 0.1) -> None:
         if ctx.capture_game is None:
