@@ -164,6 +164,7 @@ class PursuitController:
         self._in_t = array("q", (0,))
         self._sink = None
         self._steps: tuple = ()   # per mode: its policy's bound step, None where the mode has no policy
+        self._stamped: tuple = ()
         self.mode = mode
         self._pending = mode
         self.state = INACTIVE
@@ -179,6 +180,8 @@ class PursuitController:
         self._sink = sink
         # Pre-bind the step of every configured mode: no bound-method objects per tick.
         self._steps = tuple(p.step if p is not None else None for p in self.policies)
+        # the policies that take the observations' stamps [ns] (the robust capture law's pose_t_ns, ev_t_ns)
+        self._stamped = tuple(p is not None and hasattr(p, "ev_t_ns") for p in self.policies)
         self.pose_box.clear()
         self.evader_box.clear()
         self.relative_box.clear()
@@ -369,8 +372,13 @@ class PursuitController:
         if not capture and est.n < 2:
             self._zero(REASON_ESTIMATING)
             return
-        self._steps[mode](xp, yp, th, xe, ye, est.vx, est.vy, now_ns)
         p = self.policies[mode]
+        if self._stamped[mode]:
+            # the observations' stamps: a loop faster than its poses repeats them, and a repeat is no new
+            # observation (the policy predicts it forward over its age instead)
+            p.ev_t_ns = self.ev_t_ns
+            p.pose_t_ns = self.pose_t_ns if need_pose else self.ev_t_ns
+        self._steps[mode](xp, yp, th, xe, ye, est.vx, est.vy, now_ns)
         left = p.left
         right = p.right
         if not (_finite(left) and _finite(right)):

@@ -307,7 +307,8 @@ class RobustCapturePolicy(_Policy):
                  "_rsign", "_ideal_ok", "noise_seen", "_mon_near2", "_ox", "_oy", "_delay", "delay_seen",
                  "_id_m", "_id_k", "_id_cnt", "_id_oacc", "_id_macc", "_id_mod", "_id_head", "_id_err", "_id_pow",
                  "_id_n", "_th_prev", "_id_min_n", "_alpha_real", "_amax", "_rate_prev",
-                 "accel_seen", "_r_over_b", "_accel_told")
+                 "accel_seen", "_r_over_b", "_accel_told", "pose_t_ns", "ev_t_ns", "_pose_seen",
+                 "_pose_at", "_ev_seen", "_id_span", "_id_t")
 
     def __init__(self, table, params, time_to_capture=None, imperfections: RobotImperfections | None = None,
                  period: float = 0.01, monitor: bool = True) -> None:
@@ -421,6 +422,13 @@ class RobustCapturePolicy(_Policy):
         self._id_pow = 0.0
         self._id_n = 0
         self._th_prev = _NAN
+        self._id_span = 0.0
+        self._id_t = -1  # the stamp [ns] of the pose that closed the last grid sample
+        # the observations' stamps [ns] (set by the loop before each step; -1: unknown, every step is new)
+        self.pose_t_ns = -1
+        self.ev_t_ns = -1
+        self._pose_seen = self._ev_seen = -2   # the stamp of the last pose / evader taken as new
+        self._pose_at = 0                      # now [ns] of the step that first saw the pose
         self.delay_seen = _NAN
         self._rate_prev = _NAN
         self.accel_seen = 0.0
@@ -557,10 +565,11 @@ class RobustCapturePolicy(_Policy):
             lev += 1
         self._lev = lev
 
-    def _predict_pose(self, xp: float, yp: float, th: float) -> None:
-        """Pose ``delay`` after the observed one [m, m, rad] into ``_px, _py, _pth``, from the
-        modelled motion since then (slots, not a tuple: nothing built per tick)."""
-        left = self._delay
+    def _predict_pose(self, xp: float, yp: float, th: float, age: float) -> None:
+        """Pose ``delay`` plus ``age`` [s] (since the step that first saw it: a loop faster than its poses
+        repeats one) after the observed one [m, m, rad] into ``_px, _py, _pth``, from the modelled motion
+        since then (slots, not a tuple: nothing built per tick)."""
+        left = self._delay + age
         if left > 0.0 and self._count > 0:
             ring = self._ring
             cap = self._cap
@@ -587,10 +596,15 @@ class RobustCapturePolicy(_Policy):
 
     def step(self, xp, yp, th, xe, ye, vx, vy, now_ns) -> None:
         last = self._last_ns
+        t = self.pose_t_ns
+        new = t < 0 or t != self._pose_seen  # a loop faster than its poses repeats one: no new observation
+        if new:
+            self._pose_seen = t
+            self._pose_at = now_ns
         self._step(xp, yp, th, xe, ye, vx, vy, now_ns)
         if last is not None and now_ns > last:
             self._watch((now_ns - last) * 1e-9)
-            self._identify(th)
+            self._identify(th, new)
             if self._r2_n >= NOISE_MIN_N and (now_ns - self._noise_ns) * 1e-9 >= NOISE_EVERY:
                 self._noise_ns = now_ns
                 self._measure_noise()
@@ -628,13 +642,12 @@ class RobustCapturePolicy(_Policy):
         self._alpha_rot = a * self._r_over_b / BRAKE if a > 0.0 else math.inf
         self._alpha_real = self._alpha_rot
 
-    def _seen_accel(self, o: float) -> None:
+    def _seen_accel(self, o: float, step: float) -> None:
         """The wheel acceleration [rad/s^2] the observed heading shows (``o`` [rad]: its increment over the
-        last grid step): a body turn-rate change ``dw`` [rad/s] in a step needs wheels counter-accelerating
+        last grid step, ``step`` [s] long): a body turn-rate change ``dw`` [rad/s] in a step needs wheels counter-accelerating
         at ``dw / step * b / r``. A bound the robot visibly beats by half is wrong: it is raised by a
         quarter at each such step, up to what was seen (a bound declared 4x too low braked far too early:
         1.5 x the tuned pure pursuit at b = 0.25). Never lowered."""
-        step = self._id_m * self._period
         rate = o / step
         prev = self._rate_prev
         self._rate_prev = rate
@@ -657,30 +670,46 @@ class RobustCapturePolicy(_Policy):
         self._ve_delay = self._ve * delay
         self._set_noise(self._noise)
 
-    def _identify(self, th: float) -> None:
-        """Measure the observation's age (module doc, 6) from the observed heading ``th`` [rad].
+    def _identify(self, th: float, new: bool) -> None:
+        """Measure the observation's age (module doc, 6) from the observed heading ``th`` [rad]
+        (``new``: a pose this step has not seen before).
 
         The observed heading's increment over a grid step is compared with the model's increment
         (the wheel model run on the commands) ``k`` grid steps earlier, for every ``k`` up to
         ``DELAY_ID_MAX``; the ``k`` with the least mean squared mismatch is the age, believed once it
         is clearly the best while the robot turns. It replaces an undeclared delay, and a declared
         one that is off by more than half (the prediction then runs too short or too far)."""
+        # the model's increments on every step, the observed heading's on a new pose only (a repeated one
+        # is no zero increment): both then span the same steps
+        self._id_macc += self._ring[3 * self._head + 2]
+        self._id_cnt += 1
+        if not new:
+            return
         tp = self._th_prev
         self._th_prev = th
         d = th - tp
         if not d - d == 0.0:
+            self._id_macc = 0.0
+            self._id_cnt = 0
+            self._id_t = self.pose_t_ns
             return
         if d > math.pi:
             d -= 2.0 * math.pi
         elif d < -math.pi:
             d += 2.0 * math.pi
         self._id_oacc += d
-        self._id_macc += self._ring[3 * self._head + 2]
-        self._id_cnt += 1
-        if self._id_cnt < self._id_m:
+        cnt = self._id_cnt
+        if cnt < self._id_m:
             return
+        # a sample's mean length in steps (the grid's, unless the poses come slower than the loop)
+        span = self._id_span
+        self._id_span = span + (cnt - span) * 0.05 if span > 0.0 else cnt * 1.0
         o = self._id_oacc
-        self._seen_accel(o)
+        t = self.pose_t_ns
+        tp = self._id_t
+        self._id_t = t
+        # the observed increment spans the poses' stamps (the steps' count, when unstamped)
+        self._seen_accel(o, (t - tp) * 1e-9 if tp >= 0 and t > tp else cnt * self._period)
         K = self._id_k
         h = self._id_head + 1
         if h > K:
@@ -694,7 +723,7 @@ class RobustCapturePolicy(_Policy):
         self._id_n += 1
         if self._id_n % DELAY_ID_EVERY:
             return  # the comparison on every DELAY_ID_EVERY-th sample only: the step's cost (docs/benchmarks.md)
-        w = DELAY_ID_EVERY * self._id_m * self._period / DELAY_ID_TC
+        w = DELAY_ID_EVERY * self._id_span * self._period / DELAY_ID_TC
         self._id_pow += (o * o - self._id_pow) * w
         err = self._id_err
         best = 0
@@ -713,7 +742,7 @@ class RobustCapturePolicy(_Policy):
             j = j - 1 if j > 0 else K
         if self._id_n < self._id_min_n or self._id_pow < DELAY_ID_POWER or be > DELAY_ID_CONTRAST * tot / (K + 1):
             return
-        seen = best * self._id_m * self._period
+        seen = best * self._id_span * self._period
         self.delay_seen = seen
         if best > 1 and self._ideal_ok:
             self._not_ideal()  # the heading lags the model: a delay, lag or bound the model lacks
@@ -751,7 +780,11 @@ class RobustCapturePolicy(_Policy):
             if dt > 0.1:
                 dt = 0.1
             self._advance_model(dt)
-        self._filter(xe, ye, now_ns)
+        te = self.ev_t_ns
+        if te < 0 or te != self._ev_seen:
+            # fused once, when first seen: a repeated sample fused at a later tick reads as a stop and a jump
+            self._ev_seen = te
+            self._filter(xe, ye, te if te >= 0 else now_ns)  # at its stamp: the ticks' jitter is no noise
         delay = self._delay
         if self._fn >= 2:
             vx = self._fvx * 1.0  # fresh floats on both branches (see _law)
@@ -761,14 +794,15 @@ class RobustCapturePolicy(_Policy):
                 vx *= self.umax / sp
                 vy *= self.umax / sp
                 sp = self.umax * 1.0
-            ex = self._fx + vx * delay
-            ey = self._fy + vy * delay
+            ahead = delay + (now_ns - self._ft) * 1e-9  # the delay and the estimate's age [s]
+            ex = self._fx + vx * ahead
+            ey = self._fy + vy * ahead
             if dt > 0.0 and self._fss:  # a speed from the least-squares start is noise-dominated
                 self._seen_speed(sp, dt)
         else:
             ex = xe
             ey = ye
-        self._predict_pose(xp, yp, th)
+        self._predict_pose(xp, yp, th, (now_ns - self._pose_at) * 1e-9)
         dx = ex - self._px
         dy = ey - self._py
         s = sin(self._pth)
