@@ -79,10 +79,10 @@ class AlphaBetaEstimator:
         alpha = _as_float(alpha)
         if not (0.0 < alpha <= 1.0):
             raise ParameterError(f"alpha={given!r}: must be in (0, 1]")
-        given = beta
+        given_beta = beta
         beta = critically_damped_beta(alpha) if beta is None else _as_float(beta)
         if not (0.0 < beta < 4.0 - 2.0 * alpha):
-            raise ParameterError(f"beta={beta if given is None else given!r}: must be in (0, 4 - 2 alpha) = (0, {4.0 - 2.0 * alpha!r}) for stability")
+            raise ParameterError(f"beta={beta if given_beta is None else given_beta!r}: must be in (0, 4 - 2 alpha) = (0, {4.0 - 2.0 * alpha!r}) for stability")
         given = reset_after_s
         reset_after_s = _as_float(reset_after_s)
         if not (math.isfinite(reset_after_s) and reset_after_s >= 0.0):

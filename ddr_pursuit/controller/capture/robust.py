@@ -230,6 +230,7 @@ def region1_halfwidths(params, rho_max: float, us_band: float = 0.0, n: int = 25
     range. The other quadrants follow by symmetry. Configure time (numpy).
     """
     import numpy as np
+
     from .rotation import region1_mask
     # radii below the circle are evaluated on it: the bin that holds the circle (its centre may lie
     # inside) must say "straight" there, not "rotate" (measured: with 0 there the law turned away
