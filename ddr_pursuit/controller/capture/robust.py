@@ -566,7 +566,7 @@ class RobustCapturePolicy(_Policy):
             lev += 1
         self._lev = lev
 
-    def _predict_pose(self, xp: float, yp: float, th: float, age: float) -> None:
+    def _predict_pose(self, xp: float, yp: float, th: float, age: float = 0.0) -> None:
         """Pose ``delay`` plus ``age`` [s] (since the step that first saw it: a loop faster than its poses
         repeats one) after the observed one [m, m, rad] into ``_px, _py, _pth``, from the modelled motion
         since then (slots, not a tuple: nothing built per tick)."""
