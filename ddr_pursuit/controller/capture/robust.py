@@ -297,6 +297,10 @@ class RobustCapturePolicy(_Policy):
     period : float
         Nominal loop period [s] (sizes the evader filter's gains; the law itself uses the
         measured time between steps).
+
+    ``pose_t_ns``, ``ev_t_ns`` [ns]: the observations' stamps, written by the loop before each step
+    (-1: unknown, every step a new observation). A stamp seen before is no new observation: the
+    evader is fused once, at its stamp, and a repeated pose is predicted over its age.
     """
 
     __slots__ = ("_ttc", "_control", "l2", "b", "omega_max", "imp", "_fa", "_fb", "_fx", "_fy", "_fvx", "_fvy", "_fn", "_ft", "_fss", "_gate", "_hw", "_inv_hw", "_nhw",
