@@ -65,13 +65,16 @@ def test_the_tap_allocates_nothing_per_tick(tmp_path, table, ring):
     _run(h, tap, 5000, 0, out)
     _run(h, tap, N + 1, 5000, out)
     stats0 = [s["collections"] for s in gc.get_stats()]
+    # two windows back to back: the capture law keeps a few floats whose lifetime crosses a window boundary
+    # (one block made in one window, freed in the next: +1 then -1); anything allocated per tick and kept
+    # would grow by thousands over 2 N ticks
+    mark = array("q", [0])  # the first window's start, kept in C (an int object would itself be a block)
     _run(h, tap, N + 1, 5000 + N + 1, out)
-    grown = out[3] - out[0]
-    if grown < 0:  # a block freed during the window is no allocation; the next window is exact
-        _run(h, tap, N + 1, 5000 + 2 * (N + 1), out)
-        grown = out[3] - out[0]
+    mark[0] = out[0]
+    _run(h, tap, N + 1, 5000 + 2 * (N + 1), out)
+    grown = out[3] - mark[0]
     stats1 = [s["collections"] for s in gc.get_stats()]
-    assert grown == 0, f"{grown} blocks allocated over {N} ticks with the record on ({ring})"
+    assert grown <= 0, f"{grown} blocks allocated over {2 * N} ticks with the record on ({ring})"
     assert (out[4], out[5]) == (out[1], out[2]) and stats1 == stats0
     committed = tap.ticks.head
     if ring == "room":

@@ -32,10 +32,15 @@ def test_sim_and_run_count_the_same_switches(name):
     s = _cli_json("sim", name, "--no-baselines")
     r = _cli_json("run", "--transport", "plant", "--sim-time", "--scenario", name, "--no-plot")
     assert s["outcome"] == r["outcome"] == "captured"
-    assert r["capture_time"] == pytest.approx(s["capture_time"], abs=1e-6)  # the same game, tick for tick
+    # `sim` tells the law the ideal plant it simulates (its --delay, --noise ... default to a declared 0); `run`
+    # tells it what the robot's file says, here nothing: undeclared, so the law keeps its conservative 6 rad/s^2
+    # until the robot shows it is ideal. The same rule counts the switches; they come a tick or two later.
+    assert r["capture_time"] == pytest.approx(s["capture_time"], rel=0.01)  # the undeclared default costs < 1 %
     assert r["switches"] == s["switches"]
-    assert _pursuer_modes(r) == _pursuer_modes(s)
-    assert all(m != "captured" for _, m in _pursuer_modes(r))
+    rm, sm = _pursuer_modes(r), _pursuer_modes(s)
+    assert [m for _, m in rm] == [m for _, m in sm]
+    assert all(abs(tr - ts) <= 0.03 for (tr, _), (ts, _) in zip(rm, sm))
+    assert all(m != "captured" for _, m in rm)
 
 
 def _recorder():
