@@ -41,7 +41,29 @@ from pymavlink import mavutil  # noqa: E402
 mavlink = mavutil.mavlink
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-SITL_DIR = os.environ.get("DDR_SITL") or os.path.join(os.path.dirname(ROOT), "shared", "sitl")
+
+
+def _sitl_dir() -> str:
+    """Where the Rover SITL build is [path]: ``$DDR_SITL``, else ``shared/sitl`` beside the checkout or beside
+    any folder above it (a clone inside a workspace), else the workspace's own ``/work/shared/sitl``."""
+    if os.environ.get("DDR_SITL"):
+        return os.environ["DDR_SITL"]
+    here = os.path.dirname(ROOT)
+    candidates = []
+    while True:
+        candidates.append(os.path.join(here, "shared", "sitl"))
+        up = os.path.dirname(here)
+        if up == here:
+            break
+        here = up
+    candidates.append(os.path.join(os.sep, "work", "shared", "sitl"))
+    for c in candidates:
+        if os.access(os.path.join(c, "ardurover"), os.X_OK):
+            return c
+    return candidates[0]
+
+
+SITL_DIR = _sitl_dir()
 FIRMWARE = os.path.join(SITL_DIR, "ardurover")
 HOME = (-35.363261, 149.165230, 584.0, 353.0)   # the README's (ArduPilot's CMAC field)
 BOOT_SPEEDUP = 10.0
