@@ -42,7 +42,6 @@ _SYSID = bounded(1, 255, integer=True)
 
 def add_arguments(parser) -> None:
     """Declare every ``run`` option, grouped by transport (one declarative list, read top to bottom)."""
-    from ddr_pursuit.bridge.can.drive import drive_names
     from ddr_pursuit.runtime import TRANSPORTS
     from ddr_pursuit.runtime.session_run import MAX_RATE_HZ, MAX_SECONDS
 
@@ -69,6 +68,16 @@ def add_arguments(parser) -> None:
                         help=f"write the trajectory plot (CAN --sil default: {DEFAULT_PLOT})")
     parser.add_argument("--no-plot", action="store_true", help="do not write a plot")
     _add_robot_arguments(parser)
+    _add_can_arguments(parser)
+    _add_mavlink_arguments(parser)
+    _add_ros2_arguments(parser)
+    _mark_defaults(parser)
+
+
+def _add_can_arguments(parser) -> None:
+    """The CAN options (drives, nodes, bitrate, arming, the SIL's fault injection)."""
+    from ddr_pursuit.bridge.can.drive import drive_names
+
     g = parser.add_argument_group("CAN (with --can, or --sil without --mavlink)")
     g.add_argument("--drive", choices=drive_names(), default="odrive", help="motor-driver profile")
     g.add_argument("--nodes", metavar="LEFT,RIGHT", default=None,
@@ -82,6 +91,10 @@ def add_arguments(parser) -> None:
                         "the wheels may keep turning")
     g.add_argument("--drop", type=bounded(0, 0.99, "-"), default=0.0,
                    help="SIL: fraction of frames the drive side loses, seeded [-] (fault injection)")
+
+
+def _add_mavlink_arguments(parser) -> None:
+    """The MAVLink options (ids, signing, peer, timeouts, rate, arming, origin, the vehicle's limits)."""
     m = parser.add_argument_group("MAVLink (with --mavlink URL)")
     m.add_argument("--target-sysid", type=_SYSID, default=1, help="autopilot system id (1..255, default 1)")
     m.add_argument("--target-compid", type=bounded(0, 255, integer=True), default=1,
@@ -120,8 +133,6 @@ def add_arguments(parser) -> None:
                         "a southern latitude with '=': --mavlink-origin=-35.36,149.17")
     m.add_argument("--ignore-vehicle-limits", action="store_true",
                    help="do not read the vehicle's WP_SPEED / ATC_* limits nor clip setpoints to them")
-    _add_ros2_arguments(parser)
-    _mark_defaults(parser)
 
 
 def _add_robot_arguments(parser) -> None:
