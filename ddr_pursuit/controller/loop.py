@@ -227,6 +227,21 @@ class PursuitController:
         if self.state == INACTIVE:
             self.mode = m
 
+    def tell_robot(self, *, accel_max: float | None = None, delay: float | None = None) -> tuple[str, ...]:
+        """Hand measured robot values to every configured policy that takes them (its ``tell``): the wheel
+        acceleration bound ``accel_max`` [rad/s^2], the observation's age ``delay`` [s]; None: unchanged.
+        Configure time (at connect, before the first tick), not the hot path. Returns the names of the
+        modes told (empty when no policy takes them, e.g. the exact law or tracking)."""
+        if self.state == UNCONFIGURED:
+            raise LifecycleError("tell_robot: configure first")
+        told = []
+        for m, p in enumerate(self.policies):
+            tell = getattr(p, "tell", None)
+            if p is not None and tell is not None:
+                tell(accel_max=accel_max, delay=delay)
+                told.append(MODE_NAMES[m])
+        return tuple(told)
+
     @property
     def mode_name(self) -> str:
         return MODE_NAMES[self.mode] if self.mode >= 0 else "none"

@@ -675,6 +675,32 @@ class RobustCapturePolicy(_Policy):
         self._ve_delay = self._ve * delay
         self._set_noise(self._noise)
 
+    def tell(self, *, accel_max: float | None = None, delay: float | None = None) -> None:
+        """Declare what a measurement outside the law found: the wheel acceleration bound ``accel_max``
+        [rad/s^2] (e.g. the autopilot's own limit read at connect, or a bring-up step response) and the
+        observation's age ``delay`` [s] (e.g. measured from honest stamps). None leaves a value as it
+        is. The values count as declared from now on and survive :meth:`reset`. Configure time only
+        (at connect, never per tick): it allocates. Raises ``ParameterError`` on a value out of range."""
+        imp = self.imp
+        undeclared = set(imp.undeclared)
+        new = {"delay": imp.delay, "accel_max": imp.accel_max, "tau": imp.tau, "noise": imp.noise}
+        for name, v in (("accel_max", accel_max), ("delay", delay)):
+            if v is not None:
+                new[name] = v
+                undeclared.discard(name)
+        if new["delay"] > DELAY_ID_MAX and new["delay"] > imp.delay:
+            # the motion history is sized at configure time for the largest age it can measure
+            raise ParameterError(f"delay={new['delay']!r}: at most {DELAY_ID_MAX} s once the law is built")
+        self.imp = imp = RobotImperfections(**new, undeclared=undeclared)
+        self._accel_told = "accel_max" not in imp.undeclared
+        if accel_max is not None:
+            self._use_accel(imp.accel_max)
+        if delay is not None:
+            self._use_delay(imp.delay)
+        ideal = all(getattr(imp, k) == 0.0 or k in imp.undeclared for k in UNDECLARED)
+        self._exact_everywhere = self._exact_everywhere and ideal
+        self._handover = ideal
+
     def _identify(self, th: float, new: bool) -> None:
         """Measure the observation's age (module doc, 6) from the observed heading ``th`` [rad]
         (``new``: a pose this step has not seen before).
