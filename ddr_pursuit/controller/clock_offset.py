@@ -110,12 +110,12 @@ class ClockOffset:
         for i in range(len(self._bmin)):
             self._bmin[i] = _INF - 1
         self._bidx = 0
-        self._bkey = None
-        self._last = None
+        self._bkey: int | None = None
+        self._last: int | None = None
         self._n = 0
         self.n = 0
         self._run = 0
-        self.min_d_ns = None
+        self.min_d_ns: int | None = None
         self.age_ns = REFUSED
         self.capture_ns = REFUSED
         if self.mode == "synced":  # the round trip belongs to the old clock: measure it again
@@ -245,15 +245,18 @@ class ClockOffset:
 
     def summary(self) -> dict:
         """``{"mode", "n", "median_s", "p95_s", "offset_s", "rtt_s", "min_delay_s", "resets", "refused",
-        "clock_mismatch"}`` [s, -] (NaN where nothing is known yet; allocates: for reports)."""
+        "clock_mismatch"}`` [s, -], None where nothing is known yet (JSON-safe: for the record and reports;
+        allocates)."""
         md = self.min_d_ns
-        min_delay = math.nan if md is None or self.mode == "free" else (md - self.offset_ns) * 1e-9
-        return {"mode": self.mode, "n": self.n, "median_s": self.quantile(0.5), "p95_s": self.quantile(0.95),
-                "offset_s": self.offset_ns * 1e-9 if self.n or self.mode != "free" else math.nan,
-                "rtt_s": self.rtt_ns * 1e-9 if self.rtt_ns >= 0 else math.nan,
+        min_delay = None if md is None or self.mode == "free" else (md - self.offset_ns) * 1e-9
+        med, p95 = self.quantile(0.5), self.quantile(0.95)
+        return {"mode": self.mode, "n": self.n, "median_s": None if med != med else med,
+                "p95_s": None if p95 != p95 else p95,
+                "offset_s": self.offset_ns * 1e-9 if self.n or self.mode != "free" else None,
+                "rtt_s": self.rtt_ns * 1e-9 if self.rtt_ns >= 0 else None,
                 "min_delay_s": min_delay, "resets": self.resets,
                 "refused": {k: v for k, v in self.refused.items() if v},
-                "clock_mismatch": bool(min_delay < -MISMATCH_S)}
+                "clock_mismatch": min_delay is not None and min_delay < -MISMATCH_S}
 
     def words(self) -> str:
         """``age 42 ms median, 61 ms p95, offset 3.2 ms (synced, rtt 1.1 ms)`` for the status line and

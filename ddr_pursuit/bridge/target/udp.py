@@ -25,6 +25,12 @@ with the robot's pose also gets the robot's own speed and turn rate x the
 range, for the timing mismatch of pose and target). Every refusal is counted by
 reason (:class:`bridge.target.reasons.Rejections`), the first few logged at
 debug. Nothing here raises on a received datagram.
+
+An accepted datagram is stamped with its own ``t`` (the target's capture time, on
+the loop's clock), so the controller sees its true age; the ages are measured too
+(``ages``, a :class:`controller.clock_offset.ClockOffset` on the shared clock: the
+median and p95 in the status line, the record and ``bringup``, a sender whose
+stamps run ahead of ours named a clock mismatch).
 """
 from __future__ import annotations
 
@@ -37,6 +43,7 @@ import time
 from ddr_pursuit.bridge.target.auth import LOOPBACK, AllowList, sign, verify
 from ddr_pursuit.bridge.target.gate import FIELD_M, MAX_BEARING, TargetGate
 from ddr_pursuit.bridge.target.reasons import Rejections
+from ddr_pursuit.controller.clock_offset import ClockOffset
 from ddr_pursuit.controller.errors import ParameterError
 
 log = logging.getLogger("ddr_pursuit.inputs")
@@ -239,6 +246,9 @@ class UdpTargetSource:
         self.x = self.y = math.nan
         self.received = self.malformed = self.wrong_frame = 0
         self._last_t = -math.inf  # the sender's stamp [s] of the last accepted datagram
+        # the sender's t is our wall clock (the same machine, or NTP): its age is measured, not estimated
+        self.ages = ClockOffset("target udp", shared=True, max_age_ns=self.gate.timeout_ns,
+                                tolerance_ns=self.gate.timeout_ns)
 
     def bind(self, pose) -> None:
         """``pose()`` -> (x [m], y [m], theta [rad]) of the robot, NaN when unknown."""
@@ -294,7 +304,8 @@ class UdpTargetSource:
             rej.add("wrong_frame", lambda: f"frame={frame!r}: x/y datagrams are in {self.world_frame!r}")
             return False
         # the sender's wall-clock stamp -> its age now [s], checked before it becomes a stamp on the loop's clock
-        age_s = self.wall() - t
+        wall = self.wall()
+        age_s = wall - t
         if t <= self._last_t and abs(age_s) <= self.gate.timeout_s:  # a fresh stamp that did not advance
             self.gate.jump.reordered += 1
             rej.add("reordered", lambda: f"t={t!r} s: not after the last accepted t={self._last_t!r} s (a replay?)")
@@ -302,6 +313,7 @@ class UdpTargetSource:
         if not self.gate.admit_age(now_ns, age_s, a, b, polar):
             return False
         self._last_t = t  # within the timeout of now: a stamp far ahead can never become the bar
+        self.ages.observe(t * 1e9, int(wall * 1e9))  # within the timeout: a finite, small age
         return True
 
     def publish(self, box, now_ns: int) -> None:
@@ -313,10 +325,11 @@ class UdpTargetSource:
         """A real target decides for itself (the simulated evader's hook)."""
 
     def counters(self) -> dict:
-        """Datagrams [-]: received, malformed, wrong_frame, the admission's (accepted, stale, no_pose, jumps ...)
-        and ``rejected``: every refusal by reason (:data:`bridge.target.reasons.REASONS`)."""
+        """Datagrams [-]: received, malformed, wrong_frame, the admission's (accepted, stale, no_pose, jumps ...),
+        ``rejected``: every refusal by reason (:data:`bridge.target.reasons.REASONS`), and ``ages``: the accepted
+        datagrams' ages (:meth:`controller.clock_offset.ClockOffset.summary`, [s])."""
         return {"received": self.received, "malformed": self.malformed, "wrong_frame": self.wrong_frame,
-                **self.gate.counters(), "rejected": self.rejections.as_dict(),
+                **self.gate.counters(), "rejected": self.rejections.as_dict(), "ages": self.ages.summary(),
                 "authenticated": self.key is not None, "allow": self.allow.text}
 
     def close(self) -> None:
