@@ -65,3 +65,29 @@ def test_udp_datagrams_stamped_50_ms_behind_measure_50_ms(udp):
     assert s["p95_s"] == pytest.approx(0.058, abs=1e-6)
     assert src.counters()["ages"]["n"] == 40
     assert src.ages.words().startswith("age 54 ms median, 58 ms p95")
+
+
+# -- ROS 2 header stamps (the source's logic on samples handed in: no DDS) ------------------------------------
+def test_ros2_targets_and_odometry_stamped_50_ms_behind_measure_50_ms():
+    from test_ros2_stamps import _Node, _odometry, _point, _source
+    node = _Node()
+    src, ctl = _source(node)
+    t0 = 1000 * 10**9
+    for k in range(30):
+        now = t0 + k * 20 * MS
+        node.readers["/odom"].queue.append(_odometry(0.0, 0.0, now - 30 * MS))
+        node.readers["/target"].queue.append(_point("odom", 2.0, 0.0, now - 50 * MS))
+        src.poll(now)
+    c = src.counters()
+    assert c["ages"]["median_s"] == pytest.approx(0.05) and c["ages"]["n"] == 30
+    assert c["odometry_ages"]["p95_s"] == pytest.approx(0.03)
+    assert ctl.evader_box.puts[-1][3] == t0 + 29 * 20 * MS - 50 * MS  # stamped at capture, on the loop clock
+
+
+def test_ros2_unstamped_samples_have_no_measured_age():
+    from test_ros2_stamps import _Node, _point, _source
+    node = _Node()
+    src, ctl = _source(node, odom=None)
+    node.readers["/target"].queue.append(_point("base_link", 2.0, 0.0, 0))  # ROS's "no stamp"
+    src.poll(1000 * 10**9)
+    assert len(ctl.evader_box.puts) == 1 and src.counters()["ages"]["n"] == 0

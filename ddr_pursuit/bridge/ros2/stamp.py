@@ -10,6 +10,9 @@ refused where the sample is admitted (:func:`age_reason`: ``future_stamp``,
 ``stale``), never taken as the newest: one sample stamped a day ahead would
 otherwise make every later genuine one "older" and lock the robot out (a clock
 mismatch between the machines is a fault, reported, not something to hide).
+The ages of the admitted samples are measured where they are admitted
+(:class:`bridge.ros2.target.TargetSource`'s ``target_ages``, ``odometry_ages``:
+:class:`controller.clock_offset.ClockOffset` on this shared clock).
 """
 from __future__ import annotations
 
@@ -49,6 +52,10 @@ class StampClock:
         if not self.use_header or (sec == 0 and nanosec == 0) or not 0 <= nanosec < NS_PER_S:
             return receive_ns
         return sec * NS_PER_S + nanosec - self.offset_ns
+
+    def stamped(self, sec: int, nanosec: int) -> bool:
+        """True when :meth:`to_loop` takes the header's stamp (not the receive time): an honest age."""
+        return self.use_header and not (sec == 0 and nanosec == 0) and 0 <= nanosec < NS_PER_S
 
     def to_ros(self, loop_ns: int) -> tuple[int, int]:
         """``(sec [s], nanosec [ns])`` of loop time ``loop_ns`` [ns] (sec clamped to int32)."""

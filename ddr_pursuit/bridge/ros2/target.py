@@ -33,6 +33,8 @@ from ddr_pursuit.controller.errors import ParameterError
 from .gate import JumpGate
 from .node import Ros2Node
 from .qos import check_frame, check_topic
+from ddr_pursuit.controller.clock_offset import ClockOffset
+
 from .stamp import StampClock, age_reason
 from .types import Odometry, PointStamped, PoseStamped
 
@@ -107,6 +109,10 @@ class TargetSource:
                        "malformed": 0}
         self.rejections = Rejections("ros2 target")
         self.odom_rejections = Rejections("ros2 odometry")
+        # header stamps on the system clock, mapped onto ours: the ages are measured (refused ones never get here)
+        tmo = self.timeout_ns
+        self.target_ages = ClockOffset("ros2 target", shared=True, max_age_ns=tmo, tolerance_ns=tmo)
+        self.odometry_ages = ClockOffset("ros2 odometry", shared=True, max_age_ns=tmo, tolerance_ns=tmo)
         self._pose_put: _Put = _unbound
         self._ev_put: _Put = _unbound
 
@@ -165,6 +171,8 @@ class TargetSource:
             rej.add("reordered", "not newer than the pose we have")
             return
         self.pose, self.pose_ns = (x, y, th), t
+        if self.clock.stamped(st.sec, st.nanosec):
+            self.odometry_ages.observe(t, now_ns)
         self._pose_put(x, y, th, t)
 
     def _on_target(self, s, now_ns: int) -> None:
@@ -196,6 +204,8 @@ class TargetSource:
             self.rejections.add(self.gate.last_reason, lambda: f"at x {x!r} m, y {y!r} m")
             return
         self.target_ns = t
+        if self.clock.stamped(st.sec, st.nanosec):
+            self.target_ages.observe(t, now_ns)
         if self._odom is None:
             self._pose_put(0.0, 0.0, 0.0, t)  # the robot is the origin of its own frame
         self._ev_put(x, y, 0.0, t)
@@ -214,9 +224,13 @@ class TargetSource:
 
     def counters(self) -> dict:
         """Received and rejected samples [-] (with the gate's counters, prefixed ``target_``), and every
-        refusal by reason: ``rejected`` (targets), ``odometry_rejected``."""
+        refusal by reason: ``rejected`` (targets), ``odometry_rejected``; the header-stamped samples' ages
+        ``ages`` (targets), ``odometry_ages`` (:meth:`controller.clock_offset.ClockOffset.summary`, [s])."""
         out: dict[str, Any] = dict(self.counts)
         out.update({f"target_{k}": v for k, v in self.gate.counters().items()})
         out["rejected"] = self.rejections.as_dict()
         out["odometry_rejected"] = self.odom_rejections.as_dict()
+        out["ages"] = self.target_ages.summary()
+        if self._odom is not None:
+            out["odometry_ages"] = self.odometry_ages.summary()
         return out
