@@ -265,6 +265,10 @@ class MavlinkBridge:
             if not self._loop_rate_told and lim.loop_hz is not None and self.streams is not None:
                 self._loop_rate_told = True
                 self.streams.set_loop_rate(lim.loop_hz)
+        if self.inputs.hb_ns != NEVER:  # the autopilot's clock offset, for the pose's age (bridge.mavlink.timesync)
+            req = self.inputs.timesync.due(now_ns)
+            if req is not None:
+                self.link.send(req)
         if self.streams is not None and self.inputs.hb_ns != NEVER:  # before it, a request could go nowhere
             req = self.streams.due(now_ns, need_origin=self.inputs.lat0 is None)
             if req is not None:

@@ -24,6 +24,18 @@ while the genuine stream goes on, and it is dropped (``replays_dropped``).
 On a signed link, signatures with per-stream timestamps (:mod:`.signing`)
 stop replays before any of this.
 
+Ages: the rover's LOCAL_POSITION_NED and ATTITUDE carry ``time_boot_ms``, the
+autopilot's clock; TIMESYNC (:mod:`.timesync`) measures that clock's offset from
+ours by a round trip. Every such sample's age is measured (``pose_ages``, a
+:class:`controller.clock_offset.ClockOffset`, uint32 wraps and reboots handled);
+once synced the sample is stamped with its capture time on our clock (arrival
+minus the age), so the loop's staleness checks and the capture law see how old
+it really is. Before the first TIMESYNC answer (or from an autopilot that does
+not answer) stamps stay the arrival times and the age reported is the jitter
+above the fastest sample. The evader's messages are stamped by another vehicle's
+clock, never synced here: their ages (``target_ages``) are that jitter, and the
+evader keeps its arrival stamps.
+
 The rover's own pose, heartbeat and origin count only from the autopilot
 component ``(target_system, target_component)``. Nothing here raises on any
 input: :meth:`InputState.feed` turns any byte string into counters and state.
@@ -32,10 +44,13 @@ from __future__ import annotations
 
 import math
 
+from ddr_pursuit.controller.clock_offset import REFUSED, ClockOffset, wrap_ms
+
 from .dialect import mavlink, new_parser
 from .frames import global_to_ned, ned_to_global, ned_to_plane, yaw_from_quaternion, yaw_ned_to_theta
 from .signing import STEERING_MSG_IDS
 from .stats import LinkStats
+from .timesync import TimeSync
 
 __all__ = ["InputState", "NEVER"]
 
@@ -61,6 +76,9 @@ _BAD = mavlink.MAVLINK_MSG_ID_BAD_DATA
 _ACK = mavlink.MAVLINK_MSG_ID_COMMAND_ACK
 _PARAM = mavlink.MAVLINK_MSG_ID_PARAM_VALUE
 _TEXT = mavlink.MAVLINK_MSG_ID_STATUSTEXT
+_SYNC = mavlink.MAVLINK_MSG_ID_TIMESYNC
+_MS = 1_000_000
+_WRAP32 = 1 << 32
 _MIN_PACKET = mavlink.HEADER_LEN_V1 + 2  # the parser's initial expected_length
 _UNKNOWN = mavlink.MAVLINK_MSG_ID_UNKNOWN
 #: heartbeats from these vehicle types are never "the autopilot"
@@ -109,7 +127,7 @@ class InputState:
                  "x", "y", "theta", "pos_ns", "att_ns", "ex", "ey", "ev_ns",
                  "hb_ns", "custom_mode", "base_mode", "autopilot", "vehicle_type",
                  "lat0", "lon0", "_own_ned", "_last_ms", "_last_rx", "_ev_local_ns", "streams", "evader_local",
-                 "evader_local_ignored", "limits", "texts")
+                 "evader_local_ignored", "limits", "texts", "timesync", "pose_ages", "target_ages")
 
     def __init__(self, target_system: int = 1, evader_system: int = 0, stats: LinkStats | None = None,
                  require_signed_inputs: bool = False, parser=None, policy=None, target_component: int = 1,
@@ -139,6 +157,10 @@ class InputState:
         self.evader_local_ignored = 0      # evader LOCAL_POSITION_NED refused (its own EKF origin) [-]
         self.limits = limits               # VehicleLimits or None: the autopilot's PARAM_VALUEs go there
         self.texts: list[str] = []         # the autopilot's last STATUSTEXTs (at most 8; pre-arm reasons)
+        self.timesync = TimeSync(target_system, target_component)
+        # time_boot_ms is a uint32 of ms (wraps after 49.7 days); a reboot is a stamp 5 s back
+        self.pose_ages = ClockOffset("mavlink pose", wrap_ns=wrap_ms(32))
+        self.target_ages = ClockOffset("mavlink target", wrap_ns=wrap_ms(32))
 
     # -- derived --------------------------------------------------------------------------
     @property
@@ -255,6 +277,11 @@ class InputState:
                 self.vehicle_type = m.type
                 self.stats.heartbeats_in += 1
             return
+        if mid == _SYNC:  # judged by the time sync, which counts an answer from anyone else
+            ts = self.timesync
+            if ts.on_message(m, now_ns) and ts.offset_ns is not None and ts.rtt_ns is not None:
+                self.pose_ages.sync(ts.offset_ns, ts.rtt_ns)
+            return
         if own:
             self._apply_own(m, mid, now_ns)
         elif src == self.evader_system and self.evader_system != 0:
@@ -274,12 +301,13 @@ class InputState:
         elif mid == _LPN:
             if _finite(m.x, m.y) and self._fresh(m, mid, m.time_boot_ms, now_ns):
                 self.x, self.y = ned_to_plane(m.x, m.y)
-                self.pos_ns = now_ns
+                self.pos_ns = self._captured(m.time_boot_ms, now_ns)
                 self._own_ned = (m.x, m.y)
         elif mid == _ATT:
             if _finite(m.yaw) and self._fresh(m, mid, m.time_boot_ms, now_ns):
                 self.theta = yaw_ned_to_theta(m.yaw)
-                self.att_ns = now_ns
+                self.att_ns = self._captured(m.time_boot_ms, now_ns)
+
         elif mid == _ODO:
             q = m.q
             if (m.frame_id == mavlink.MAV_FRAME_LOCAL_NED and _finite(m.x, m.y, *q)
@@ -296,6 +324,18 @@ class InputState:
         elif mid == _ORIGIN:
             self.lat0, self.lon0 = m.latitude, m.longitude
 
+    def _captured(self, t_ms: int, now_ns: int) -> int:
+        """The stamp [ns] of a rover sample sent at ``t_ms`` [ms, the autopilot's clock] that arrived at
+        ``now_ns``: its capture time once TIMESYNC has synced the clocks, else the arrival (age measured)."""
+        ages = self.pose_ages
+        resets = ages.resets
+        age = ages.observe(t_ms * _MS, now_ns)
+        if ages.resets != resets:
+            self.timesync.forget()  # a reboot seen in time_boot_ms: the round trips were of the old clock
+        if age == REFUSED or ages.mode != "synced" or age < 0:
+            return now_ns
+        return ages.capture_ns
+
     def _apply_evader(self, m, mid: int, now_ns: int) -> None:
         if mid == _LPN:
             if not self.evader_local:
@@ -304,6 +344,7 @@ class InputState:
             if _finite(m.x, m.y) and self._fresh(m, mid, m.time_boot_ms, now_ns):
                 self.ex, self.ey = ned_to_plane(m.x, m.y)
                 self.ev_ns = self._ev_local_ns = now_ns
+                self.target_ages.observe(m.time_boot_ms * _MS, now_ns)
         elif mid == _GPI or mid == _FT:
             lat0, lon0 = self.lat0, self.lon0
             if lat0 is None or lon0 is None:
@@ -322,3 +363,4 @@ class InputState:
                 n, e = global_to_ned(m.lat, m.lon, lat0, lon0)
                 self.ex, self.ey = ned_to_plane(n, e)
                 self.ev_ns = now_ns
+                self.target_ages.observe((t_ms % _WRAP32) * _MS, now_ns)  # FOLLOW_TARGET's ms are a uint64

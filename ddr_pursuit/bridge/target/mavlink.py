@@ -156,12 +156,14 @@ class MavlinkTargetSource:
 
     def counters(self) -> dict:
         """Messages [-] (msgs_in, bad_data, crc_errors, stale_dropped, replays_dropped), whether the origin is
-        known, and the admission's counters."""
+        known, the admission's counters, and ``ages``: the target's ``time_boot_ms`` ages [s] (its own clock,
+        never synced: the jitter above the fastest message)."""
         st = self.link.stats
         return {"msgs_in": st.msgs_in, "bad_data": st.bad_data, "crc_errors": st.crc_errors,
                 "stale_dropped": st.stale_dropped, "replays_dropped": st.replays_dropped,
                 "origin": self.origin_from if self.inputs.lat0 is not None else "none yet", **self.gate.counters(),
-                "rejected": self.rejected(), "signed": self.signed, "allow": self.allow.text}
+                "rejected": self.rejected(), "signed": self.signed, "allow": self.allow.text,
+                "ages": self.inputs.target_ages.summary()}
 
     def rejected(self) -> dict:
         """Every refusal by reason [-]: the source's and the gate's, and the link's (garbage, checksums,
