@@ -28,13 +28,12 @@ from collections.abc import Callable
 from typing import Any
 
 from ddr_pursuit.bridge.target.reasons import Rejections
+from ddr_pursuit.controller.clock_offset import ClockOffset
 from ddr_pursuit.controller.errors import ParameterError
 
 from .gate import JumpGate
 from .node import Ros2Node
 from .qos import check_frame, check_topic
-from ddr_pursuit.controller.clock_offset import ClockOffset
-
 from .stamp import StampClock, age_reason
 from .types import Odometry, PointStamped, PoseStamped
 
