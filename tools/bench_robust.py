@@ -75,7 +75,15 @@ ROWS = {
     "delay 80 ms": (0.08, 0.0, 0.0, 0.0, 1.0),
     "all combined": (0.05, 0.05, 4.0, 0.05, 1.2),
     "delay 50 ms + accel 4": (0.05, 0.0, 4.0, 0.0, 1.0),
+    "delay 50 ms stamped": (0.05, 0.0, 0.0, 0.0, 1.0),
 }
+#: rows whose observations carry honest stamps (their capture time): the age is measured from them at
+#: connect (:func:`connect_age`) and handed to the law, whatever the robot file declares. The boxes keep
+#: the arrival stamps: the law's ``delay`` is the age at arrival, and it predicts the evader over
+#: ``delay`` + the stamp's age, so capture stamps as well would count the age twice (measured, set B
+#: best-response: 0.943 told on arrival stamps, 0.969 told on capture stamps, 1.147 capture stamps told
+#: nothing, 1.078 neither)
+STAMPED = frozenset(("delay 50 ms stamped",))
 #: what the robust law is told, by pursuer name: the row's values times this factor, every key (a 0 is
 #: declared too); 0: nothing declared, the robot file silent (the law's own defaults apply)
 DECLARED = {"robust": 1.0, "robust-none": 0.0, "robust-x0.25": 0.25, "robust-x4": 4.0}
@@ -111,11 +119,28 @@ def reversals(wl: np.ndarray, wr: np.ndarray, wmax: float) -> int:
     return n
 
 
+def connect_age(delay: float, noise: float, seed: int, seconds: float = 1.0) -> float | None:
+    """The observation age [s] a run measures at connect from honest stamps: the row's sensing stamped, its
+    ages through the product's estimator for ``seconds`` [s] before the start (the inputs stream while the
+    session waits to be ready), the median handed over as ``tell_robot(delay=...)`` would be."""
+    from ddr_pursuit.controller.clock_offset import ClockOffset
+    from ddr_pursuit.runtime.bringup.ages import delay_to_tell
+    from ddr_pursuit.sim.evader import Observation
+    from ddr_pursuit.sim.sensing import Sensing
+    probe, ages, obs = Sensing(delay, noise, DT, seed=seed, stamped=True), ClockOffset("bench", shared=True), Observation()
+    for k in range(int(round(seconds / DT))):
+        obs.t = k * DT
+        seen = probe.observe(obs)
+        ages.observe(int(round(seen.t * 1e9)), int(round(obs.t * 1e9)))
+    return delay_to_tell(ages)
+
+
 def play(params: tuple, start: tuple, imperfection: tuple, pursuer: str = "robust", gain: float = 0.0,
-         evader: str = "capture-optimal", seed: int = 0):
+         evader: str = "capture-optimal", seed: int = 0, stamped: bool = False):
     """One lockstep run through the loop: ``params`` = (vp, ve, b, l), ``start`` = reduced (x, y) [m],
-    ``imperfection`` = a :data:`ROWS` value; ``pursuer`` ``robust`` (told the robot's delay, noise,
-    acceleration bound and lag), ``exact``, ``pp`` or ``pp-rev`` (heading ``gain`` [1/s]).
+    ``imperfection`` = a :data:`ROWS` value (``stamped``: its stamps are honest, and the robust law is told
+    the age measured from them at connect, :func:`connect_age`); ``pursuer`` ``robust`` (told the
+    robot's delay, noise, acceleration bound and lag), ``exact``, ``pp`` or ``pp-rev`` (heading ``gain`` [1/s]).
     Returns ``(SimResult, time / value)``: the value of the ideal game for the evader's true speed
     (``None`` when not captured)."""
     from ddr_pursuit.sim import runner, scenarios
@@ -136,6 +161,9 @@ def play(params: tuple, start: tuple, imperfection: tuple, pursuer: str = "robus
         f = DECLARED[pursuer]
         told = {k: min(v * f, hi) for k, v, hi in (("delay", delay, 0.5), ("noise", noise, 1.0),
                                                    ("accel_max", accel, math.inf), ("tau", tau, 1.0)) if f}
+        measured = connect_age(delay, noise, 1000 + seed) if stamped else None
+        if measured is not None:  # honest stamps: the measured age replaces whatever was declared
+            told["delay"] = measured
         kw["pursuer_options"] = {"capture_options": {"policy": "robust", "period": DT, **told}}
     elif pursuer == "exact":
         kw["pursuer_options"] = {"capture_options": {"policy": "exact"}}
@@ -151,7 +179,7 @@ def run_one(task: tuple) -> dict:
     sname, row, pursuer, gain, evader, i, quick = task
     vp, ve, b, l = set_params(sname)
     x, y = (QUICK_STARTS if quick else STARTS)[i]
-    r, ratio = play((vp, ve, b, l), (x * l, y * l), ROWS[row], pursuer, gain, evader, seed=i)
+    r, ratio = play((vp, ve, b, l), (x * l, y * l), ROWS[row], pursuer, gain, evader, seed=i, stamped=row in STAMPED)
     return {"set": sname, "row": row, "pursuer": pursuer, "gain": gain, "evader": evader, "start": i,
             "outcome": r.outcome, "time": r.time, "ratio": ratio,
             "rev_per_s": reversals(r.col("wl"), r.col("wr"), vp) / max(r.time, DT)}

@@ -168,7 +168,7 @@ class CanTransport(Transport):
         fb = self.drive.feedback
         if fb.count != self._fb_count:
             self._fb_count = fb.count
-            if self.odometry.update(*self.wheels.to_wheel(fb.pos[0], fb.pos[1])):
+            if self.odometry.update(*self.wheels.to_wheel(fb.pos[0], fb.pos[1]), now_ns):
                 x, y, th = self.odometry.pose
                 self._pose_put(x, y, th, now_ns)
         if self.ready(now_ns):

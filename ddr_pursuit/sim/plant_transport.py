@@ -151,7 +151,10 @@ class PlantTransport(Transport):
             o.t, o.xp, o.yp, o.thp, o.xe, o.ye = now_ns * 1e-9, x, y, th, self._ev_seen.x, self._ev_seen.y
             o = sensing.observe(o)
             x, y, th = o.xp, o.yp, o.thp
-            self._ev_box.put(o.xe, o.ye, 0.0, now_ns)
+            stamp = int(round(o.t * 1e9)) if sensing.stamped else now_ns  # honest stamps: the capture time
+            self._ev_box.put(o.xe, o.ye, 0.0, stamp)
+            self._pose_put(x, y, th, stamp)
+            return
         self._pose_put(x, y, th, now_ns)
 
     def _seen(self, hist: deque[tuple]) -> tuple:

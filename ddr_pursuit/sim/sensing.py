@@ -6,7 +6,10 @@ and the pursuer. Each call stores the true observation and returns the one taken
 pursuer's pose included, as with an external tracker), with Gaussian noise of standard
 deviation ``noise`` [m] on each evader coordinate, drawn from a generator seeded with
 ``seed`` (a run is repeatable). Before ``delay`` has elapsed the first observation is
-repeated (the sensor reports the start).
+repeated (the sensor reports the start). ``stamped``: the observation keeps the time it
+was taken (``t``, as from a sensor whose stamps are honest), so its age is visible to
+whoever reads the stamp; otherwise it is stamped when it arrives (a perception stack
+that stamps on receipt).
 """
 from __future__ import annotations
 
@@ -21,11 +24,13 @@ __all__ = ["Sensing"]
 
 
 class Sensing:
-    """Delay by ``delay`` [s] (at lockstep period ``dt`` [s]) and evader noise ``noise`` [m]."""
+    """Delay by ``delay`` [s] (at lockstep period ``dt`` [s]) and evader noise ``noise`` [m]; ``stamped``: the
+    observation keeps its capture time ``t`` [s] (else it is stamped on arrival)."""
 
-    __slots__ = ("delay", "noise", "steps", "_ring", "_n", "_rng", "_out", "_seed")
+    __slots__ = ("delay", "noise", "steps", "_ring", "_n", "_rng", "_out", "_seed", "stamped")
 
-    def __init__(self, delay: float = 0.0, noise: float = 0.0, dt: float = 0.01, seed: int = 0) -> None:
+    def __init__(self, delay: float = 0.0, noise: float = 0.0, dt: float = 0.01, seed: int = 0,
+                 stamped: bool = False) -> None:
         for name, v in (("delay", delay), ("noise", noise)):
             if not (isinstance(v, (int, float)) and math.isfinite(v) and v >= 0.0):
                 raise ParameterError(f"{name}={v!r}: must be finite and >= 0")
@@ -36,6 +41,7 @@ class Sensing:
         self.steps = int(round(self.delay / dt))
         self._ring = [Observation() for _ in range(self.steps + 1)]
         self._seed = seed
+        self.stamped = bool(stamped)
         self._out = Observation()
         self.reset()
 
@@ -59,7 +65,8 @@ class Sensing:
         out = self._out
         for a in Observation.__slots__:
             setattr(out, a, getattr(old, a))
-        out.t = obs.t  # it reaches the pursuer now
+        if not self.stamped:
+            out.t = obs.t  # it reaches the pursuer now, stamped on arrival
         if self.noise > 0.0:
             g = self._rng.gauss
             out.xe += g(0.0, self.noise)

@@ -1,0 +1,95 @@
+"""How old each source's observations are: the ``bringup`` check lines, and the age a run hands its law.
+
+Every source that stamps its samples measures their ages
+(:class:`ddr_pursuit.controller.clock_offset.ClockOffset`): the UDP target on the
+shared wall clock, ROS 2 header stamps on the system clock, the autopilot's
+``time_boot_ms`` once TIMESYNC has measured its offset, the MAVLink target's
+``time_boot_ms`` (another vehicle's clock: only the jitter above its fastest
+message). CAN frames carry no stamp: what a bus shows is the feedback's arrival
+interval and its jitter (:class:`ddr_pursuit.bridge.can.odometry.ArrivalJitter`);
+the age itself (the drive's sampling to its frame on the wire) is not measurable
+from here and is said so.
+
+:func:`age_check` is one ``bringup`` line per source (``target udp: age 42 ms
+median, 61 ms p95 ...``); :func:`delay_to_tell` the age worth handing to the
+capture law at connect (``PursuitController.tell_robot(delay=...)``): the median of
+honest stamps (a shared or round-trip-synced clock, enough samples, no clock
+mismatch), None otherwise (the law then measures the age itself from the heading).
+"""
+from __future__ import annotations
+
+from .checks import FAIL, PASS, SKIP, Check
+
+__all__ = ["age_check", "delay_to_tell", "jitter_check", "source_ages", "MIN_SAMPLES", "AGE_WARN_S", "TELL_MAX_S"]
+
+#: samples an age needs before it is told to the law [-] (a second of a 20 Hz stream)
+MIN_SAMPLES = 20
+#: a p95 age above this costs capture time the robot file should know of [s]
+AGE_WARN_S = 0.1
+#: the largest age the capture law takes once built [s] (``controller.capture.robust.DELAY_ID_MAX``)
+TELL_MAX_S = 0.15
+
+
+def delay_to_tell(est) -> float | None:
+    """The median age [s] of ``est`` (a ClockOffset) if its stamps are honest and it has :data:`MIN_SAMPLES`,
+    clipped to [0, TELL_MAX_S]; None when the age is not known (a free clock, a mismatch, too few samples)."""
+    s = est.summary()
+    if s["mode"] == "free" or s["n"] < MIN_SAMPLES or s["clock_mismatch"] or s["median_s"] is None:
+        return None
+    return min(max(0.0, s["median_s"]), TELL_MAX_S)
+
+
+def age_check(est, *, warn_s: float = AGE_WARN_S) -> Check:
+    """One ``bringup`` line for the source ``est`` measured (a ClockOffset): PASS with its ages, FAIL on a clock
+    mismatch, SKIP before a stamped sample or when only the jitter is known (a free clock)."""
+    s = est.summary()
+    name = f"age {est.name}"
+    expected = f"p95 <= {warn_s * 1e3:.0f} ms on an honest clock"
+    if not s["n"]:
+        return Check(name, "no stamped sample", expected, SKIP, "the source sent nothing stamped during the check")
+    words = est.words()
+    if s["clock_mismatch"]:
+        return Check(name, words, expected, FAIL, "the sender's clock runs ahead of ours: synchronise the machines "
+                                                  "(NTP / chrony) or its stamps make every sample look fresher")
+    if s["mode"] == "free":
+        return Check(name, words, expected, SKIP, "no clock offset known: only the jitter is measured (MAVLink: "
+                                                  "the autopilot did not answer TIMESYNC)")
+    if s["p95_s"] is not None and s["p95_s"] > warn_s:
+        return Check(name, words, expected, FAIL, f"put delay = {s['median_s']:.3f} in the robot file's [robot] "
+                                                  "section, or shorten the path (a faster stream, a wired link)")
+    return Check(name, words, expected, PASS)
+
+
+def jitter_check(name: str, jitter, *, warn_s: float = AGE_WARN_S) -> Check:
+    """One ``bringup`` line for a source without stamps (CAN feedback): its arrival interval and jitter."""
+    s = jitter.summary()
+    expected = "feedback every period, jitter below the period"
+    if s["n"] < 2:
+        return Check(name, "no feedback interval", expected, SKIP, "the drives sent no feedback during the check")
+    words = jitter.words()
+    late = s["p95_s"] is not None and s["median_s"] is not None and s["p95_s"] - s["median_s"] > warn_s
+    return Check(name, words, expected, FAIL if late else PASS,
+                 "feedback arrives in bursts: a loaded bus or a slow adapter (can.bitrate, the adapter's latency "
+                 "timer)" if late else "")
+
+
+def source_ages(transport) -> list:
+    """Every ClockOffset of ``transport``'s sources (a run's transport, or a bring-up's): the UDP / ROS 2 /
+    MAVLink target's, ROS 2 odometry's, the autopilot pose's; a simulated source has none."""
+    out = []
+    for name in ("evader", "source"):
+        src = getattr(transport, name, None)
+        for attr in ("ages", "target_ages", "odometry_ages"):
+            est = getattr(src, attr, None)
+            if est is not None and hasattr(est, "summary"):
+                out.append(est)
+        inputs = getattr(src, "inputs", None)  # a MAVLink target source: its own InputState
+        est = getattr(inputs, "target_ages", None)
+        if est is not None and est not in out:
+            out.append(est)
+    inputs = getattr(getattr(transport, "bridge", None), "inputs", None)
+    for attr in ("pose_ages", "target_ages"):
+        est = getattr(inputs, attr, None)
+        if est is not None and est not in out:
+            out.append(est)
+    return out
