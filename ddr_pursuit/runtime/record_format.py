@@ -93,7 +93,20 @@ SCHEMAS = {
         "refused": {"type": "integer", "minimum": 0, "description": "inputs refused so far [-]: the sum of rejected"},
         "rejected": _counts("refusals so far by reason [-] (a reason with none left out)", _REFUSED),
         "detail": _counts("counters that are a part of one reason's (crc_errors of bad_data, ...) [-]",
-                          CAN_DETAIL + LINK_DETAIL)}},
+                          CAN_DETAIL + LINK_DETAIL),
+        "ages": _obj("the samples' ages from their stamps (CAN: the feedback's arrival interval, no stamp) [s]",
+                     mode={"type": "string", "enum": ["free", "shared", "synced"],
+                           "description": "the sender's clock: ours (shared), round-trip synced, or unknown "
+                                          "(free: the ages are the jitter above the fastest sample)"},
+                     n={"type": "integer", "minimum": 0, "description": "samples measured [-]"},
+                     median_s=_num("median age (CAN: interval) [s]"), p95_s=_num("95th percentile [s]"),
+                     max_s=_num("longest interval [s]"), offset_s=_num("our clock minus the sender's [s]"),
+                     rtt_s=_num("the TIMESYNC round trip [s]"), min_delay_s=_num("the fastest sample's age [s]"),
+                     resets={"type": "integer", "minimum": 0, "description": "sender clock restarts [-]"},
+                     backwards={"type": "integer", "minimum": 0, "description": "arrivals not after the last [-]"},
+                     clock_mismatch={"type": "boolean", "description": "stamps ahead of our clock"},
+                     refused=_counts("stamps refused by reason [-]", ("non_finite", "out_of_range", "stale",
+                                                                       "future_stamp")))}},
 }
 
 

@@ -12,13 +12,20 @@ A surface is one way input gets into a run, validated in one place that counts w
   :class:`ddr_pursuit.bridge.mavlink.stats.LinkStats` counters of refused input (:data:`LINK_REFUSED`), by the
   names the summary's ``link`` has.
 
+A surface whose samples tell their age (:class:`ddr_pursuit.controller.clock_offset.ClockOffset`: the UDP
+target's ``t``, ROS 2 header stamps, the autopilot's and the MAVLink target's ``time_boot_ms``) or at least
+their arrival interval (CAN feedback: :class:`ddr_pursuit.bridge.can.odometry.ArrivalJitter`, no stamp)
+also has ``ages``: the median and p95 age [s], the clock offset and round trip where known, resets and
+refused stamps by reason; the status line shows the median and p95 of each.
+
 The counts in ``rejected`` are disjoint (their sum is ``refused``); counters that are a part of one of them
 (``crc_errors`` of ``bad_data``, ``bus_off`` of ``error_frames``, the signing policy's ``bad_signatures`` and
 ``replays``) are in ``detail``. Only counters are read, never written: safe from the record's writer thread.
 """
 from __future__ import annotations
 
-__all__ = ["Surface", "surfaces", "CAN_REFUSED", "CAN_DETAIL", "LINK_REFUSED", "LINK_DETAIL", "status_words"]
+__all__ = ["Surface", "surfaces", "CAN_REFUSED", "CAN_DETAIL", "LINK_REFUSED", "LINK_DETAIL", "status_words",
+           "age_words"]
 
 #: BusStats counters of received frames that were not used [-]: error frames, a configured node's ids no
 #: decoder knows, known ids with a wrong DLC, a non-finite or implausible payload, frames the protocol
@@ -40,21 +47,26 @@ LINK_DETAIL = ("crc_errors", "bad_signatures", "replays")
 
 class Surface:
     """One input surface: ``name`` (``target udp``, ``can bus`` ...), ``short`` (its word in the status line)
-    and :meth:`counts`."""
+    and :meth:`counts`; ``ages`` its samples' age estimator (a ``summary()``, or None)."""
 
-    __slots__ = ("name", "short", "_read")
+    __slots__ = ("name", "short", "_read", "ages")
 
-    def __init__(self, name: str, short: str, read) -> None:
+    def __init__(self, name: str, short: str, read, ages=None) -> None:
         self.name, self.short, self._read = str(name), str(short), read
+        self.ages = ages if ages is not None and hasattr(ages, "summary") else None
 
     def counts(self) -> dict:
         """``{"accepted": n or None, "refused": n, "rejected": {reason: n}, "detail": {counter: n}}`` [-], the
-        reasons most frequent first, reasons with no refusal left out."""
+        reasons most frequent first, reasons with no refusal left out; ``ages`` (the estimator's summary [s])
+        when the surface has one."""
         accepted, rejected, detail = self._read()
         rejected = {k: int(v) for k, v in rejected.items() if v}
-        return {"accepted": None if accepted is None else int(accepted), "refused": sum(rejected.values()),
-                "rejected": dict(sorted(rejected.items(), key=lambda kv: (-kv[1], kv[0]))),
-                "detail": {k: int(v) for k, v in detail.items()}}
+        out = {"accepted": None if accepted is None else int(accepted), "refused": sum(rejected.values()),
+               "rejected": dict(sorted(rejected.items(), key=lambda kv: (-kv[1], kv[0]))),
+               "detail": {k: int(v) for k, v in detail.items()}}
+        if self.ages is not None:
+            out["ages"] = self.ages.summary()
+        return out
 
 
 def _target(src) -> Surface | None:
@@ -67,14 +79,17 @@ def _target(src) -> Surface | None:
         gate = getattr(src, "gate", None)
         accepted = getattr(getattr(gate, "jump", gate), "accepted", None)
         return accepted, (rejected() if callable(rejected) else rej.as_dict()), {}
-    return Surface(rej.surface, "target", read)
+    ages = getattr(src, "ages", None) or getattr(src, "target_ages", None)
+    if ages is None:  # a MAVLink target: the target's time_boot_ms, in its own InputState
+        ages = getattr(getattr(src, "inputs", None), "target_ages", None)
+    return Surface(rej.surface, "target", read, ages)
 
 
 def _odometry(src) -> Surface | None:
     rej = getattr(src, "odom_rejections", None)
     if rej is None:
         return None
-    return Surface(rej.surface, "odometry", lambda: (None, rej.as_dict(), {}))
+    return Surface(rej.surface, "odometry", lambda: (None, rej.as_dict(), {}), getattr(src, "odometry_ages", None))
 
 
 def _stats(stats, refused: tuple, detail: tuple):
@@ -97,23 +112,43 @@ def surfaces(transport) -> list[Surface]:
             break
     stats = getattr(getattr(transport, "bus", None), "stats", None)
     if stats is not None and hasattr(stats, "error_frames"):
-        out.append(Surface("can bus", "can", _stats(stats, CAN_REFUSED, CAN_DETAIL)))
+        arrivals = getattr(getattr(transport, "odometry", None), "arrivals", None)  # no stamp: the intervals
+        out.append(Surface("can bus", "can", _stats(stats, CAN_REFUSED, CAN_DETAIL), arrivals))
     stats = getattr(getattr(transport, "link", None), "stats", None)
     if stats is not None and hasattr(stats, "bad_data"):
-        out.append(Surface("mavlink link", "link", _stats(stats, LINK_REFUSED, LINK_DETAIL)))
+        pose_ages = getattr(getattr(getattr(transport, "bridge", None), "inputs", None), "pose_ages", None)
+        out.append(Surface("mavlink link", "link", _stats(stats, LINK_REFUSED, LINK_DETAIL), pose_ages))
     return out
 
 
 def status_words(surfaces_: list, skip: tuple = ("target",)) -> str:
     """`` can refused=3 (error_frames=2 ignored_unknown=1)`` for every surface but those ``skip`` names (the
     target's words come from :func:`ddr_pursuit.runtime.targets.input_status`) that refused something ("" when
-    none did: a clean bus or link adds nothing to the line)."""
+    none did: a clean bus or link adds nothing to the line), after :func:`age_words`."""
     from ddr_pursuit.bridge.target.reasons import words
-    text = ""
+    text = age_words(surfaces_)
     for s in surfaces_:
         if s.short in skip:
             continue
         c = s.counts()
         if c["refused"]:
             text += f" {s.short} refused={c['refused']} ({words(c['rejected'])})"
+    return text
+
+
+def age_words(surfaces_: list) -> str:
+    """`` age target 42/61 ms link 3/5 ms`` (median/p95 [ms] of each surface that measured an age or, CAN, a
+    feedback interval: ``can interval 10/12 ms``); a free clock's jitter is marked ``~``, a clock mismatch
+    ``!``; "" when none has a sample yet."""
+    text = ""
+    for s in surfaces_:
+        if s.ages is None:
+            continue
+        a = s.ages.summary()
+        med, p95 = a.get("median_s"), a.get("p95_s")
+        if med is None or p95 is None:
+            continue
+        word = "interval" if "mode" not in a else "age"
+        mark = "~" if a.get("mode") == "free" else ("!" if a.get("clock_mismatch") else "")
+        text += f" {s.short} {word} {mark}{med * 1e3:.0f}/{p95 * 1e3:.0f} ms"
     return text

@@ -15,7 +15,6 @@ above it the jitter a pose stamped on arrival hides.
 from __future__ import annotations
 
 import math
-
 from array import array
 
 from ddr_pursuit.controller.params import check_positive
