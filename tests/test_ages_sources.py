@@ -137,6 +137,25 @@ def test_mavlink_timesync_measures_the_autopilot_clock_offset():
     assert s.timesync.offset_ns == boot and s.timesync.rtt_ns == 6 * MS
 
 
+def test_mavlink_timesync_intersects_asymmetric_round_trips():
+    """As on Rover SITL: the request waits for the autopilot's loop (1 to 19 ms), the answer is read at once
+    (0.5 to 3 ms): the midpoint of one round trip is off by about half the wait, the intersection is not."""
+    from ddr_pursuit.bridge.mavlink.inputs import InputState
+    boot = 3 * 10**9
+    s, ap, now = InputState(1, 2), _Autopilot(boot), 10**12
+    for k in range(8):
+        req = s.timesync.due(now)
+        handled = now + (1 + (7 * k) % 19) * MS  # the autopilot reads its clock here
+        s.feed(ap.answer(req, handled), handled + (MS // 2) * (1 + k % 6))
+        now += s.timesync.fast_ns
+    ts = s.timesync
+    assert abs(ts.offset_ns - boot) <= MS and ts.width_ns == MS + MS // 2
+    assert ts.rtt_ns == MS + MS // 2  # the shortest round trip: 1 ms there, 0.5 ms back
+    for data in ap.pose(now):  # sent now, arrives 2 ms later: placed 2 ms +- 1 ms old
+        s.feed(data, now + 2 * MS)
+    assert now - MS <= s.pose_ns <= now + MS
+
+
 def test_mavlink_pose_sent_50_ms_before_arrival_is_stamped_at_its_capture():
     boot = 7_000_000_000
     s, ap, now = _synced_inputs(boot, 10**12)
@@ -147,7 +166,7 @@ def test_mavlink_pose_sent_50_ms_before_arrival_is_stamped_at_its_capture():
         assert s.pose_ns == sent  # the capture time on our clock, not the arrival
     a = s.pose_ages.summary()
     assert a["mode"] == "synced" and a["median_s"] == pytest.approx(0.05, abs=1e-3)
-    assert a["p95_s"] == pytest.approx(0.05, abs=1e-3) and a["rtt_s"] == pytest.approx(0.002)
+    assert a["p95_s"] == pytest.approx(0.05, abs=1e-3) and a["width_s"] == pytest.approx(0.002)
 
 
 def test_mavlink_without_timesync_keeps_arrival_stamps_and_reports_the_jitter():

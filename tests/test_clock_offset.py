@@ -137,5 +137,5 @@ def test_words_name_the_median_and_p95():
     for i in range(100):
         est.observe(i * 20 * MS, i * 20 * MS + (42 if i < 90 else 61) * MS)
     w = est.words()
-    assert w.startswith("age 42 ms median, 61 ms p95, offset 0.0 ms (round trip 2.0 ms)"), w
+    assert w.startswith("age 42 ms median, 61 ms p95, offset 0.0 ms (+- 1.0 ms)"), w
     assert ClockOffset("t").words() == "no stamped sample yet"

@@ -10,8 +10,10 @@ sample's delay on the way. Three cases, by what is known about the sender's cloc
   more than :data:`MISMATCH_S` below zero says the declared mapping is wrong
   (``clock_mismatch``).
 * ``synced``: the offset measured by a round trip (MAVLink TIMESYNC: the
-  autopilot's time at the midpoint of our request and its answer, good to half
-  the round trip): the age is ``d - offset`` (:meth:`ClockOffset.sync`).
+  autopilot read its clock between our request and our reading of its answer),
+  good to +- half a ``width``: the age is ``d - offset`` (:meth:`ClockOffset.sync`).
+  No sample arrives before it was sent: one that would (an age below zero, within
+  the sync's own bound) tightens the offset to it (``tightened``).
 * ``free``: nothing known: the offset is the minimum-delay bound, the least ``d``
   over a sliding window (it follows drift between the clocks: an old minimum ages
   out), so the fastest sample has age 0 and the age is a lower bound (the path's
@@ -48,6 +50,9 @@ MISMATCH_S = 0.01
 REASONS = ("non_finite", "out_of_range", "stale", "future_stamp")
 MODES = ("free", "shared", "synced")
 _INF = 1 << 63
+#: a synced sample may tighten the offset by half the sync's width plus this [ns] (a millisecond stamp's
+#: truncation and rounding)
+_TIGHTEN_NS = 2_000_000
 
 
 def wrap_ms(bits: int = 32) -> int:
@@ -79,7 +84,7 @@ class ClockOffset:
         Ages kept for the statistics [-].
     """
 
-    __slots__ = ("name", "mode", "known_offset_ns", "offset_ns", "rtt_ns", "span_ns", "wrap_ns", "reset_ns",
+    __slots__ = ("name", "mode", "known_offset_ns", "offset_ns", "width_ns", "tightened", "span_ns", "wrap_ns", "reset_ns",
                  "max_age_ns", "tolerance_ns", "_bmin", "_bidx", "_bkey", "_last", "_ages", "_n", "n", "resets",
                  "refused", "_run", "age_ns", "capture_ns", "min_d_ns", "syncs")
 
@@ -101,7 +106,8 @@ class ClockOffset:
         self.refused = dict.fromkeys(REASONS, 0)
         self.resets = 0
         self.syncs = 0
-        self.rtt_ns = -1
+        self.tightened = 0
+        self.width_ns = -1
         self.offset_ns = self.known_offset_ns
         self._restart()
 
@@ -120,17 +126,17 @@ class ClockOffset:
         self.capture_ns = REFUSED
         if self.mode == "synced":  # the round trip belongs to the old clock: measure it again
             self.mode = "free"
-            self.rtt_ns = -1
+            self.width_ns = -1
 
     # -- the round trip ---------------------------------------------------------------------
-    def sync(self, offset_ns: int, rtt_ns: int) -> None:
-        """Take the offset ``offset_ns`` [ns] (our clock minus the sender's) measured by a round trip of
-        ``rtt_ns`` [ns]: ``synced`` mode from now on (a shared clock stays shared)."""
+    def sync(self, offset_ns: int, width_ns: int) -> None:
+        """Take the offset ``offset_ns`` [ns] (our clock minus the sender's) measured by a round trip, good to
+        +- ``width_ns`` / 2 [ns]: ``synced`` mode from now on (a shared clock stays shared)."""
         if self.mode == "shared":
             return
         self.mode = "synced"
         self.offset_ns = int(offset_ns)
-        self.rtt_ns = int(rtt_ns)
+        self.width_ns = max(0, int(width_ns))
         self.syncs += 1
 
     # -- one sample ---------------------------------------------------------------------------
@@ -152,6 +158,10 @@ class ClockOffset:
         else:
             off = self.offset_ns
         age = d - off
+        if age < 0 and mode == "synced" and -age <= self.width_ns // 2 + _TIGHTEN_NS:
+            self.offset_ns = d  # it cannot have arrived before it was sent: the offset is at most d
+            self.tightened += 1
+            age = 0
         if age > self.max_age_ns or age < -self.tolerance_ns:
             return self._refuse_age("stale" if age > 0 else "future_stamp")
         self._run = 0
@@ -244,7 +254,7 @@ class ClockOffset:
         return v[min(n - 1, int(q * (n - 1) + 0.5))] * 1e-9
 
     def summary(self) -> dict:
-        """``{"mode", "n", "median_s", "p95_s", "offset_s", "rtt_s", "min_delay_s", "resets", "refused",
+        """``{"mode", "n", "median_s", "p95_s", "offset_s", "width_s", "min_delay_s", "resets", "refused",
         "clock_mismatch"}`` [s, -], None where nothing is known yet (JSON-safe: for the record and reports;
         allocates)."""
         md = self.min_d_ns
@@ -253,13 +263,13 @@ class ClockOffset:
         return {"mode": self.mode, "n": self.n, "median_s": None if med != med else med,
                 "p95_s": None if p95 != p95 else p95,
                 "offset_s": self.offset_ns * 1e-9 if self.n or self.mode != "free" else None,
-                "rtt_s": self.rtt_ns * 1e-9 if self.rtt_ns >= 0 else None,
+                "width_s": self.width_ns * 1e-9 if self.width_ns >= 0 else None,
                 "min_delay_s": min_delay, "resets": self.resets,
                 "refused": {k: v for k, v in self.refused.items() if v},
                 "clock_mismatch": min_delay is not None and min_delay < -MISMATCH_S}
 
     def words(self) -> str:
-        """``age 42 ms median, 61 ms p95, offset 3.2 ms (synced, rtt 1.1 ms)`` for the status line and
+        """``age 42 ms median, 61 ms p95, offset 3.2 ms (+- 0.6 ms)`` for the status line and
         ``bringup`` (``no stamped sample yet`` before the first)."""
         if not self.n:
             return "no stamped sample yet"
@@ -268,7 +278,7 @@ class ClockOffset:
         if self.mode == "free":
             text += " (jitter above the fastest sample: the sender's clock is unknown)"
         elif self.mode == "synced":
-            text += f", offset {s['offset_s'] * 1e3:.1f} ms (round trip {s['rtt_s'] * 1e3:.1f} ms)"
+            text += f", offset {s['offset_s'] * 1e3:.1f} ms (+- {s['width_s'] * 5e2:.1f} ms)"
         if s["clock_mismatch"]:
             text += f", CLOCK MISMATCH: stamps up to {-s['min_delay_s'] * 1e3:.0f} ms ahead"
         if self.resets:

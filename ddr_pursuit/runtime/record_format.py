@@ -101,7 +101,7 @@ SCHEMAS = {
                      n={"type": "integer", "minimum": 0, "description": "samples measured [-]"},
                      median_s=_num("median age (CAN: interval) [s]"), p95_s=_num("95th percentile [s]"),
                      max_s=_num("longest interval [s]"), offset_s=_num("our clock minus the sender's [s]"),
-                     rtt_s=_num("the TIMESYNC round trip [s]"), min_delay_s=_num("the fastest sample's age [s]"),
+                     width_s=_num("the synced offset is good to half this [s]"), min_delay_s=_num("the fastest sample's age [s]"),
                      resets={"type": "integer", "minimum": 0, "description": "sender clock restarts [-]"},
                      backwards={"type": "integer", "minimum": 0, "description": "arrivals not after the last [-]"},
                      clock_mismatch={"type": "boolean", "description": "stamps ahead of our clock"},

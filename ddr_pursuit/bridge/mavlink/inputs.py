@@ -279,8 +279,8 @@ class InputState:
             return
         if mid == _SYNC:  # judged by the time sync, which counts an answer from anyone else
             ts = self.timesync
-            if ts.on_message(m, now_ns) and ts.offset_ns is not None and ts.rtt_ns is not None:
-                self.pose_ages.sync(ts.offset_ns, ts.rtt_ns)
+            if ts.on_message(m, now_ns) and ts.offset_ns is not None and ts.width_ns is not None:
+                self.pose_ages.sync(ts.offset_ns, ts.width_ns)
             return
         if own:
             self._apply_own(m, mid, now_ns)
