@@ -30,7 +30,7 @@ def test_stock_rover_passes_every_check_streams_raised_from_1hz(capsys):
 
 
 @pytest.mark.parametrize("sim_args, failed, skipped", [
-    (["--no-origin"], {"ekf_origin"}, {"streams", "target"}),
+    (["--no-origin"], {"ekf_origin"}, {"streams", "target", "age.pose", "age.target"}),  # no pose: no age
     (["--mode", "0"], {"mode"}, set()),  # MANUAL
 ])
 def test_rover_fault_fails_exactly_its_check(sim_args, failed, skipped):

@@ -276,7 +276,7 @@ class ClockOffset:
         s = self.summary()
         text = f"age {s['median_s'] * 1e3:.0f} ms median, {s['p95_s'] * 1e3:.0f} ms p95"
         if self.mode == "free":
-            text += " (jitter above the fastest sample: the sender's clock is unknown)"
+            text += " (jitter only: the sender's clock offset is unknown)"
         elif self.mode == "synced":
             text += f", offset {s['offset_s'] * 1e3:.1f} ms (+- {s['width_s'] * 5e2:.1f} ms)"
         if s["clock_mismatch"]:

@@ -20,7 +20,7 @@ from __future__ import annotations
 
 from .checks import FAIL, PASS, SKIP, Check
 
-__all__ = ["age_check", "delay_to_tell", "jitter_check", "source_ages", "MIN_SAMPLES", "AGE_WARN_S", "TELL_MAX_S"]
+__all__ = ["age_check", "delay_to_tell", "jitter_check", "mavlink_age_checks", "source_ages", "MIN_SAMPLES", "AGE_WARN_S", "TELL_MAX_S"]
 
 #: samples an age needs before it is told to the law [-] (a second of a 20 Hz stream)
 MIN_SAMPLES = 20
@@ -39,25 +39,41 @@ def delay_to_tell(est) -> float | None:
     return min(max(0.0, s["median_s"]), TELL_MAX_S)
 
 
-def age_check(est, *, warn_s: float = AGE_WARN_S) -> Check:
-    """One ``bringup`` line for the source ``est`` measured (a ClockOffset): PASS with its ages, FAIL on a clock
-    mismatch, SKIP before a stamped sample or when only the jitter is known (a free clock)."""
+def age_check(est, *, name: str | None = None, warn_s: float = AGE_WARN_S) -> Check:
+    """One ``bringup`` line (``name``, default ``age <source>``) for the source ``est`` measured (a ClockOffset):
+    PASS with its ages (a free clock: the jitter above the fastest sample, said so in the measured column),
+    FAIL on a clock mismatch or a p95 above ``warn_s`` [s], SKIP before a stamped sample."""
     s = est.summary()
-    name = f"age {est.name}"
-    expected = f"p95 <= {warn_s * 1e3:.0f} ms on an honest clock"
+    name = name or f"age {est.name}"
+    expected = f"p95 <= {warn_s * 1e3:.0f} ms"
     if not s["n"]:
         return Check(name, "no stamped sample", expected, SKIP, "the source sent nothing stamped during the check")
     words = est.words()
     if s["clock_mismatch"]:
         return Check(name, words, expected, FAIL, "the sender's clock runs ahead of ours: synchronise the machines "
                                                   "(NTP / chrony) or its stamps make every sample look fresher")
-    if s["mode"] == "free":
-        return Check(name, words, expected, SKIP, "no clock offset known: only the jitter is measured (MAVLink: "
-                                                  "the autopilot did not answer TIMESYNC)")
     if s["p95_s"] is not None and s["p95_s"] > warn_s:
+        if s["mode"] == "free":  # only the jitter is known, and it alone is too much
+            return Check(name, words, expected, FAIL, "the samples arrive in bursts: a loaded link or a slow stream")
         return Check(name, words, expected, FAIL, f"put delay = {s['median_s']:.3f} in the robot file's [robot] "
                                                   "section, or shorten the path (a faster stream, a wired link)")
     return Check(name, words, expected, PASS)
+
+
+def mavlink_age_checks(bridge, evader_sysid: int) -> list:
+    """The MAVLink bring-up's ``age.pose`` (the rover's time_boot_ms through TIMESYNC) and ``age.target`` (the
+    target's, its own clock) lines, from ``bridge`` (a :class:`ddr_pursuit.bridge.mavlink.bridge.MavlinkBridge`)."""
+    inp = bridge.inputs
+    out = []
+    for name, attr in (("age.pose", "pose_ages"), ("age.target", "target_ages")):
+        est = getattr(inp, attr, None)
+        if name == "age.target" and not evader_sysid:
+            out.append(Check(name, "-", "no target system configured", SKIP, "mavlink.evader_sysid = 0"))
+        elif est is None:
+            out.append(Check(name, "-", f"p95 <= {AGE_WARN_S * 1e3:.0f} ms", SKIP, "these inputs measure no ages"))
+        else:
+            out.append(age_check(est, name=name))
+    return out
 
 
 def jitter_check(name: str, jitter, *, warn_s: float = AGE_WARN_S) -> Check:

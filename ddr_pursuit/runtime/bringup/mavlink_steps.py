@@ -22,12 +22,13 @@ from ddr_pursuit.controller.session import TransportError
 from ddr_pursuit.runtime.mavlink import MavlinkTransport, refuse_autopilot
 from ddr_pursuit.runtime.options import MavlinkOptions
 
+from .ages import mavlink_age_checks
 from .checks import FAIL, PASS, SKIP, Check
 
 __all__ = ["run_mavlink", "CHECK_NAMES", "ROVER_TYPES", "limit_warnings"]
 
 CHECK_NAMES = ("heartbeat", "autopilot", "vehicle_type", "mode", "armed", "ekf_origin", "streams", "target", "limits",
-               "stop")
+               "age.pose", "age.target", "stop")
 #: the vehicle types ArduPilot Rover reports
 ROVER_TYPES = (mavlink.MAV_TYPE_GROUND_ROVER, mavlink.MAV_TYPE_SURFACE_BOAT)
 
@@ -137,6 +138,7 @@ def _verdicts(t, rf, connect_error, say=lambda text: None) -> list:
     else:  # Rover sends no local position, and no target can be placed, without an origin
         out += [Check(n, "-", "-", SKIP, "not measurable without an EKF origin") for n in ("streams", "target")]
     out.append(_limits(b, rf, say))
+    out += mavlink_age_checks(b, rf["mavlink.evader_sysid"])  # how old the pose and the target arrive
     out.append(_stop(t))
     return out
 
