@@ -189,7 +189,7 @@ def test_cli_table_names_every_check(capsys):
     out = capsys.readouterr().out
     assert all(name in out for name in CHECK_NAMES)
     assert "-> the motor is mounted the other way: set robot.direction_left = -1" in out
-    assert out.strip().endswith("15 passed, 1 failed, 0 skipped")
+    assert out.strip().endswith("16 passed, 1 failed, 0 skipped")  # feedback.interval included
 
 
 @pytest.mark.parametrize("argv, needle", [

@@ -15,6 +15,7 @@ import math
 import time
 import uuid
 
+from ddr_pursuit.bridge.can.odometry import ArrivalJitter
 from ddr_pursuit.controller.errors import ParameterError
 from ddr_pursuit.runtime.can import CanTransport, lockstep_wait
 from ddr_pursuit.runtime.options import CanOptions, WheelMap
@@ -92,6 +93,8 @@ class CanRig:
         self.t0_ns = self.now = 0 if sil else clock()
         self._due = self.now
         self.stopped = False
+        self.arrivals = ArrivalJitter("can feedback")  # CAN frames carry no stamp: the feedback's intervals
+        self._fb_count = -1
 
     @property
     def t(self) -> float:
@@ -128,6 +131,10 @@ class CanRig:
             sup.poll(now)
         else:
             self.drive.poll(now)
+        fb = self.drive.feedback
+        if fb.count != self._fb_count:
+            self._fb_count = fb.count
+            self.arrivals.note(now)
         if send:
             sup.command(now, *self.wheels.to_motor(left, right))
         if self.sil:

@@ -23,6 +23,7 @@ from dataclasses import dataclass
 
 from ddr_pursuit.bridge.can.drive import DriveSetupError
 
+from .ages import jitter_check
 from .checks import FAIL, PASS, SKIP, Check, mean, ratio_error, settle_latency
 from .drive_state import errors_check, identity_check, running_nodes
 from .observers import WHEELS, NoObserver
@@ -32,7 +33,7 @@ __all__ = ["Settings", "run_can", "CHECK_NAMES"]
 #: every row the CAN sequence produces, in order
 CHECK_NAMES = ("setup", "errors", "identity", "arming") + tuple(
     f"{w}.{c}" for w in WHEELS for c in ("tracking", "other_still", "latency", "direction", "gear")) + (
-    "drive_side_stop", "stop")
+    "feedback.interval", "drive_side_stop", "stop")
 
 
 @dataclass(frozen=True)
@@ -110,6 +111,7 @@ def run_can(rig, settings: Settings = Settings(), observer=None, say=lambda text
                                 "a drive faulted while turning: its current / velocity limits, encoder, supply"))
             checks.append(_final_stop(rig, v, settings))
             return _skip_rest(checks, f"not reached: the drives halted ({why})")
+    checks.append(jitter_check("feedback.interval", rig.arrivals))  # no stamp on CAN: the arrival intervals
     say("drive-side stop: no more setpoints")
     checks.append(_drive_side_stop(rig, v, settings, probe))
     say("stop")
