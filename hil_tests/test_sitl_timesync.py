@@ -3,9 +3,9 @@
 The bridge asks (``bridge.mavlink.timesync``) as a run does, from its housekeeping after the first heartbeat;
 ArduPilot answers on SERIAL1 with tc1 = its microsecond clock x 1000. The rover's ATTITUDE and
 LOCAL_POSITION_NED stamps (time_boot_ms) are then placed on our clock by that offset: what is asserted is
-what the wall clock cannot break (answers taken, none refused; no sample placed in our future by more than
-half the offset's bound and time_boot_ms's 1 ms resolution; the pose stamped before it arrived). The measured
-ages are printed (``-s``).
+what the wall clock cannot break (answers taken, none refused; the round trip's offset and the stamps' agree to
+the simulator's clock drift, no sample placed far in our future; the pose stamped before it arrived). The
+measured ages are printed (``-s``).
 """
 import time
 
@@ -40,7 +40,10 @@ def test_ardupilot_answers_timesync_and_the_pose_gets_its_capture_time(sitl):
     print(f"\nTIMESYNC {c}\npose ages {s}, tightened {ages.tightened}\n{age_check(ages)}")
     assert c["answers"] >= 8 and c["refused"] == {}, c
     assert s["mode"] == "synced" and s["n"] > 50 and s["resets"] == 0 and s["refused"] == {}, s
-    # tc1 in ns of the clock time_boot_ms counts in ms: no pose placed in our future beyond the offset's bound
-    assert s["min_delay_s"] >= -(0.5 * s["width_s"] + 0.002), s
+    # tc1 in ns of the clock time_boot_ms counts in ms (in us it would be 1000 x off): the two agree to the
+    # simulator's drift between two syncs (measured: 5-11 ms over 2-6 s on a loaded machine), and no pose is
+    # placed far in our future
+    assert abs(c["offset_s"] - s["offset_s"]) < 0.03, (c, s)
+    assert s["min_delay_s"] >= -0.03, s
     assert late == 0  # stamped at capture: never after the tick that received it
     assert s["median_s"] <= s["p95_s"] < 0.5  # younger than any timeout (loopback)

@@ -135,6 +135,7 @@ class ClockOffset:
         if self.mode == "shared":
             return
         self.mode = "synced"
+        self.min_d_ns = None  # the fastest sample since this sync (``min_delay_s``: against this offset)
         self.offset_ns = int(offset_ns)
         self.width_ns = max(0, int(width_ns))
         self.syncs += 1

@@ -20,7 +20,7 @@ from __future__ import annotations
 
 from .checks import FAIL, PASS, SKIP, Check
 
-__all__ = ["age_check", "delay_to_tell", "jitter_check", "mavlink_age_checks", "source_ages", "MIN_SAMPLES", "AGE_WARN_S", "TELL_MAX_S"]
+__all__ = ["age_check", "delay_to_tell", "jitter_check", "mavlink_age_checks", "MIN_SAMPLES", "AGE_WARN_S", "TELL_MAX_S"]
 
 #: samples an age needs before it is told to the law [-] (a second of a 20 Hz stream)
 MIN_SAMPLES = 20
@@ -87,25 +87,3 @@ def jitter_check(name: str, jitter, *, warn_s: float = AGE_WARN_S) -> Check:
     return Check(name, words, expected, FAIL if late else PASS,
                  "feedback arrives in bursts: a loaded bus or a slow adapter (can.bitrate, the adapter's latency "
                  "timer)" if late else "")
-
-
-def source_ages(transport) -> list:
-    """Every ClockOffset of ``transport``'s sources (a run's transport, or a bring-up's): the UDP / ROS 2 /
-    MAVLink target's, ROS 2 odometry's, the autopilot pose's; a simulated source has none."""
-    out = []
-    for name in ("evader", "source"):
-        src = getattr(transport, name, None)
-        for attr in ("ages", "target_ages", "odometry_ages"):
-            est = getattr(src, attr, None)
-            if est is not None and hasattr(est, "summary"):
-                out.append(est)
-        inputs = getattr(src, "inputs", None)  # a MAVLink target source: its own InputState
-        est = getattr(inputs, "target_ages", None)
-        if est is not None and est not in out:
-            out.append(est)
-    inputs = getattr(getattr(transport, "bridge", None), "inputs", None)
-    for attr in ("pose_ages", "target_ages"):
-        est = getattr(inputs, attr, None)
-        if est is not None and est not in out:
-            out.append(est)
-    return out
