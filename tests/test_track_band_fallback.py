@@ -12,23 +12,30 @@ from ddr_pursuit.sim import runner, scenarios
 from ddr_pursuit.sim.plant import PlantConfig
 
 
-def _dev(accel=0.0, tau=0.0):
-    sc = scenarios.get("fig3.8").with_(track_tol=1e6)  # never "lost": measure how far the distance goes
+def _dev(accel=0.0, tau=0.0, name="fig3.8"):
+    sc = scenarios.get(name).with_(track_tol=1e6)  # never "lost": measure how far the distance goes
     p = sc.params
     r = runner.run(sc, plant_config=PlantConfig.ideal(p.vp_max, p.b, p.r, tau=tau, accel_max=accel))
     return np.abs(r.col("d") - p.L) / p.L
 
 
 @pytest.mark.parametrize("accel, tau", [(4.0, 0.0), (0.0, 0.05)])
-def test_imperfect_wheels_hold_a_band_and_come_back_to_L(accel, tau):
+def test_imperfect_wheels_hold_the_thin_margin_within_the_tolerance(accel, tau):
+    # fig3.8 wins by 3 %: the drift correction no longer takes the turn the margin needs (issue 21)
     dev = _dev(accel, tau)
-    assert dev.max() < 1.0  # measured 0.74 / 0.71 L at the worst, then back
+    assert dev.max() < 0.1  # measured 0.051 / 0.022 L (0.74 / 0.71 L when the correction came first)
     assert dev[-200:].max() < 0.02  # the last 2 s at L
+
+
+def test_slow_wheels_on_a_thinner_margin_hold_a_band_and_come_back_to_L():
+    dev = _dev(4.0, name="fig3.10")  # 2 % margin, L = 0.5 m
+    assert 0.1 < dev.max() < 1.0  # measured 0.48 L at the worst, then back
+    assert dev[-200:].max() < 0.02
 
 
 def test_without_the_fallback_the_same_run_loses_the_evader(monkeypatch):
     monkeypatch.setattr(policies.TrackPolicy, "__init__", partialmethod(policies.TrackPolicy.__init__, band=0.0))
-    assert _dev(4.0)[-1] > 3.0  # measured 7.5 L: the robot stood still across the rod
+    assert _dev(4.0, name="fig3.10")[-1] > 3.0  # measured 19 L: the robot stood still across the rod
 
 
 def test_ideal_robot_never_leaves_the_thesis_law():

@@ -8,7 +8,7 @@ import pytest
 
 from ddr_pursuit.controller.errors import ParameterError
 from ddr_pursuit.controller.estimator import AlphaBetaEstimator
-from ddr_pursuit.controller.track import TrackingGame, real_wheel_refusal
+from ddr_pursuit.controller.track import TrackingGame, real_wheel_play, real_wheel_refusal
 from ddr_pursuit.sim import runner, scenarios
 
 
@@ -18,21 +18,59 @@ def _start(name):
     return sc, TrackingGame(sc.params), th, math.atan2(yp - sc.evader_xy[1], xp - sc.evader_xy[0])
 
 
-@pytest.mark.parametrize("kw, words", [({"accel_max": 4.0}, ("3.0 %", "4 rad/s^2", "250 ms")),
-                                       ({"tau": 0.05}, ("3.0 %", "lag 50 ms")),
-                                       ({"noise": 0.05}, ("3.0 %", "5 cm"))])
-def test_a_three_percent_margin_is_refused_on_real_wheels_with_the_reason(kw, words):
-    _, g, th, phi = _start("fig3.8")  # Ve/Vp 0.41 against the critical 0.4226
-    why = real_wheel_refusal(g, th, phi, **kw)
-    assert why and all(w in why for w in words), why
+def _run_dev(name, dt=0.01, delay=0.0, **plant):
+    """The largest |d - L| / L [-] of the scenario's own 20 s run on these wheels (told nothing)."""
+    from ddr_pursuit.sim.plant import PlantConfig
+    from ddr_pursuit.sim.sensing import Sensing
+    sc = scenarios.get(name).with_(track_tol=1e6, duration=20.0)
+    p = sc.params
+    r = runner.run(sc, dt=dt, plant_config=PlantConfig.ideal(p.vp_max, p.b, p.r, **plant),
+                   sensing=Sensing(delay, 0.0, dt) if delay else None)
+    return float((np.abs(r.col("d") - p.L) / p.L).max())
+
+
+def test_the_play_is_the_run_in_small():
+    # the configure-time play (its own wheel model, evader and delay ring) against the product's sim
+    # (plant, evader library, lockstep loop): the same policy and estimator, so the same excursion
+    _, g, th, phi = _start("fig3.10")
+    for plant in ({"tau": 0.05}, {"accel_max": 10.0}, {}):
+        play, _ = real_wheel_play(g, th, phi, duration=20.0, **plant)
+        assert play == pytest.approx(_run_dev("fig3.10", **plant), abs=0.005), plant
+
+
+def test_slow_wheels_on_a_two_percent_margin_are_refused_with_the_reason():
+    _, g, th, phi = _start("fig3.10")  # Ve/Vp 0.49 against the critical 0.5054
+    why = real_wheel_refusal(g, th, phi, accel_max=4.0)
+    for words in ("configure-time play", "acceleration bound 4 rad/s^2", "speed margin of 3.1 %",
+                  "cannot be held within +-10 % of L"):
+        assert words in why, why
+    assert _run_dev("fig3.10", accel_max=4.0) > 0.1  # and the run does lose it (measured 0.48 L)
     assert real_wheel_refusal(g, th, phi) == ""  # the ideal robot: the thesis's game is won
 
 
-@pytest.mark.parametrize("kw", [{"accel_max": 4.0}, {"tau": 0.05}, {"noise": 0.05},
-                                {"delay": 0.05, "tau": 0.05, "accel_max": 10.0, "noise": 0.02}])
-def test_a_wide_margin_is_accepted(kw):
-    _, g, th, phi = _start("fig3.6")  # Ve/Vp 0.5 against 0.7071: 29 %
+def test_the_reason_names_the_imperfection_that_alone_loses_it():
+    _, g, th, phi = _start("fig3.10")
+    why = real_wheel_refusal(g, th, phi, delay=0.02, accel_max=4.0)
+    assert "delay 20 ms, acceleration bound 4 rad/s^2" in why
+    assert "acceleration bound 4 rad/s^2 alone" in why and "delay 20 ms alone" not in why, why
+
+
+@pytest.mark.parametrize("name, kw", [("fig3.8", {"tau": 0.05}), ("fig3.8", {"delay": 0.05}),
+                                      ("fig3.10", {"delay": 0.03}), ("fig3.6", {"delay": 0.05, "tau": 0.05})])
+def test_what_the_old_margin_rule_refused_is_accepted_where_the_run_holds(name, kw):
+    # the old rule asked a 3 % margin to cover (Vp / b)(delay + lag + wmax / accel): 5 % for a 50 ms lag
+    _, g, th, phi = _start(name)
     assert real_wheel_refusal(g, th, phi, **kw) == ""
+    assert _run_dev(name, **kw) < 0.1
+
+
+def test_an_evader_turning_around_is_what_loses_slow_wheels_on_a_wide_margin():
+    _, g, th, phi = _start("fig3.6")  # 29 % margin: the optimal evader alone never comes near the band
+    straight, _ = real_wheel_play(g, th, phi, accel_max=4.0, duration=10.0)
+    turning, _ = real_wheel_play(g, th, phi, accel_max=4.0, duration=10.0, turn_every=1.0)
+    assert straight < 0.075 < 0.1 < turning  # measured 0.040 and 0.144
+    assert "turning around every" in real_wheel_refusal(g, th, phi, accel_max=4.0)
+    assert real_wheel_refusal(g, th, phi, accel_max=40.0) == ""
 
 
 def test_noise_beyond_half_the_tolerance_is_refused_whatever_the_margin():
@@ -41,10 +79,30 @@ def test_noise_beyond_half_the_tolerance_is_refused_whatever_the_margin():
     assert "more than half the tolerance" in why
 
 
+def test_the_check_plays_every_seed_and_stops_at_the_first_loss():
+    from ddr_pursuit.controller import track
+    _, g, th, phi = _start("fig3.8")
+    calls = []
+    real = track.real_wheel_play
+
+    def spy(*a, **k):
+        calls.append((k["seed"], k["turn_every"]))
+        return real(*a, **k)
+    track.real_wheel_play = spy
+    try:
+        real_wheel_refusal(g, th, phi, noise=0.001)  # 1 mm: held, so every play runs
+        assert len(calls) == 2 * len(track.CHECK_SEEDS)
+        calls.clear()
+        assert real_wheel_refusal(g, th, phi, noise=0.02)  # a thin margin under 2 cm: lost on some draw
+        assert 1 <= len(calls) <= 2 * len(track.CHECK_SEEDS)
+    finally:
+        track.real_wheel_play = real
+
+
 def test_the_track_game_refuses_through_the_run_with_the_reason():
-    with pytest.raises(ParameterError, match=r"track: the game is won .* speed margin of 3\.0 %"):
-        runner.run(scenarios.get("fig3.8").with_(duration=0.5), pursuer_options={"robot": {"accel_max": 4.0}})
-    r = runner.run(scenarios.get("fig3.6").with_(duration=0.5), pursuer_options={"robot": {"accel_max": 4.0}})
+    with pytest.raises(ParameterError, match=r"track: a configure-time play .* speed margin of 3\.1 %"):
+        runner.run(scenarios.get("fig3.10").with_(duration=0.5), pursuer_options={"robot": {"accel_max": 4.0}})
+    r = runner.run(scenarios.get("fig3.8").with_(duration=0.5), pursuer_options={"robot": {"tau": 0.05}})
     assert r.outcome == "tracked"
 
 

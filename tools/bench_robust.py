@@ -322,13 +322,17 @@ def track_one(task: tuple) -> dict:
         from ddr_pursuit.controller.track import TrackingGame, real_wheel_refusal
         xp, yp, th = sc.pursuer_pose
         phi = math.atan2(yp - sc.evader_xy[1], xp - sc.evader_xy[0])
+        est = kw.get("pursuer_options", {}).get("estimator", {})  # the run's estimator gains, if any
+        t0 = time.perf_counter()
         why = real_wheel_refusal(TrackingGame(p), th, phi, delay=delay, accel_max=accel, tau=tau, noise=noise,
-                                 tol=TRACK_TOL, r=p.r)
+                                 tol=TRACK_TOL, r=p.r, **est)
+        check_s = time.perf_counter() - t0
         # played told nothing (what the robot does when its file is silent), for the whole duration
         r = runner.run(sc.with_(track_tol=1e6, duration=TRACK_DURATION), **kw)
         dev = np.abs(r.col("d") - p.L) / p.L
         return {"scenario": name, "row": row, "max_dev": float(dev.max()), "final_dev": float(dev[-1]),
-                "max_dev_after_2s": float(dev[int(2.0 / DT):].max()), "refused": why}
+                "max_dev_after_2s": float(dev[int(2.0 / DT):].max()), "refused": why,
+                "check_s": check_s}
     r = runner.run(sc, **kw)
     return {"scenario": name, "row": row, "outcome": r.outcome, "final_d": float(r.col("d")[-1])}
 
@@ -350,6 +354,13 @@ def track_table(rows: list) -> str:
             cells.append(f"{r['max_dev']:.3f}, {verdict}")
         b = by[("fig4.2", row)]
         lines.append(f"| {row} | " + " | ".join(cells) + f" | {b['outcome']} (d = {b['final_d']:.2f} m) |")
+    ch3 = [r for r in rows if "max_dev" in r]
+    held = sum(1 for r in ch3 if r["refused"] and r["max_dev"] <= TRACK_TOL)
+    missed = sum(1 for r in ch3 if not r["refused"] and r["max_dev"] > TRACK_TOL)
+    cost = sorted(r.get("check_s", math.nan) for r in ch3)
+    lines.append(f"\n{sum(1 for r in ch3 if r['refused'])} of {len(ch3)} refused, {held} of them held anyway; "
+                 f"{missed} accepted and missed. Configure-time check: median {1000 * cost[len(cost) // 2]:.0f} ms, "
+                 f"max {1000 * cost[-1]:.0f} ms.")
     return "\n".join(lines)
 
 

@@ -23,7 +23,7 @@ import math
 
 from .errors import ParameterError, StateError
 from .params import BandParams
-from .track import DEFAULT_ALIGN_GAIN, align_error, tracking_unicycle
+from .track import DEFAULT_ALIGN_GAIN, TURN_RESERVE, align_error, tracking_unicycle
 from .wheels import saturate_rims, unicycle_to_rims
 
 __all__ = ["ALIGN", "MOVE", "HOLD", "PHASES", "BandGame", "BandStrategy"]
@@ -172,8 +172,12 @@ class BandStrategy:
         self.n_moves = 0
 
     def _track(self, L: float, theta: float, phi: float, vx: float, vy: float) -> tuple[float, float]:
+        # the band lets the distance give: once the wheels cannot follow the rod (an evader faster than
+        # assumed, late wheels) part of the bound stays for turning onto it (measured: fig4.2 with every
+        # imperfection and a 20 % faster evader never aligned, full speed along a heading 40-90 deg off
+        # the rod, and lost it at 12.3 m)
         u3, u4 = tracking_unicycle(theta, phi, vx, vy, L, self.vp, self.b, self.align_gain,
-                                   self.L_ref, self.dist_gain)
+                                   self.L_ref, self.dist_gain, TURN_RESERVE)
         left, right = unicycle_to_rims(u3, u4, self.b)
         return saturate_rims(left, right, self.vp)
 

@@ -24,6 +24,7 @@ scalar math and return ``(0.0, 0.0)`` on non-finite input.
 from __future__ import annotations
 
 import math
+import random
 
 from .errors import ParameterError, StateError
 from .params import TrackParams
@@ -32,13 +33,18 @@ from .wheels import saturate_rims, unicycle_to_rims
 __all__ = [
     "COS_EPS", "DEFAULT_ALIGN_GAIN", "wrap_angle", "align_error", "s_sign", "psi",
     "g_value", "g_max", "optimal_heading", "u3_star", "phi_dot", "phi_dot_general",
-    "omega_budget", "tracking_unicycle", "TrackingGame", "real_wheel_refusal",
+    "omega_budget", "tracking_unicycle", "TrackingGame", "real_wheel_refusal", "real_wheel_play", "play_duration",
+    "CHECK_SHARE",
 ]
 
 #: |cos delta| below this counts as det A = 0 (3.14): the rod is perpendicular to the wheels.
 COS_EPS = 1e-9
 #: Default gain [1/s] of the boundary layer that lands the heading on the rod without chatter.
 DEFAULT_ALIGN_GAIN = 5.0
+#: share of L within which the drift correction only takes the wheel bound the hold and the turn leave
+HOLD_FIRST = 0.06
+#: share of the wheel bound the band game keeps for turning onto the rod once the wheels cannot follow it
+TURN_RESERVE = 0.5
 _PI = math.pi
 _TWO_PI = 2.0 * math.pi
 
@@ -155,7 +161,7 @@ def omega_budget(u3: float, vp_max: float, b: float) -> float:
 
 def tracking_unicycle(theta: float, phi: float, evader_vx: float, evader_vy: float, L: float,
                       vp_max: float, b: float, align_gain: float = DEFAULT_ALIGN_GAIN,
-                      L_ref: float = math.nan, dist_gain: float = 0.0) -> tuple[float, float]:
+                      L_ref: float = math.nan, dist_gain: float = 0.0, reserve: float = 0.0) -> tuple[float, float]:
     """Pursuer control ``(u3 [m/s], u4 [rad/s])`` keeping the distance while turning onto the rod.
 
     Parameters
@@ -167,6 +173,8 @@ def tracking_unicycle(theta: float, phi: float, evader_vx: float, evader_vy: flo
     align_gain : boundary-layer gain [1/s].
     L_ref : distance to hold [m]; NaN (default) holds the current one.
     dist_gain : gain [1/s] pulling ``L`` back to ``L_ref`` (cancels integration drift).
+    reserve : share [-] of the wheel bound kept for turning once the wheels cannot follow the rod
+        (0, the default: the thesis's law; the band game passes ``TURN_RESERVE``).
 
     ``u3`` is (3.23) (plus the drift correction) clamped to ``+-vp_max``. ``u4`` is
     ``phi_dot - align_gain * align_error(delta)`` clamped to the (3.28) budget: outside a
@@ -175,6 +183,16 @@ def tracking_unicycle(theta: float, phi: float, evader_vx: float, evader_vy: flo
     Remark 3.10) instead of chattering. At det A = 0 the pursuer rotates in place at
     ``vp_max / b`` towards ``delta = 0`` (clockwise at exactly ``+pi/2``): no bounded speed
     keeps the distance there. Non-finite input gives ``(0.0, 0.0)``.
+
+    Two priorities for wheels that answer late (issue 21): within ``HOLD_FIRST`` of ``L_ref`` the
+    drift correction takes only the wheel bound the hold and the turn leave (measured: at full gain it
+    ate the turn of a 3 % margin and fig3.8 with 4 rad/s^2 went 0.74 L off; now 0.05 L), and with
+    ``reserve > 0``, once the wheels cannot even follow the rod at the hold speed
+    (``|phi_dot| b >= vp_max - |u3|``: the exact hold is lost whatever the pursuer does) that share of
+    the bound is kept for turning onto the rod, where the margin comes back, and the distance gives
+    for a while. That gives up the constant distance the thesis's chapter 3 asks for (its fig3.9 and
+    fig3.11, where the evader wins, would be held within 5 %), so only the band game, whose distance
+    may vary, uses it. Neither is active along the ideal game's play from a winning start.
     """
     delta = theta - phi
     if not (math.isfinite(delta) and math.isfinite(evader_vx) and math.isfinite(evader_vy)
@@ -186,14 +204,26 @@ def tracking_unicycle(theta: float, phi: float, evader_vx: float, evader_vy: flo
         return 0.0, (-vp_max if err >= 0.0 else vp_max) / b
     cp, sp = math.cos(phi), math.sin(phi)
     radial = evader_vx * cp + evader_vy * sp  # evader velocity along the rod, towards the pursuer [m/s]
+    tang = evader_vy * cp - evader_vx * sp  # and across it [m/s]
+    sd = math.sin(delta)
+    hold = radial / c  # (3.23): the speed that keeps the distance [m/s]
+    u3 = hold
     if dist_gain > 0.0 and math.isfinite(L_ref):
-        radial -= dist_gain * (L - L_ref)
-    u3 = radial / c
-    if u3 > vp_max:
-        u3 = vp_max
-    elif u3 < -vp_max:
-        u3 = -vp_max
-    pd = (u3 * math.sin(delta) - (evader_vy * cp - evader_vx * sp)) / L
+        u3 = (radial - dist_gain * (L - L_ref)) / c
+        if abs(L - L_ref) < HOLD_FIRST * L_ref:  # the correction from what the hold and the turn leave
+            spare = vp_max - abs(hold) - b * abs((hold * sd - tang) / L - align_gain * err)
+            if spare <= 0.0:
+                u3 = hold
+            elif abs(u3 - hold) > spare:
+                u3 = hold + (spare if u3 > hold else -spare)
+    lim = vp_max
+    if reserve > 0.0 and b * abs((hold * sd - tang) / L) >= vp_max - abs(hold):  # cannot follow the rod
+        lim = vp_max * (1.0 - reserve)
+    if u3 > lim:
+        u3 = lim
+    elif u3 < -lim:
+        u3 = -lim
+    pd = (u3 * sd - tang) / L
     w = omega_budget(u3, vp_max, b)
     u4 = pd - align_gain * err
     if u4 > w:
@@ -356,33 +386,182 @@ class TrackingGame:
         return saturate_rims(left, right, self.vp)
 
 
+#: share of the tolerance a configure-time play may use: the rest is left for what it does not see (other
+#: noise draws over a long run, an evader that is not the game's optimal one, a declared value a little off)
+CHECK_SHARE = 0.75
+#: seeds of the noisy plays (the worst counts): a thin margin under noise is a lottery, and the young
+#: estimator's first second differs from draw to draw (measured: 0.04-0.10 L on one start), one draw is not enough
+CHECK_SEEDS = tuple(range(11, 19))
+
+
+def response_time(game: TrackingGame, delay: float, accel_max: float, tau: float, r: float) -> float:
+    """How long [s] the declared wheels take to answer: ``delay + tau + (Vp / r) / accel_max``."""
+    return delay + tau + ((game.vp / r) / accel_max if accel_max > 0.0 else 0.0)
+
+
+def play_duration(game: TrackingGame, delay: float, accel_max: float, tau: float, r: float) -> float:
+    """How long [s] a configure-time play lasts: long enough to turn onto the rod, settle and meet turns.
+
+    6 s plus five quarter turns at the full rate ``Vp / b`` plus four of the turning evader's legs
+    (:func:`turn_period`); at most 60 s.
+    """
+    t = 6.0 + 5.0 * (0.5 * math.pi) * game.b / game.vp + 4.0 * turn_period(game, delay, accel_max, tau, r)
+    return min(t, 60.0)
+
+
+def turn_period(game: TrackingGame, delay: float, accel_max: float, tau: float, r: float) -> float:
+    """How often [s] the check's second evader turns around: twice the wheels' response time, at least 1 s."""
+    return max(1.0, 2.0 * response_time(game, delay, accel_max, tau, r))
+
+
 def real_wheel_refusal(game: TrackingGame, theta: float, phi: float, *, delay: float = 0.0,
                        accel_max: float = 0.0, tau: float = 0.0, noise: float = 0.0, tol: float = 0.1,
-                       r: float = 1.0) -> str:
+                       r: float | None = None, period: float = 0.01, estimator_alpha: float = 1.0,
+                       estimator_beta: float | None = None) -> str:
     """Why a real robot cannot hold the distance within ``+-tol L`` from this start, or ``""``.
 
-    The thesis's game is won when ``Ve/Vp <= rho_c`` (Remark 3.11) with wheels that answer at once.
-    A real robot's wheels answer after about ``T = delay + tau + (Vp / r) / accel_max`` [s]
-    (observation age, motor lag, the time to reach full wheel speed); in that time the heading can
-    be ``(Vp / b) T`` [rad] off the rod, and the evader position noise ``noise`` [m] makes the rod
-    angle ``noise / L`` [rad] uncertain. The start's speed margin ``1 - (Ve/Vp) / rho_c`` [-] must
-    cover both (measured, docs/benchmarks.md: margins of 3 % are lost under a 50 ms lag or
-    4 rad/s^2, 29 % hold under both and under 5 cm of noise), and the noise alone must stay under
-    half the tolerance. ``theta``, ``phi`` [rad]: the start's heading and rod angle; ``delay`` [s],
-    ``accel_max`` [rad/s^2] (0: unlimited), ``tau`` [s], ``noise`` [m], ``r`` [m] (wheel radius).
+    The thesis's game is won when ``Ve/Vp <= rho_c`` (Remark 3.11) with wheels that answer at once. On
+    real wheels the start decides: the robot begins at rest, late and with slow wheels, and a thin margin
+    lets the evader push the rod to where no speed keeps it; and an evader that turns around asks the wheels
+    for twice its speed at once. So the check plays the start on the declared wheels
+    (:func:`real_wheel_play`: the product's own policy and estimator) against the game's optimal evader and
+    against the same evader turning around every :func:`turn_period` (``K + pi`` is as good for it in the
+    ideal game), noisy plays with eight seeds, and refuses when the distance leaves ``CHECK_SHARE`` of the band;
+    the reason names the play's worst error and which declared imperfection alone already loses it. The
+    target position noise must also stay under half the band (the measured distance alone leaves it).
+    ``theta``, ``phi`` [rad]: the start's heading and rod angle; ``delay`` [s], ``accel_max`` [rad/s^2]
+    (0: unlimited), ``tau`` [s], ``noise`` [m], ``r`` [m] (wheel radius, default the game's), ``period``
+    [s] (the loop's), the estimator's gains [-].
     """
     L = game.L
     band = tol * L
     if noise > 0.5 * band:
         return (f"the target position noise ({noise:g} m) is more than half the tolerance "
                 f"(+-{100 * tol:g} % of L = {band:g} m): the measured distance alone leaves the band")
+    r = game.params.r if r is None else r
+    imp = {"delay": delay, "tau": tau, "accel_max": accel_max, "noise": noise}
+    limit = CHECK_SHARE * tol
+    worst, when, who = _worst_play(game, theta, phi, imp, r, period, estimator_alpha, estimator_beta, limit)
+    if worst <= limit:
+        return ""
+    alone = []
+    for k, v in imp.items():
+        if v > 0.0 and any(x > 0.0 for n, x in imp.items() if n != k):
+            one = {n: (x if n == k else 0.0) for n, x in imp.items()}
+            w1 = _worst_play(game, theta, phi, one, r, period, estimator_alpha, estimator_beta, limit)[0]
+            if w1 > limit:
+                alone.append(f"{_IMP_WORDS[k].format(v * _IMP_SCALE[k])} alone: {100 * w1:.0f} %")
     rc = game.critical_ratio(theta, phi)
     margin = 1.0 - game.rho / rc if rc > 0.0 else -math.inf
-    t = delay + tau + ((game.vp / r) / accel_max if accel_max > 0.0 else 0.0)
-    need = (game.vp / game.b) * t + noise / L
-    if margin < need:
-        return (f"the game is won at the start by a speed margin of {100 * margin:.1f} % (Ve/Vp = {game.rho:.4g} "
-                f"against the critical {rc:.4g}), but wheels that answer in {1000 * t:.0f} ms (delay {1000 * delay:g} ms, "
-                f"lag {1000 * tau:g} ms, acceleration bound {accel_max:g} rad/s^2) and {100 * noise:g} cm of target "
-                f"noise need {100 * need:.1f} %: the distance cannot be held within +-{100 * tol:g} % of L")
-    return ""
+    what = ", ".join(_IMP_WORDS[k].format(v * _IMP_SCALE[k]) for k, v in imp.items() if v > 0.0) or "none"
+    return (f"a configure-time play of this start against {who} on the declared robot ({what}) leaves the distance by {100 * worst:.0f} % of L at t = {when:.2f} s, more than "
+            f"{100 * limit:g} % (the check's share of the +-{100 * tol:g} % tolerance): the start wins the "
+            f"ideal game by a speed margin of {100 * margin:.1f} % (Ve/Vp = {game.rho:.4g} against the "
+            f"critical {rc:.4g})" + (f"; {'; '.join(alone)}" if alone else "")
+            + f": the distance cannot be held within +-{100 * tol:g} % of L")
+
+
+_IMP_WORDS = {"delay": "delay {:.4g} ms", "tau": "lag {:.4g} ms", "accel_max": "acceleration bound {:g} rad/s^2",
+              "noise": "target noise {:.4g} cm"}
+_IMP_SCALE = {"delay": 1000.0, "tau": 1000.0, "accel_max": 1.0, "noise": 100.0}  # [s] -> [ms], [m] -> [cm]
+
+
+def _worst_play(game: TrackingGame, theta: float, phi: float, imp: dict, r: float, period: float,
+                alpha: float, beta: float | None, limit: float) -> tuple[float, float, str]:
+    """The worst ``(|d - L| / L [-], when [s], against whom)`` of the plays :func:`real_wheel_refusal` asks
+    for (it stops at the first play past ``limit`` [-])."""
+    dur = play_duration(game, imp["delay"], imp["accel_max"], imp["tau"], r)
+    turn = turn_period(game, imp["delay"], imp["accel_max"], imp["tau"], r)
+    worst = (0.0, 0.0, "")
+    for every, who in ((0.0, "the game's optimal evader"), (turn, f"the optimal evader turning around every {turn:.3g} s")):
+        for seed in (CHECK_SEEDS if imp["noise"] > 0.0 else CHECK_SEEDS[:1]):
+            dev, when = real_wheel_play(game, theta, phi, r=r, period=period, duration=dur, estimator_alpha=alpha,
+                                        estimator_beta=beta, seed=seed, stop_at=limit, turn_every=every, **imp)
+            if dev > worst[0]:
+                worst = (dev, when, who)
+            if worst[0] > limit:
+                return worst
+    return worst
+
+
+def _wheel_substeps(w: list, cmd: tuple, n: int, h: float, decay: float, dmax: float) -> tuple[float, float]:
+    """Advance the rim speeds ``w`` [m/s] towards ``cmd`` over ``n`` sub-steps of ``h`` [s] (lag ``decay``
+    per sub-step, at most ``dmax`` [m/s] change per sub-step); the mean rim speeds over the period [m/s]."""
+    s0 = s1 = 0.0
+    for _ in range(n):
+        for i in (0, 1):
+            new = cmd[i] + (w[i] - cmd[i]) * decay
+            d = new - w[i]
+            if d > dmax:
+                new = w[i] + dmax
+            elif d < -dmax:
+                new = w[i] - dmax
+            w[i] = new
+        s0 += w[0]
+        s1 += w[1]
+    return s0 / n, s1 / n
+
+
+def real_wheel_play(game: TrackingGame, theta: float, phi: float, *, delay: float = 0.0, accel_max: float = 0.0,
+                    tau: float = 0.0, noise: float = 0.0, r: float | None = None, period: float = 0.01,
+                    duration: float = 8.0, estimator_alpha: float = 1.0, estimator_beta: float | None = None,
+                    seed: int = 1, stop_at: float = math.inf, turn_every: float = 0.0) -> tuple[float, float]:
+    """``(largest |d - L| / L [-], when [s])`` of a short play of this start on the declared real wheels.
+
+    What the run does, in small: the product's own tracking policy
+    (:class:`controller.policies.TrackPolicy`, with its band fallback) and velocity estimator
+    (:class:`controller.estimator.AlphaBetaEstimator`, gains ``estimator_alpha``, ``estimator_beta``) at
+    the loop ``period`` [s], against the game's optimal evader (3.45-3.46: ``Ve`` along ``K(theta, phi)``,
+    the worst case of the ideal game; with ``turn_every`` [s] > 0 it turns around, ``K + pi``, every other
+    such leg) for ``duration`` [s]. The whole observation arrives ``delay`` [s]
+    late (whole periods), the evader position with Gaussian noise of ``noise`` [m] (seeded: ``seed``); the
+    wheels start at rest, follow their commands with the first-order lag ``tau`` [s] and change by at
+    most ``accel_max`` [rad/s^2] (0: unlimited), wheel radius ``r`` [m] (default the game's). ``theta``,
+    ``phi`` [rad]: the start's heading and rod angle. Stops early once the error passes ``stop_at`` [-].
+    """
+    from .estimator import AlphaBetaEstimator
+    from .policies import TrackPolicy
+    b, L = game.b, game.L
+    r = game.params.r if r is None else r
+    pol = TrackPolicy(game, game.params)
+    est = AlphaBetaEstimator(estimator_alpha, estimator_beta)
+    rng = random.Random(seed)
+    n_sub = 10
+    h = period / n_sub
+    decay = math.exp(-h / tau) if tau > 0.0 else 0.0
+    dmax = accel_max * r * h if accel_max > 0.0 else math.inf  # rim [m/s] per sub-step
+    lag = max(0, int(round(delay / period)))
+    xe = ye = 0.0
+    xp, yp, th = L * math.cos(phi), L * math.sin(phi), theta
+    seen = [(xp, yp, th, xe, ye)] * (lag + 1)  # the ring of observations, the start prefilled
+    w = [0.0, 0.0]
+    worst = when = 0.0
+    period_ns = int(round(period * 1e9))
+    for k in range(int(round(duration / period))):
+        seen[k % (lag + 1)] = (xp, yp, th, xe, ye)
+        oxp, oyp, oth, oxe, oye = seen[(k + 1) % (lag + 1)]  # taken lag periods ago
+        if noise > 0.0:
+            oxe += rng.gauss(0.0, noise)
+            oye += rng.gauss(0.0, noise)
+        est.update(oxe, oye, k * period_ns)
+        cmd = (0.0, 0.0)
+        if est.n >= 2:
+            pol.step(oxp, oyp, oth, oxe, oye, est.vx, est.vy, k * period_ns)
+            cmd = (pol.left * r, pol.right * r)
+        speed, heading = game.evader_control(th, math.atan2(yp - ye, xp - xe))
+        if turn_every > 0.0 and int(k * period / turn_every) % 2:
+            heading += _PI  # K + pi: as good for the ideal game (g is even in u2 - pi), the worst for late wheels
+        ul, ur = _wheel_substeps(w, cmd, n_sub, h, decay, dmax)
+        v, om = 0.5 * (ul + ur), (ur - ul) / (2.0 * b)
+        mid = th + 0.5 * om * period  # midpoint heading: second order, like the plant's arcs
+        xp += v * math.cos(mid) * period
+        yp += v * math.sin(mid) * period
+        th += om * period
+        xe += speed * math.cos(heading) * period
+        ye += speed * math.sin(heading) * period
+        dev = abs(math.hypot(xp - xe, yp - ye) - L) / L
+        if dev > worst:
+            worst, when = dev, (k + 1) * period
+            if worst > stop_at:
+                break
+    return worst, when

@@ -263,7 +263,10 @@ class TrackSpec(GameSpec):
         if robot:
             from ddr_pursuit.controller.track import real_wheel_refusal
             _, phi = _bearing(scenario)
-            why = real_wheel_refusal(games["track"], scenario.pursuer_pose[2], phi, r=scenario.params.r, **robot)
+            # the check plays the run's own estimator: the same gains
+            gains = {k: v for k, v in est.items() if k in ("estimator_alpha", "estimator_beta")}
+            why = real_wheel_refusal(games["track"], scenario.pursuer_pose[2], phi, r=scenario.params.r,
+                                     **gains, **robot)
             if why:
                 raise ParameterError(f"track: {why}")
         return {"track": scenario.params, "track_game": games["track"], **est}
