@@ -426,7 +426,8 @@ def real_wheel_refusal(game: TrackingGame, theta: float, phi: float, *, delay: f
     for twice its speed at once. So the check plays the start on the declared wheels
     (:func:`real_wheel_play`: the product's own policy and estimator) against the game's optimal evader and
     against the same evader turning around every :func:`turn_period` (``K + pi`` is as good for it in the
-    ideal game), noisy plays with eight seeds, and refuses when the distance leaves ``CHECK_SHARE`` of the band;
+    ideal game), noisy plays with eight seeds, and refuses when the distance leaves ``CHECK_SHARE`` of the
+    band against the first or the band itself against the second;
     the reason names the play's worst error and which declared imperfection alone already loses it. The
     target position noise must also stay under half the band (the measured distance alone leaves it).
     ``theta``, ``phi`` [rad]: the start's heading and rod angle; ``delay`` [s], ``accel_max`` [rad/s^2]
@@ -440,22 +441,24 @@ def real_wheel_refusal(game: TrackingGame, theta: float, phi: float, *, delay: f
                 f"(+-{100 * tol:g} % of L = {band:g} m): the measured distance alone leaves the band")
     r = game.params.r if r is None else r
     imp = {"delay": delay, "tau": tau, "accel_max": accel_max, "noise": noise}
-    limit = CHECK_SHARE * tol
-    worst, when, who = _worst_play(game, theta, phi, imp, r, period, estimator_alpha, estimator_beta, limit)
-    if worst <= limit:
+    ratio, worst, limit, when, who = _worst_play(game, theta, phi, imp, r, period, estimator_alpha,
+                                                 estimator_beta, tol)
+    if ratio <= 1.0:
         return ""
     alone = []
     for k, v in imp.items():
         if v > 0.0 and any(x > 0.0 for n, x in imp.items() if n != k):
             one = {n: (x if n == k else 0.0) for n, x in imp.items()}
-            w1 = _worst_play(game, theta, phi, one, r, period, estimator_alpha, estimator_beta, limit)[0]
-            if w1 > limit:
+            r1, w1 = _worst_play(game, theta, phi, one, r, period, estimator_alpha, estimator_beta, tol)[:2]
+            if r1 > 1.0:
                 alone.append(f"{_IMP_WORDS[k].format(v * _IMP_SCALE[k])} alone: {100 * w1:.0f} %")
     rc = game.critical_ratio(theta, phi)
     margin = 1.0 - game.rho / rc if rc > 0.0 else -math.inf
     what = ", ".join(_IMP_WORDS[k].format(v * _IMP_SCALE[k]) for k, v in imp.items() if v > 0.0) or "none"
-    return (f"a configure-time play of this start against {who} on the declared robot ({what}) leaves the distance by {100 * worst:.0f} % of L at t = {when:.2f} s, more than "
-            f"{100 * limit:g} % (the check's share of the +-{100 * tol:g} % tolerance): the start wins the "
+    share = "the tolerance" if limit >= tol else f"the check's share of the +-{100 * tol:g} % tolerance"
+    return (f"a configure-time play of this start against {who} on the declared robot ({what}) leaves the "
+            f"distance by {100 * worst:.0f} % of L at t = {when:.2f} s, more than {100 * limit:g} % ({share}): "
+            f"the start wins the "
             f"ideal game by a speed margin of {100 * margin:.1f} % (Ve/Vp = {game.rho:.4g} against the "
             f"critical {rc:.4g})" + (f"; {'; '.join(alone)}" if alone else "")
             + f": the distance cannot be held within +-{100 * tol:g} % of L")
@@ -467,19 +470,24 @@ _IMP_SCALE = {"delay": 1000.0, "tau": 1000.0, "accel_max": 1.0, "noise": 100.0} 
 
 
 def _worst_play(game: TrackingGame, theta: float, phi: float, imp: dict, r: float, period: float,
-                alpha: float, beta: float | None, limit: float) -> tuple[float, float, str]:
-    """The worst ``(|d - L| / L [-], when [s], against whom)`` of the plays :func:`real_wheel_refusal` asks
-    for (it stops at the first play past ``limit`` [-])."""
+                alpha: float, beta: float | None, tol: float) -> tuple[float, float, float, float, str]:
+    """The worst of the plays :func:`real_wheel_refusal` asks for: ``(error / its limit [-], error
+    |d - L| / L [-], its limit [-], when [s], against whom)``; it stops at the first play past its limit.
+
+    The optimal evader may use ``CHECK_SHARE`` of the tolerance ``tol`` [-]; the same evader turning
+    around, already the pessimistic case the check can name, the whole tolerance.
+    """
     dur = play_duration(game, imp["delay"], imp["accel_max"], imp["tau"], r)
     turn = turn_period(game, imp["delay"], imp["accel_max"], imp["tau"], r)
-    worst = (0.0, 0.0, "")
-    for every, who in ((0.0, "the game's optimal evader"), (turn, f"the optimal evader turning around every {turn:.3g} s")):
+    worst = (0.0, 0.0, 0.0, 0.0, "")
+    for every, who, limit in ((0.0, "the game's optimal evader", CHECK_SHARE * tol),
+                              (turn, f"the optimal evader turning around every {turn:.3g} s", tol)):
         for seed in (CHECK_SEEDS if imp["noise"] > 0.0 else CHECK_SEEDS[:1]):
             dev, when = real_wheel_play(game, theta, phi, r=r, period=period, duration=dur, estimator_alpha=alpha,
                                         estimator_beta=beta, seed=seed, stop_at=limit, turn_every=every, **imp)
-            if dev > worst[0]:
-                worst = (dev, when, who)
-            if worst[0] > limit:
+            if dev / limit > worst[0]:
+                worst = (dev / limit, dev, limit, when, who)
+            if worst[0] > 1.0:
                 return worst
     return worst
 

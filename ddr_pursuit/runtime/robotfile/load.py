@@ -128,10 +128,57 @@ class RobotFile:
             elif mode == "capture":
                 out[path] = _CAPTURE_UNDECLARED[name].format(UNDECLARED[name])
             elif mode == "track":
-                out[path] = "not counted by the track game's real-wheel check (declare it to be refused in time)"
+                out[path] = self._track_undeclared(name)
             else:
                 out[path] = "not used by the band game"
         return out
+
+    def _track_undeclared(self, name: str) -> str:
+        """What the track game's real-wheel check says about imperfection ``name`` the file leaves out.
+
+        A delay, lag or noise left out counts as 0 (what the check cannot see it cannot refuse); the
+        acceleration bound is played at the capture law's conservative default (``UNDECLARED``, 6 rad/s^2):
+        if the start is lost there, the line says so and which bound [rad/s^2] the start needs.
+        """
+        from ddr_pursuit.controller.capture.robust import UNDECLARED
+        if name != "accel_max":
+            return "not counted by the track game's real-wheel check: counted as 0 (declare it to be refused in time)"
+        a0 = UNDECLARED["accel_max"]
+        why = self._track_refusal(a0)
+        if not why:
+            return (f"the track game's real-wheel check holds this start even at the conservative {a0:g} rad/s^2 "
+                    f"(the capture law's default)")
+        need = self._track_accel_needed(a0)
+        fix = (f"declare it: the check holds this start from about {need:.3g} rad/s^2" if need is not None else
+               "no acceleration bound holds it (the declared values alone lose it)")
+        return (f"WARNING: at the conservative {a0:g} rad/s^2 (the capture law's default) the track game's check "
+                f"would refuse this start ({why.removeprefix('track: ')}); {fix}")
+
+    def _track_refusal(self, accel_max: float) -> str:
+        """The track game's refusal [-] of this file's start with ``accel_max`` [rad/s^2] added, or ``""``."""
+        from ddr_pursuit.runtime.games import spec
+        told = {n: v for n, v in self.imperfections().items() if v is not None}
+        told["accel_max"] = accel_max
+        sc = self.scenario()
+        track = spec("track")
+        try:
+            track.controller_kwargs(sc, track.games(sc), 0, self._track_options(told))
+        except ValueError as e:
+            return str(e)
+        return ""
+
+    def _track_accel_needed(self, lo: float, hi: float = 1e4) -> float | None:
+        """The least acceleration bound [rad/s^2] in ``(lo, hi]`` the track check accepts, to 10 %
+        (bisection in log space: the check holds more with faster wheels), or None if not even ``hi``."""
+        if self._track_refusal(hi):
+            return None
+        while hi > 1.1 * lo:
+            mid = math.sqrt(lo * hi)
+            if self._track_refusal(mid):
+                lo = mid
+            else:
+                hi = mid
+        return hi
 
     def _track_options(self, told: dict) -> dict:
         """The track game's pursuer options: the declared imperfections for its real-wheel refusal
