@@ -85,18 +85,25 @@ def test_a_track_robot_file_with_a_thin_margin_is_refused_with_the_reason(tmp_pa
 
 
 def test_a_track_robot_file_whose_margin_holds_is_valid_and_its_controller_is_told():
-    rf = loads(TRACK + "[robot]\nsensing_noise = 0.02\nmotor_lag = 0.0\n")
+    # (2 cm is refused now: on this 3.1 m/s robot the young estimator's first 0.1 s under 2 cm of noise
+    # throws the distance 6-8 % off, in the check's plays and in the plant's runs alike)
+    rf = loads(TRACK + "[robot]\nsensing_noise = 0.01\nmotor_lag = 0.0\n")
     opts = rf.scenario().pursuer_options
-    assert opts["robot"] == {"noise": 0.02, "tau": 0.0}  # the declared values only
+    assert opts["robot"] == {"noise": 0.01, "tau": 0.0}  # the declared values only
     assert set(opts["estimator"]) == {"estimator_alpha", "estimator_beta"}
     assert rf.undeclared().keys() == {"robot.sensing_delay", "robot.max_wheel_accel"}
     build_controller(rf.scenario(), options=opts)  # the run's own build accepts it
 
 
-def test_a_silent_track_file_is_not_refused_and_says_the_check_cannot_count_it():
+def test_a_silent_track_file_is_not_refused_and_says_what_the_check_would_need():
     rf = loads(TRACK)
     assert not rf.scenario().pursuer_options
-    assert all("cannot count" in w or "not counted" in w for w in rf.undeclared().values())
+    u = rf.undeclared()
+    accel = u.pop("robot.max_wheel_accel")
+    # the default robot (r = 5 cm) at the capture law's conservative 6 rad/s^2: 10 s to full speed, lost
+    assert accel.startswith("WARNING: at the conservative 6 rad/s^2") and "would refuse this start" in accel
+    assert "declare it: the check holds this start from about" in accel
+    assert all("counted as 0" in w for w in u.values())  # a delay, lag or noise left out cannot be refused
 
 
 def test_none_in_the_games_options_is_undeclared_for_the_law_and_the_track_check():

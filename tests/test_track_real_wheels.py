@@ -130,3 +130,39 @@ def test_noisy_target_tracking_stays_near_L_after_the_start():
                    pursuer_options={"estimator": {"estimator_alpha": a, "estimator_beta": b}})
     dev = np.abs(r.col("d") - sc.params.L) / sc.params.L
     assert dev.max() < 0.1  # measured 0.051 (0.263 with the two-point start)
+
+
+def test_the_drift_correction_only_takes_what_the_hold_and_the_turn_leave():
+    from ddr_pursuit.controller.track import HOLD_FIRST, tracking_unicycle
+    th, phi, vx, vy = 2.0, math.pi, 0.3, 0.25  # heading 65 deg off the rod: the turn wants the whole bound
+    hold, _ = tracking_unicycle(th, phi, vx, vy, 1.0, 1.0, 1.0, 5.0)  # no correction asked
+    small = 0.5 * HOLD_FIRST
+    u3, _ = tracking_unicycle(th, phi, vx, vy, 1.0 + small, 1.0, 1.0, 5.0, 1.0, 2.0)
+    assert u3 == hold  # within HOLD_FIRST of L: the turn comes first
+    u3, _ = tracking_unicycle(th, phi, vx, vy, 1.0 + 2 * HOLD_FIRST, 1.0, 1.0, 5.0, 1.0, 2.0)
+    assert u3 != hold  # beyond it the correction comes back
+    # aligned, slow evader: room to spare, the full correction as before (3.23 minus the gain's pull)
+    u3, _ = tracking_unicycle(math.pi, math.pi, 0.1, 0.0, 1.0 + small, 1.0, 1.0, 5.0, 1.0, 2.0)
+    assert u3 == pytest.approx(-0.1 - 2.0 * small)
+
+
+def test_a_reserve_keeps_part_of_the_bound_for_turning_only_where_the_wheels_cannot_follow_the_rod():
+    from ddr_pursuit.controller.track import tracking_unicycle
+    # rod rotating faster than the wheels can follow at the hold speed: full speed, no turn without a reserve
+    th, phi, vx, vy = 1.2, math.pi, 0.9, 0.8
+    u3, u4 = tracking_unicycle(th, phi, vx, vy, 1.0, 1.0, 1.0, 5.0)
+    assert abs(u3) == 1.0 and u4 == 0.0
+    u3, u4 = tracking_unicycle(th, phi, vx, vy, 1.0, 1.0, 1.0, 5.0, reserve=0.5)
+    assert abs(u3) == 0.5 and abs(u4) == pytest.approx(0.5)
+    # where the hold leaves room the reserve changes nothing
+    assert tracking_unicycle(math.pi, math.pi, 0.1, 0.0, 1.0, 1.0, 1.0, 5.0, reserve=0.5) == \
+        tracking_unicycle(math.pi, math.pi, 0.1, 0.0, 1.0, 1.0, 1.0, 5.0)
+
+
+def test_the_bound_a_silent_file_is_told_to_declare_is_the_least_the_check_accepts():
+    from ddr_pursuit.runtime.robotfile import loads
+    rf = loads('[game]\nmode = "track"\nevader_speed = 0.3\n')
+    need = rf._track_accel_needed(6.0)
+    assert need is not None and rf._track_refusal(need) == ""
+    assert rf._track_refusal(need / 1.1) != ""  # to the bisection's 10 %
+    assert f"from about {need:.3g} rad/s^2" in rf.undeclared()["robot.max_wheel_accel"]

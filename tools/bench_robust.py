@@ -315,14 +315,15 @@ def track_one(task: tuple) -> dict:
         kw["sensing"] = Sensing(delay, noise, DT, seed=3)
     if vef != 1.0:
         kw["ve_true"] = p.ve_max * vef
+    est: dict[str, float] = {}  # the run's estimator gains, if any: the check plays the same
     if noise and sc.game == "track":
         a, b = kalata_gains(noise, DT)
-        kw["pursuer_options"] = {"estimator": {"estimator_alpha": a, "estimator_beta": b}}
+        est = {"estimator_alpha": a, "estimator_beta": b}
+        kw["pursuer_options"] = {"estimator": est}
     if sc.game == "track":
         from ddr_pursuit.controller.track import TrackingGame, real_wheel_refusal
         xp, yp, th = sc.pursuer_pose
         phi = math.atan2(yp - sc.evader_xy[1], xp - sc.evader_xy[0])
-        est = kw.get("pursuer_options", {}).get("estimator", {})  # the run's estimator gains, if any
         t0 = time.perf_counter()
         why = real_wheel_refusal(TrackingGame(p), th, phi, delay=delay, accel_max=accel, tau=tau, noise=noise,
                                  tol=TRACK_TOL, r=p.r, **est)
