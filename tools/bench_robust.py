@@ -292,7 +292,9 @@ def plot(summary: dict, path: str) -> None:
 
 
 #: chapter-3 scenarios of the tracking table (both optimal players, the pursuer wins in the ideal model)
-TRACK_SCENARIOS = ("fig3.6", "fig3.7", "fig3.8", "fig3.10", "fig3.12")
+#: ``name+random``: that start against fig3.12's random evader (headings held 0.5 s), an evader the
+#: configure-time check does not play, to see whether its refusals on wide margins are real
+TRACK_SCENARIOS = ("fig3.6", "fig3.7", "fig3.8", "fig3.10", "fig3.12", "fig3.6+random", "fig3.10+random")
 #: tracking runs last this long [s] (the issue's target: the whole run within +-TRACK_TOL of L)
 TRACK_DURATION = 60.0
 TRACK_TOL = 0.1
@@ -308,7 +310,10 @@ def track_one(task: tuple) -> dict:
     from ddr_pursuit.sim.sensing import Sensing
     name, row = task
     delay, noise, accel, tau, vef = ROWS[row]
-    sc = scenarios.get(name)
+    base, _, evader = name.partition("+")
+    sc = scenarios.get(base)
+    if evader:
+        sc = sc.with_(evader=evader, evader_options=scenarios.get("fig3.12").evader_options)
     p = sc.params
     kw = dict(dt=DT, plant_config=PlantConfig.ideal(p.vp_max, p.b, p.r, tau=tau, accel_max=accel))
     if delay or noise:
