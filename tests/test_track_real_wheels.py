@@ -89,14 +89,19 @@ def test_the_check_plays_every_seed_and_stops_at_the_first_loss():
         calls.append((k["seed"], k["turn_every"]))
         return real(*a, **k)
     track.real_wheel_play = spy
+    track._REFUSALS.clear()
     try:
         real_wheel_refusal(g, th, phi, noise=0.001)  # 1 mm: held, so every play runs
         assert len(calls) == 2 * len(track.CHECK_SEEDS)
         calls.clear()
         assert real_wheel_refusal(g, th, phi, noise=0.02)  # a thin margin under 2 cm: lost on some draw
         assert 1 <= len(calls) <= 2 * len(track.CHECK_SEEDS)
+        calls.clear()
+        real_wheel_refusal(TrackingGame(g.params), th, phi, noise=0.001)  # the same question again
+        assert calls == []  # answered from the first play (a robot file's load, then the run's build)
     finally:
         track.real_wheel_play = real
+        track._REFUSALS.clear()
 
 
 def test_the_track_game_refuses_through_the_run_with_the_reason():
@@ -166,3 +171,16 @@ def test_the_bound_a_silent_file_is_told_to_declare_is_the_least_the_check_accep
     assert need is not None and rf._track_refusal(need) == ""
     assert rf._track_refusal(need / 1.1) != ""  # to the bisection's 10 %
     assert f"from about {need:.3g} rad/s^2" in rf.undeclared()["robot.max_wheel_accel"]
+
+
+def test_config_check_warns_a_silent_track_file_with_the_bound_it_needs(tmp_path, capsys):
+    from ddr_pursuit.runtime.cli import main as cli
+    f = tmp_path / "robot.toml"
+    f.write_text('[game]\nmode = "track"\nevader_speed = 0.3\n')
+    assert cli(["config", "check", str(f)]) == 0  # valid: the robot may be faster than the default
+    out = capsys.readouterr().out
+    assert "robot.max_wheel_accel" in out and "WARNING: at the conservative 6 rad/s^2" in out
+    assert "declare it: the check holds this start from about" in out
+    f.write_text('[game]\nmode = "track"\nevader_speed = 0.3\n[robot]\nmax_wheel_accel = 200.0\n')
+    assert cli(["config", "check", str(f)]) == 0
+    assert "WARNING" not in capsys.readouterr().out  # declared, and held

@@ -440,6 +440,24 @@ def real_wheel_refusal(game: TrackingGame, theta: float, phi: float, *, delay: f
         return (f"the target position noise ({noise:g} m) is more than half the tolerance "
                 f"(+-{100 * tol:g} % of L = {band:g} m): the measured distance alone leaves the band")
     r = game.params.r if r is None else r
+    # the same question twice (a robot file's load, then the run's build) is played once
+    key = (game.params, game.align_gain, theta, phi, delay, accel_max, tau, noise, tol, r, period, estimator_alpha,
+           estimator_beta)
+    if key not in _REFUSALS:
+        if len(_REFUSALS) >= 64:
+            _REFUSALS.clear()
+        _REFUSALS[key] = _refusal(game, theta, phi, delay, accel_max, tau, noise, tol, r, period,
+                                  estimator_alpha, estimator_beta)
+    return _REFUSALS[key]
+
+
+_REFUSALS: dict[tuple, str] = {}
+
+
+def _refusal(game: TrackingGame, theta: float, phi: float, delay: float, accel_max: float, tau: float,
+             noise: float, tol: float, r: float, period: float, estimator_alpha: float,
+             estimator_beta: float | None) -> str:
+    """:func:`real_wheel_refusal`'s plays and its reason (same arguments and units), uncached."""
     imp = {"delay": delay, "tau": tau, "accel_max": accel_max, "noise": noise}
     ratio, worst, limit, when, who = _worst_play(game, theta, phi, imp, r, period, estimator_alpha,
                                                  estimator_beta, tol)
