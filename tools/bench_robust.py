@@ -320,7 +320,9 @@ def plot(summary: dict, path: str) -> None:
 
 
 #: chapter-3 scenarios of the tracking table (both optimal players, the pursuer wins in the ideal model)
-TRACK_SCENARIOS = ("fig3.6", "fig3.7", "fig3.8", "fig3.10", "fig3.12")
+#: ``name+random``: that start against fig3.12's random evader (headings held 0.5 s), an evader the
+#: configure-time check does not play, to see whether its refusals on wide margins are real
+TRACK_SCENARIOS = ("fig3.6", "fig3.7", "fig3.8", "fig3.10", "fig3.12", "fig3.6+random", "fig3.10+random")
 #: tracking runs last this long [s] (the issue's target: the whole run within +-TRACK_TOL of L)
 TRACK_DURATION = 60.0
 TRACK_TOL = 0.1
@@ -336,27 +338,35 @@ def track_one(task: tuple) -> dict:
     from ddr_pursuit.sim.sensing import Sensing
     name, row = task
     delay, noise, accel, tau, vef = ROWS[row]
-    sc = scenarios.get(name)
+    base, _, evader = name.partition("+")
+    sc = scenarios.get(base)
+    if evader:
+        sc = sc.with_(evader=evader, evader_options=scenarios.get("fig3.12").evader_options)
     p = sc.params
     kw = dict(dt=DT, plant_config=PlantConfig.ideal(p.vp_max, p.b, p.r, tau=tau, accel_max=accel))
     if delay or noise:
         kw["sensing"] = Sensing(delay, noise, DT, seed=3)
     if vef != 1.0:
         kw["ve_true"] = p.ve_max * vef
+    est: dict[str, float] = {}  # the run's estimator gains, if any: the check plays the same
     if noise and sc.game == "track":
         a, b = kalata_gains(noise, DT)
-        kw["pursuer_options"] = {"estimator": {"estimator_alpha": a, "estimator_beta": b}}
+        est = {"estimator_alpha": a, "estimator_beta": b}
+        kw["pursuer_options"] = {"estimator": est}
     if sc.game == "track":
         from ddr_pursuit.controller.track import TrackingGame, real_wheel_refusal
         xp, yp, th = sc.pursuer_pose
         phi = math.atan2(yp - sc.evader_xy[1], xp - sc.evader_xy[0])
+        t0 = time.perf_counter()
         why = real_wheel_refusal(TrackingGame(p), th, phi, delay=delay, accel_max=accel, tau=tau, noise=noise,
-                                 tol=TRACK_TOL, r=p.r)
+                                 tol=TRACK_TOL, r=p.r, **est)
+        check_s = time.perf_counter() - t0
         # played told nothing (what the robot does when its file is silent), for the whole duration
         r = runner.run(sc.with_(track_tol=1e6, duration=TRACK_DURATION), **kw)
         dev = np.abs(r.col("d") - p.L) / p.L
         return {"scenario": name, "row": row, "max_dev": float(dev.max()), "final_dev": float(dev[-1]),
-                "max_dev_after_2s": float(dev[int(2.0 / DT):].max()), "refused": why}
+                "max_dev_after_2s": float(dev[int(2.0 / DT):].max()), "refused": why,
+                "check_s": check_s}
     r = runner.run(sc, **kw)
     return {"scenario": name, "row": row, "outcome": r.outcome, "final_d": float(r.col("d")[-1])}
 
@@ -378,6 +388,13 @@ def track_table(rows: list) -> str:
             cells.append(f"{r['max_dev']:.3f}, {verdict}")
         b = by[("fig4.2", row)]
         lines.append(f"| {row} | " + " | ".join(cells) + f" | {b['outcome']} (d = {b['final_d']:.2f} m) |")
+    ch3 = [r for r in rows if "max_dev" in r]
+    held = sum(1 for r in ch3 if r["refused"] and r["max_dev"] <= TRACK_TOL)
+    missed = sum(1 for r in ch3 if not r["refused"] and r["max_dev"] > TRACK_TOL)
+    cost = sorted(r.get("check_s", math.nan) for r in ch3)
+    lines.append(f"\n{sum(1 for r in ch3 if r['refused'])} of {len(ch3)} refused, {held} of them held anyway; "
+                 f"{missed} accepted and missed. Configure-time check: median {1000 * cost[len(cost) // 2]:.0f} ms, "
+                 f"max {1000 * cost[-1]:.0f} ms.")
     return "\n".join(lines)
 
 
