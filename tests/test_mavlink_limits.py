@@ -11,7 +11,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from ddr_pursuit.bridge.mavlink.dialect import mavlink
-from ddr_pursuit.bridge.mavlink.limits import PARAMS, VehicleLimits
+from ddr_pursuit.bridge.mavlink.limits import FAILSAFE, PARAMS, VehicleLimits, law_model
 from ddr_pursuit.bridge.mavlink.setpoint import SetpointWriter
 from ddr_pursuit.bridge.mavlink.streams import StreamRequests
 from ddr_pursuit.controller.params import RobotParams
@@ -39,10 +39,12 @@ def test_limits_are_asked_in_four_rounds_at_most_and_read_in_si_units():
         m = lim.due(k * S // 100)
         if m is not None:
             sent.append(m.param_id)
-    assert len(sent) == 4 * len(PARAMS) and not lim.settled(4 * S) and lim.settled(5 * S)
+    # the failsafe parameters once (bringup's advice), never waited for
+    assert len(sent) == 4 * len(PARAMS) + len(FAILSAFE) and sent.count("FS_GCS_ENABLE") == 1
+    assert not lim.settled(4 * S) and lim.settled(5 * S)
     assert lim.missing == list(PARAMS) and lim.turn_rate_max is None   # nothing assumed
     lim = stock()
-    assert lim.complete and lim.due(0) is None
+    assert lim.complete and lim.due(0).param_id == "FS_GCS_ENABLE"      # complete: only the failsafe is asked
     assert lim.turn_rate_max == pytest.approx(math.radians(120.0)) and lim.speed_max == 3.0
     assert lim.decel_max == lim.accel_max == 1.0                         # ATC_DECEL_MAX 0: the accel limit
     assert lim.loop_hz == 50.0
@@ -78,11 +80,45 @@ def test_a_pivot_is_clipped_to_the_turn_rate_and_counted():
 
 
 def test_limit_warnings_name_the_value_to_set():
-    warn = " ".join(limit_warnings(stock(), vp=1.95, b=0.19, rate_hz=100.0))
-    assert "ATC_STR_RAT_MAX = 120 deg/s" in warn and "ATC_STR_RAT_MAX = 589" in warn and "track_width = 1.862" in warn
+    warn = " ".join(limit_warnings(stock(), vp=1.95, b=0.19, rate_hz=100.0, r=0.065))
+    assert "ATC_STR_RAT_MAX 120 deg/s caps the pivot at 2.09 rad/s of the 10.26 the law plans" in warn
+    assert "set ATC_STR_RAT_MAX = 589" in warn and "track_width = 1.862" in warn
+    assert "as robot.max_wheel_accel that is 15.4 rad/s^2" in warn       # 1 m/s^2 / 0.065 m, not told
     assert "ATC_ACCEL_MAX = 1 m/s^2" in warn and "ATC_DECEL_MAX = 0 (= ATC_ACCEL_MAX)" in warn
     assert "SCHED_LOOP_RATE = 125" in warn
     assert limit_warnings(stock(), vp=0.4, b=0.2, rate_hz=40.0) == []  # a robot file inside every limit
+
+
+def test_the_law_model_is_the_vehicles_wheel_model_in_the_laws_units():
+    """ATC_STR_RAT_MAX 120 deg/s on a Vp 1.95 m/s, b 0.19 m file: b' = Vp / 2.094 rad/s = 0.931 m; WP_SPEED 3
+    is above Vp; the wheel bound min(1 m/s^2 / r, 2.094 rad/s^2 x b' / r) = 1 / 0.1 = 10 rad/s^2."""
+    m = law_model(stock(), vp=1.95, b=0.19, r=0.1)
+    assert m.vp == 1.95 and m.b == pytest.approx(1.95 / math.radians(120.0)) and m.changes(1.95, 0.19)
+    assert m.accel_max == pytest.approx(10.0) and "track_width = 1.862" in m.why[0]
+    lim = stock()
+    lim.on_param("WP_SPEED", 1.0)                       # below the file's Vp: the speed falls, the track with it
+    lim.on_param("ATC_STR_ACC_MAX", 30.0)               # the turn acceleration binds: 0.5236 x 0.4775 / 0.1
+    m = law_model(lim, vp=1.95, b=0.19, r=0.1)
+    assert m.vp == 1.0 and m.b == pytest.approx(1.0 / math.radians(120.0))
+    assert m.accel_max == pytest.approx(math.radians(30.0) * m.b / 0.1) and "WP_SPEED = 1 m/s" in m.why[0]
+    inside = law_model(stock(), vp=1.5, b=1.5 / math.radians(120.0), r=0.05)   # the example: already the vehicle's
+    assert not inside.changes(1.5, 1.5 / math.radians(120.0)) and inside.why == ()
+    assert law_model(VehicleLimits(1, 1), vp=2.0, b=0.2, r=0.1) == type(inside)(2.0, 0.2, None, ())  # none read
+
+
+def test_bringup_names_the_gcs_failsafe_that_stops_the_rover_after_a_sigkill():
+    lim = stock()
+    assert not any("FS_GCS" in w for w in limit_warnings(lim, vp=0.4, b=0.2, rate_hz=40.0))  # not read: silent
+    for k, v in (("FS_GCS_ENABLE", 0.0), ("FS_GCS_TIMEOUT", 5.0), ("FS_TIMEOUT", 1.5), ("FS_ACTION", 2.0)):
+        lim.on_param(k, v)
+    warn = " ".join(limit_warnings(lim, vp=0.4, b=0.2, rate_hz=40.0, sysid=7))
+    assert "FS_GCS_ENABLE = 0" in warn and "set FS_GCS_ENABLE = 1, FS_GCS_TIMEOUT = 1, FS_TIMEOUT = 0.5" in warn
+    assert "MAV_GCS_SYSID (SYSID_MYGCS before 4.7) = 7" in warn
+    lim.on_param("FS_GCS_ENABLE", 1.0)                  # on, but 5 + 1.5 s: slower than Guided's own 3 s
+    assert "FS_GCS_TIMEOUT = 5 s + FS_TIMEOUT = 1.5 s" in " ".join(limit_warnings(lim, vp=0.4, b=0.2, rate_hz=40.0))
+    lim.on_param("FS_GCS_TIMEOUT", 1.0)
+    lim.on_param("FS_TIMEOUT", 0.5)
+    assert limit_warnings(lim, vp=0.4, b=0.2, rate_hz=40.0) == []
 
 
 # -- streams ---------------------------------------------------------------------------------------------------

@@ -24,6 +24,8 @@ reaps it, and its death ends the run (:meth:`fault`).
 from __future__ import annotations
 
 import json
+import logging
+import math
 import os
 import select
 import subprocess
@@ -39,7 +41,9 @@ from ddr_pursuit.controller.session import Transport, TransportError
 
 from .options import MavlinkOptions
 
-__all__ = ["MavlinkTransport", "connect_wait", "refuse_autopilot"]
+__all__ = ["MavlinkTransport", "connect_wait", "refuse_autopilot", "fit_law_to_vehicle"]
+
+_log = logging.getLogger("ddr_pursuit.mavlink")
 
 
 def connect_wait(bridge: MavlinkBridge, timeout_s: float, clock=time.monotonic_ns, sleep=time.sleep,
@@ -174,6 +178,7 @@ class MavlinkTransport(Transport):
         self.proc: subprocess.Popen | None = None
         self._halt_since: int | None = None  # when the current halt began [ns]
         self.armed_by_us = False
+        self.law_model: dict | None = None  # what fit_law_to_vehicle did at connect
         self.sil_summary: dict | None = None
         self.lock_timeouts = 0
         self._stopped = self._closed = False
@@ -331,6 +336,7 @@ class MavlinkTransport(Transport):
             "vehicle_limits": b.limits.as_dict() if b is not None and b.limits is not None else None,
             "setpoints_clipped": dict(b.setpoint.clipped) if b is not None else None,
             "armed_by_us": self.armed_by_us,
+            "law_model": self.law_model,
         }
         if self.sil_summary is not None:
             out["sil"] = self.sil_summary
@@ -355,6 +361,95 @@ class MavlinkTransport(Transport):
         root = package_root()
         env = dict(os.environ, PYTHONPATH=root + os.pathsep + os.environ.get("PYTHONPATH", ""))
         return subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=env, text=True)
+
+
+def fit_law_to_vehicle(transport: MavlinkTransport, controller, scenario, games, clock=time.monotonic_ns) -> dict | None:
+    """Make the capture law plan with the vehicle's own wheel model (at connect, before the first tick).
+
+    From the limits read at connect (:func:`ddr_pursuit.bridge.mavlink.limits.law_model`): where WP_SPEED
+    or ATC_STR_RAT_MAX make the vehicle slower or its turns wider than the robot file's model, the capture
+    table and the law are rebuilt for the vehicle's (Vp, b) while the link is kept alive (heartbeats,
+    inputs), the games dict's capture game is replaced (the summary's regions), and the bridge maps wheels
+    to setpoints with the same model. Measured on Rover SITL (docs/notes/mavlink.md): the same capture time
+    as the clipped file model, twice the achieved / commanded yaw rate, no turn-rate clip; the build took
+    1-3 s. The vehicle's wheel acceleration bound [rad/s^2] is reported, not handed to the law
+    (``tell_robot``): told, today's law plays as a real robot and captured 10-35 % later on SITL; a robot
+    file that declares robot.max_wheel_accel has it used as declared.
+    Returns what was done (the summary's ``law_model``; logged), None when there is nothing to fit (not
+    the capture game, limits not read). A game the vehicle cannot play (the target as fast as WP_SPEED,
+    the capture circle inside the wider track) is refused (:class:`TransportError`)."""
+    bridge = transport.bridge
+    lim = bridge.limits
+    if scenario.game != "capture" or lim is None or not lim.values:
+        return None
+    from dataclasses import replace
+
+    from ddr_pursuit.bridge.mavlink.limits import law_model
+    from ddr_pursuit.controller.params import RobotParams
+    p = scenario.params
+    m = law_model(lim, p.vp_max, p.b, p.r)
+    declared = ((scenario.pursuer_options or {}).get("capture_options") or {}).get("accel_max")
+    out: dict = {"vp": m.vp, "b": m.b, "track_width": 2.0 * m.b, "file_vp": p.vp_max, "file_b": p.b,
+                 "rebuilt": False, "why": list(m.why), "vehicle_accel_max": m.accel_max,
+                 "accel_max": declared, "accel_source": "robot file" if declared is not None else "undeclared"}
+    if m.changes(p.vp_max, p.b):
+        if not p.ve_max < m.vp:
+            raise TransportError(f"WP_SPEED = {m.vp:g} m/s is not above the target's {p.ve_max:g} m/s: no capture "
+                                 f"is possible; set WP_SPEED = {p.vp_max:g} (the robot file's Vp)")
+        if not p.l >= m.b:
+            raise TransportError(f"{m.why[-1]}; the capture circle ({p.l:g} m) is then inside the robot: set "
+                                 f"ATC_STR_RAT_MAX >= {math.ceil(math.degrees(m.vp / p.l)):g} deg/s")
+        new = replace(p, vp_max=m.vp, b=m.b)
+        t0 = clock()
+        _pumping(bridge, lambda: _replan(controller, scenario, new, transport.seed), clock,
+                 lambda: transport.fault(0) is None)
+        out.update(rebuilt=True, build_s=round((clock() - t0) * 1e-9, 2))
+        from .games import _capture_game
+        games["capture"] = _capture_game(new)
+        bridge.robot = bridge.setpoint.robot = RobotParams(m.vp, m.b, p.r)
+    for line in out["why"]:
+        _log.warning("vehicle limits: %s", line)
+    _log.info("vehicle limits: the law plans with Vp %.3g m/s, track_width %.3f m; wheel acceleration %s "
+              "(the vehicle's: %s rad/s^2)", m.vp, 2 * m.b, "undeclared" if declared is None else
+              f"{declared:g} rad/s^2 from the robot file", "none" if m.accel_max is None else f"{m.accel_max:.3g}")
+    return out
+
+
+def _replan(controller, scenario, params, seed: int) -> None:
+    """Reconfigure ``controller`` (inactive) for capture ``params``: the table built (or cached) for them.
+    The controller keeps its boxes across a reconfigure, so the bridge feeding them meanwhile is safe."""
+    from .games import capture_table
+    res = (scenario.pursuer_options or {}).get("table_resolution")
+    table = capture_table(params, seed, res)
+    # PursuitController has no public setter for its capture parameters (controller/loop.py): its
+    # configuration dict is what configure() reads
+    controller._cfg.update(capture=params, capture_table=table)
+    controller.configure()
+
+
+def _pumping(bridge, work, clock, alive) -> None:
+    """Run ``work()`` in a thread while this one receives and sends the heartbeat and requests, so the
+    autopilot (and its GCS failsafe) sees us alive; its exception is raised here."""
+    import threading
+    box: dict = {}
+
+    def run() -> None:
+        try:
+            work()
+        except BaseException as e:  # handed to the caller
+            box["error"] = e
+
+    th = threading.Thread(target=run, name="ddr-replan", daemon=True)
+    th.start()
+    while th.is_alive():
+        now = clock()
+        bridge.receive(now)
+        bridge.housekeeping(now)
+        if not alive():
+            raise TransportError("the link failed while the capture table was rebuilt")
+        th.join(0.01)
+    if "error" in box:
+        raise box["error"]
 
 
 def _stop_child(proc: subprocess.Popen | None) -> dict | None:
@@ -386,6 +481,7 @@ def make(opts, scenario, games, seconds: float, rate_hz: float) -> MavlinkTransp
 def open(transport: MavlinkTransport, controller, scenario, games) -> None:  # noqa: A001 - the hook's name
     from ddr_pursuit.runtime.games import spec
     transport.open(controller, m_value=spec(scenario.game).m_value(scenario, games))
+    transport.law_model = fit_law_to_vehicle(transport, controller, scenario, games)
 
 
 #: a real autopilot on UDP/TCP: ArduPilot Rover streams at most 40 Hz (0.8 x its 50 Hz loop) [Hz]

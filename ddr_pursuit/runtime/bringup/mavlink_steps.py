@@ -141,22 +141,33 @@ def _verdicts(t, rf, connect_error, say=lambda text: None) -> list:
     return out
 
 
-def limit_warnings(lim, vp: float, b: float, rate_hz: float) -> list[str]:
-    """One sentence per vehicle limit that costs capture time against a robot of speed ``vp`` [m/s] and half
-    track ``b`` [m] (the law's turn rate ``vp / b``) run at ``rate_hz`` [Hz], with the parameter value to set."""
+def limit_warnings(lim, vp: float, b: float, rate_hz: float, r: float = 1.0,
+                   declared_accel: float | None = None, sysid: int = 1) -> list[str]:
+    """One sentence per vehicle limit that costs capture time against a robot of speed ``vp`` [m/s], half
+    track ``b`` [m] and wheel radius ``r`` [m] (the law's turn rate ``vp / b``) run at ``rate_hz`` [Hz], with
+    the parameter value to set and what the run's law plans with instead
+    (:func:`ddr_pursuit.bridge.mavlink.limits.law_model`); ``declared_accel`` [rad/s^2] the robot file's
+    max_wheel_accel (it wins over the vehicle's); ``sysid`` ours (the GCS failsafe's MAV_GCS_SYSID)."""
+    from ddr_pursuit.bridge.mavlink.limits import law_model
+    m = law_model(lim, vp, b, r)
     out = []
     if lim.speed_max is not None and lim.speed_max < vp:
         out.append(f"WP_SPEED = {lim.speed_max:g} m/s: Guided clamps the speed below the robot file's "
-                   f"{vp:g} m/s; set WP_SPEED = {vp:g}")
-    w = vp / b
+                   f"{vp:g} m/s (the law plans with Vp = {m.vp:g}: a faster target for its size); set WP_SPEED = "
+                   f"{vp:g}")
+    w = m.vp / b
     if lim.turn_rate_max is not None and lim.turn_rate_max < w - 1e-9:
-        out.append(f"ATC_STR_RAT_MAX = {math.degrees(lim.turn_rate_max):g} deg/s: the law turns at up to "
-                   f"{w:.2f} rad/s, clipped to {lim.turn_rate_max:.2f}; set ATC_STR_RAT_MAX = "
-                   f"{math.ceil(math.degrees(w)):g} if the vehicle can, else track_width = "
-                   f"{2 * vp / lim.turn_rate_max:.3f} (the wheel model the vehicle has)")
+        out.append(f"ATC_STR_RAT_MAX {math.degrees(lim.turn_rate_max):g} deg/s caps the pivot at "
+                   f"{lim.turn_rate_max:.2f} rad/s of the {w:.2f} the law plans: set ATC_STR_RAT_MAX = "
+                   f"{math.ceil(math.degrees(w)):g} if the vehicle can; the run plans with track_width = "
+                   f"{2 * m.b:.3f} m (the wheel model the vehicle has), rebuilding the capture table at connect")
     if lim.accel_max is not None and vp / lim.accel_max > 0.5:
+        used = (f"the law uses the robot file's max_wheel_accel = {declared_accel:g} rad/s^2"
+                if declared_accel is not None else
+                f"the law is not told: as robot.max_wheel_accel that is {m.accel_max:.3g} rad/s^2, which costs "
+                f"capture time with today's law, docs/notes/mavlink.md")
         out.append(f"ATC_ACCEL_MAX = {lim.accel_max:g} m/s^2: {vp / lim.accel_max:.2f} s to reach {vp:g} m/s "
-                   f"(the law assumes at once); set ATC_ACCEL_MAX = {math.ceil(2 * vp):g} if the motors allow")
+                   f"({used}); set ATC_ACCEL_MAX = {math.ceil(2 * vp):g} if the motors allow")
     if lim.decel_max is not None and vp / lim.decel_max > 0.5:
         d = lim.values.get("ATC_DECEL_MAX", 0.0)
         out.append(f"ATC_DECEL_MAX = {d:g}{' (= ATC_ACCEL_MAX)' if not d else ''}: a stop from {vp:g} m/s takes "
@@ -166,7 +177,31 @@ def limit_warnings(lim, vp: float, b: float, rate_hz: float) -> list[str]:
         out.append(f"SCHED_LOOP_RATE = {lim.loop_hz:g} Hz: streams at most {0.8 * lim.loop_hz:g} Hz, under the "
                    f"{rate_hz:g} Hz loop; set SCHED_LOOP_RATE = {math.ceil(rate_hz / 0.8):g} or game.rate = "
                    f"{0.8 * lim.loop_hz:g}")
+    out += _failsafe_warning(lim, sysid)
     return out
+
+
+#: the ground-station failsafe that stops a Rover soon after a SIGKILL of this program (docs/notes/mavlink.md)
+GCS_FAILSAFE = {"FS_GCS_ENABLE": 1, "FS_GCS_TIMEOUT": 1.0, "FS_TIMEOUT": 0.5, "FS_ACTION": 2}
+
+
+def _failsafe_warning(lim, sysid: int) -> list[str]:
+    """The GCS-failsafe advice: off (or slower than Guided's own 3 s timeout) costs the stop after a SIGKILL."""
+    if "FS_GCS_ENABLE" not in lim.values:
+        return []  # not read (a simulated autopilot): nothing to say
+    fs = lim.gcs_failsafe
+    want = ", ".join(f"{k} = {v:g}" for k, v in GCS_FAILSAFE.items())
+    if fs is None:
+        return [f"FS_GCS_ENABLE = 0: after a SIGKILL of this program only Guided's fixed 3 s timeout stops the "
+                f"vehicle; set {want} (Hold) and MAV_GCS_SYSID (SYSID_MYGCS before 4.7) = {sysid}, this "
+                f"program's system id: it stops {GCS_FAILSAFE['FS_GCS_TIMEOUT'] + GCS_FAILSAFE['FS_TIMEOUT']:g} s "
+                f"after our last heartbeat"]
+    gcs_s, fs_s, action = fs
+    if gcs_s + fs_s >= 3.0 or action != 2:
+        return [f"FS_GCS_TIMEOUT = {gcs_s:g} s + FS_TIMEOUT = {fs_s:g} s, FS_ACTION = {action:g}: set {want} "
+                f"(Hold {GCS_FAILSAFE['FS_GCS_TIMEOUT'] + GCS_FAILSAFE['FS_TIMEOUT']:g} s after our last "
+                f"heartbeat, before Guided's 3 s timeout)"]
+    return []
 
 
 def _limits(b, rf, say) -> Check:
@@ -175,7 +210,8 @@ def _limits(b, rf, say) -> Check:
         return Check("limits", "none read", "PARAM_VALUE of WP_SPEED, ATC_*, SCHED_LOOP_RATE", SKIP,
                      "the autopilot answered no PARAM_REQUEST_READ: the run cannot clip to its limits")
     prm = rf.scenario().params
-    warn = limit_warnings(lim, prm.vp_max, prm.b, b.streams.streams[0].wanted_hz if b.streams else 40.0)
+    warn = limit_warnings(lim, prm.vp_max, prm.b, b.streams.streams[0].wanted_hz if b.streams else 40.0, r=prm.r,
+                          declared_accel=rf.imperfections().get("accel_max"), sysid=rf["mavlink.target_sysid"])
     for w in warn:
         say(f"warning: {w}")
     shown = ", ".join(f"{k} {v:g}" for k, v in lim.values.items())
