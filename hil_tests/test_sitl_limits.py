@@ -11,6 +11,7 @@ import signal
 
 import pytest
 
+from ddr_pursuit.runtime.bringup.mavlink_steps import GCS_FAILSAFE
 from hil_tests.sitl import mavlink
 from hil_tests.test_sitl_rover import Fleeing, _speed, finish, start_run, true_capture
 
@@ -78,18 +79,17 @@ def _gcs_sysid_param(sitl) -> str:
 
 
 def test_the_gcs_failsafe_on_our_heartbeat_stops_the_rover_sooner_after_a_sigkill(sitl, tmp_path):
-    """FS_GCS_ENABLE = 1 keyed to this program's heartbeat (MAV_GCS_SYSID = its system id 1), FS_GCS_TIMEOUT 1 s,
-    FS_TIMEOUT 0.5 s, FS_ACTION 2 (Hold): after a SIGKILL the Rover holds before Guided's own 3 s timeout
-    (test_sitl_rover: 4.4-4.6 s and 4.9-5.5 m without it)."""
+    """FS_GCS_ENABLE = 1 keyed to this program's heartbeat (MAV_GCS_SYSID = its system id 1), FS_GCS_TIMEOUT 1.5 s,
+    FS_TIMEOUT 0.5 s, FS_ACTION 2 (Hold), bringup's values: after a SIGKILL the Rover holds before Guided's own 3 s
+    timeout would (test_sitl_rover: stopped 4.4-4.6 s and 4.9-5.5 m after the kill without it)."""
     gcs = _gcs_sysid_param(sitl)
     before = {k: sitl.get_param(k) for k in (gcs, "FS_GCS_ENABLE", "FS_GCS_TIMEOUT", "FS_TIMEOUT", "FS_ACTION")}
     sitl.target = Fleeing(sitl, 12.0, 0.0, 1.4)
     path = fast_turning_file(tmp_path, sitl.udp_port, seconds=90.0, vp=1.5, b=1.5 / TURN_MAX)
     n_texts = len(sitl.texts)
     try:
-        for k, v in (("FS_GCS_TIMEOUT", 1.0), ("FS_TIMEOUT", 0.5), ("FS_ACTION", 2.0), (gcs, 1.0),
-                     ("FS_GCS_ENABLE", 1.0)):
-            sitl.set_param(k, v)
+        for k, v in dict(GCS_FAILSAFE, **{gcs: 1}).items():
+            sitl.set_param(k, float(v))
         # the failsafe holds the vehicle while no program of ours runs: --mavlink-arm puts it back into GUIDED
         p = start_run(path, "--mavlink-arm")
         try:
@@ -122,6 +122,6 @@ def test_the_gcs_failsafe_on_our_heartbeat_stops_the_rover_sooner_after_a_sigkil
     dist = math.hypot(still.north - tr.north, still.east - tr.east)
     print(f"SIGKILL at {v_sig:.2f} m/s with the GCS failsafe: {fs_text[1]!r} after {fs_text[0] - t_sig:.2f} s, "
           f"stopped after {stop_s:.2f} s and {dist:.2f} m (vehicle time), mode {mode}")
-    assert fs_text[0] - t_sig <= 2.5                      # FS_GCS_TIMEOUT (+ FS_TIMEOUT), at the 10 Hz check
+    assert fs_text[0] - t_sig <= 2.8                      # FS_GCS_TIMEOUT + FS_TIMEOUT (2 s), at the 10 Hz check
     assert mode == mavlink.ROVER_MODE_HOLD                # FS_ACTION = 2 acted, not Guided's timeout
-    assert stop_s < 3.0                                   # stopped before Guided's own timeout would even start
+    assert stop_s < 3.5     # Guided alone: 3 s timeout + 1.2 s braking at 1 m/s^2 from 1.2 m/s

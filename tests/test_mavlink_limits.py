@@ -112,7 +112,7 @@ def test_bringup_names_the_gcs_failsafe_that_stops_the_rover_after_a_sigkill():
     for k, v in (("FS_GCS_ENABLE", 0.0), ("FS_GCS_TIMEOUT", 5.0), ("FS_TIMEOUT", 1.5), ("FS_ACTION", 2.0)):
         lim.on_param(k, v)
     warn = " ".join(limit_warnings(lim, vp=0.4, b=0.2, rate_hz=40.0, sysid=7))
-    assert "FS_GCS_ENABLE = 0" in warn and "set FS_GCS_ENABLE = 1, FS_GCS_TIMEOUT = 1, FS_TIMEOUT = 0.5" in warn
+    assert "FS_GCS_ENABLE = 0" in warn and "set FS_GCS_ENABLE = 1, FS_GCS_TIMEOUT = 1.5, FS_TIMEOUT = 0.5" in warn
     assert "MAV_GCS_SYSID (SYSID_MYGCS before 4.7) = 7" in warn
     lim.on_param("FS_GCS_ENABLE", 1.0)                  # on, but 5 + 1.5 s: slower than Guided's own 3 s
     assert "FS_GCS_TIMEOUT = 5 s + FS_TIMEOUT = 1.5 s" in " ".join(limit_warnings(lim, vp=0.4, b=0.2, rate_hz=40.0))

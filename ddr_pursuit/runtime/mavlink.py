@@ -490,9 +490,9 @@ AUTOPILOT_RATE_HZ = 40.0
 
 def default_rate(opts) -> float:
     """The loop rate [Hz]: 100 against the simulated autopilot; 40 against a real one on UDP/TCP (what a stock
-    Rover streams: faster ticks only repeat 40 Hz poses, and on Rover SITL a 100 Hz loop let the capture law
-    chatter between its turn regions and never drive, docs/notes/mavlink.md); 25 on a serial radio (57600
-    baud carries ~5.7 kB/s)."""
+    Rover streams; a 100 Hz loop once chattered on Rover SITL and now drives and captures there, 3-5 %
+    sooner, docs/notes/mavlink.md: the default is unchanged so far); 25 on a serial radio (57600 baud
+    carries ~5.7 kB/s)."""
     if not opts.mavlink.url.startswith(("udp", "tcp")):
         return 25.0
     return 100.0 if opts.sil else AUTOPILOT_RATE_HZ

@@ -181,8 +181,9 @@ def limit_warnings(lim, vp: float, b: float, rate_hz: float, r: float = 1.0,
     return out
 
 
-#: the ground-station failsafe that stops a Rover soon after a SIGKILL of this program (docs/notes/mavlink.md)
-GCS_FAILSAFE = {"FS_GCS_ENABLE": 1, "FS_GCS_TIMEOUT": 1.0, "FS_TIMEOUT": 0.5, "FS_ACTION": 2}
+#: the ground-station failsafe that stops a Rover soon after a SIGKILL of this program (docs/notes/mavlink.md):
+#: Hold 2 s after our last 1 Hz heartbeat (one heartbeat 0.5 s late is tolerated, a lost one is not)
+GCS_FAILSAFE = {"FS_GCS_ENABLE": 1, "FS_GCS_TIMEOUT": 1.5, "FS_TIMEOUT": 0.5, "FS_ACTION": 2}
 
 
 def _failsafe_warning(lim, sysid: int) -> list[str]:
