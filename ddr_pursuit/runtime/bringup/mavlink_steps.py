@@ -195,7 +195,7 @@ def _failsafe_warning(lim, sysid: int) -> list[str]:
     if fs is None:
         return [f"FS_GCS_ENABLE = 0: after a SIGKILL of this program only Guided's fixed 3 s timeout stops the "
                 f"vehicle; set {want} (Hold) and MAV_GCS_SYSID (SYSID_MYGCS before 4.7) = {sysid}, this "
-                f"program's system id: it stops {GCS_FAILSAFE['FS_GCS_TIMEOUT'] + GCS_FAILSAFE['FS_TIMEOUT']:g} s "
+                f"program's system id: it holds {GCS_FAILSAFE['FS_GCS_TIMEOUT'] + GCS_FAILSAFE['FS_TIMEOUT']:g} s "
                 f"after our last heartbeat"]
     gcs_s, fs_s, action = fs
     if gcs_s + fs_s >= 3.0 or action != 2:
