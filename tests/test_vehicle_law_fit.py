@@ -98,3 +98,14 @@ def test_a_file_inside_the_vehicles_limits_is_left_as_it_is_and_a_declared_accel
 def test_a_game_the_vehicle_cannot_play_is_refused_with_the_value_to_set(params, words):
     with pytest.raises(TransportError, match=words):
         fit(scenario(), **params)
+
+
+def test_a_link_that_fails_while_the_table_is_rebuilt_ends_the_connect():
+    class Dead(Transport):
+        def fault(self, now_ns):
+            return "the simulated autopilot exited with status 1"
+
+    sc = scenario()
+    games = games_for(sc)
+    with pytest.raises(TransportError, match="the link failed while the capture table was rebuilt"):
+        fit_law_to_vehicle(Dead(sc), build_controller(sc, games), sc, games)

@@ -441,12 +441,14 @@ def _pumping(bridge, work, clock, alive) -> None:
 
     th = threading.Thread(target=run, name="ddr-replan", daemon=True)
     th.start()
-    while th.is_alive():
+    while True:  # at least once: a link that died meanwhile fails the connect even after a quick build
         now = clock()
         bridge.receive(now)
         bridge.housekeeping(now)
         if not alive():
             raise TransportError("the link failed while the capture table was rebuilt")
+        if not th.is_alive():
+            break
         th.join(0.01)
     if "error" in box:
         raise box["error"]
