@@ -373,7 +373,7 @@ def fit_law_to_vehicle(transport: MavlinkTransport, controller, scenario, games,
     to setpoints with the same model. Measured on Rover SITL (docs/notes/mavlink.md): the same capture time
     as the clipped file model, twice the achieved / commanded yaw rate, no turn-rate clip; the build took
     1-3 s. The vehicle's wheel acceleration bound [rad/s^2] is reported, not handed to the law
-    (``tell_robot``): told, today's law plays as a real robot and captured 10-35 % later on SITL; a robot
+    (``tell_robot``): told, today's law plays as a real robot and captured 8-35 % (once 65 %) later on SITL; a robot
     file that declares robot.max_wheel_accel has it used as declared.
     Returns what was done (the summary's ``law_model``; logged), None when there is nothing to fit (not
     the capture game, limits not read). A game the vehicle cannot play (the target as fast as WP_SPEED,
