@@ -66,3 +66,30 @@ def test_the_tracking_game_takes_nothing():
 def test_before_configure_it_is_a_lifecycle_error():
     with pytest.raises(LifecycleError):
         PursuitController().tell_robot(accel_max=1.0)
+
+
+def test_reconfigure_changes_the_capture_game_and_keeps_the_boxes():
+    from dataclasses import replace
+
+    from ddr_pursuit.runtime.games import capture_table
+    c = _controller()
+    box = c.pose_box
+    wider = replace(c.params, b=c.params.b * 2.0)
+    c.reconfigure(capture=wider, capture_table=capture_table(wider, 0))
+    assert c.params.b == wider.b and c.pose_box is box
+
+
+def test_reconfigure_refuses_an_unknown_name_and_keeps_the_old_configuration():
+    c = _controller()
+    b = c.params.b
+    with pytest.raises(ParameterError, match="unknown"):
+        c.reconfigure(wheel_base=1.0)
+    assert c.params.b == b
+
+
+def test_a_failed_reconfigure_keeps_the_old_configuration():
+    c = _controller()
+    with pytest.raises(ParameterError):
+        c.reconfigure(mode="nonsense")
+    assert c._cfg["mode"] == "capture"
+    c.configure()  # still configurable as before

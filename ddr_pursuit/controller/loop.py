@@ -171,6 +171,25 @@ class PursuitController:
         self._reset_inputs()
         return self
 
+    def reconfigure(self, **changes) -> PursuitController:
+        """Change constructor parameters (same names, e.g. ``capture`` and ``capture_table`` for a
+        vehicle whose wheel model differs from the robot file's) and :meth:`configure` again. Configure
+        time only: UNCONFIGURED|INACTIVE -> INACTIVE; the input boxes are kept, so a bridge feeding them
+        meanwhile is safe. Unknown names raise ``ParameterError``; on any error the old configuration
+        is kept."""
+        if self.state == ACTIVE:
+            raise LifecycleError("reconfigure: deactivate first (the controller is active)")
+        unknown = set(changes) - set(self._cfg)
+        if unknown:
+            raise ParameterError(f"reconfigure: unknown {sorted(unknown)} (known: {sorted(self._cfg)})")
+        old = dict(self._cfg)
+        self._cfg.update(changes)
+        try:
+            return self.configure()
+        except Exception:
+            self._cfg = old
+            raise
+
     def activate(self, sink=None) -> PursuitController:
         """Bind the output ``sink(left, right)`` [rad/s] (optional) and start from "no input". INACTIVE -> ACTIVE."""
         if self.state != INACTIVE:

@@ -421,10 +421,7 @@ def _replan(controller, scenario, params, seed: int) -> None:
     from .games import capture_table
     res = (scenario.pursuer_options or {}).get("table_resolution")
     table = capture_table(params, seed, res)
-    # PursuitController has no public setter for its capture parameters (controller/loop.py): its
-    # configuration dict is what configure() reads
-    controller._cfg.update(capture=params, capture_table=table)
-    controller.configure()
+    controller.reconfigure(capture=params, capture_table=table)
 
 
 def _pumping(bridge, work, clock, alive) -> None:
