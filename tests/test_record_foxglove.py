@@ -89,7 +89,7 @@ def test_foxglove_studio_loads_every_channel_of_a_run_record(node_modules, recor
     rec = read_record(recorded)
     assert out["studio_base"] == PINS["@foxglove/studio-base"]
     assert out["problems"] == [] and out["decode_problems"] == []
-    assert {t["name"]: t["schemaName"] for t in out["topics"]} == CHANNELS and len(CHANNELS) == 7
+    assert {t["name"]: t["schemaName"] for t in out["topics"]} == CHANNELS and len(CHANNELS) == 8
     assert out["messages"] == rec.channels  # every message of every channel decoded by the viewer
     assert out["first"]["/ddr/tick"] == rec.ticks[0] and out["first"]["/ddr/config"] == rec.config
     for name in ("ddr_pursuit.Tick", "ddr_pursuit.Tick.sent", "foxglove.SceneUpdate.entities.cubes"):

@@ -17,6 +17,7 @@ from ddr_pursuit.bridge.target.reasons import REASONS
 from ddr_pursuit.controller.policies import code_name
 from ddr_pursuit.controller.status import MODE_NAMES, REASON_NAMES
 
+from .record_game import SCHEMA as _GAME
 from .record_inputs import CAN_DETAIL, CAN_REFUSED, LINK_DETAIL, LINK_REFUSED
 
 __all__ = ["TICK_FIELDS", "EVENTS", "TOPICS", "PROFILE", "SCHEMAS", "finite", "jsonable", "prune", "tick_message",
@@ -29,7 +30,8 @@ TICK_FIELDS = ("t", "xp", "yp", "thp", "xe", "ye", "ev_age", "cmd_l", "cmd_r", "
 EVENTS = ("start", "arm", "capture", "resume", "halt", "signal", "end")
 #: MCAP header profile: none of the well-known ones (no ROS messages), as the spec allows
 PROFILE = ""
-TOPICS = {"config": "/ddr/config", "tick": "/ddr/tick", "event": "/ddr/event", "inputs": "/ddr/inputs"}
+TOPICS = {"config": "/ddr/config", "tick": "/ddr/tick", "event": "/ddr/event", "inputs": "/ddr/inputs",
+          "game": "/ddr/game"}
 
 _ABSENT = " (left out where there is no valid value)"
 
@@ -51,7 +53,7 @@ def _counts(description: str, names) -> dict:
 
 
 _REFUSED = tuple(REASONS) + CAN_REFUSED + tuple(k for k in LINK_REFUSED if k not in REASONS)
-#: JSON schemas of the four channels (Foxglove and any JSON-schema tool read the fields and their meaning)
+#: JSON schemas of the run's channels (Foxglove and any JSON-schema tool read the fields and their meaning)
 SCHEMAS = {
     "config": {"title": "ddr_pursuit.Config", "type": "object", "properties": {
         "version": {"type": "string"}, "transport": {"type": "string"}, "scenario": {"type": "string"},
@@ -107,6 +109,8 @@ SCHEMAS = {
                      clock_mismatch={"type": "boolean", "description": "stamps ahead of our clock"},
                      refused=_counts("stamps refused by reason [-]", ("non_finite", "out_of_range", "stale",
                                                                        "future_stamp")))}},
+    # the game actually played, once the drives arm (:mod:`ddr_pursuit.runtime.record_game`)
+    "game": _GAME,
 }
 
 

@@ -15,7 +15,9 @@ with units is in docs/records.md): ``/ddr/config`` once at the start (the run's
 options and robot file), ``/ddr/tick`` every game tick, ``/ddr/event`` (start,
 arm, capture, resume, halt, signal, end), ``/ddr/inputs`` (every input surface's refusals by reason,
 :mod:`ddr_pursuit.runtime.record_inputs`: every :data:`INPUTS_PERIOD_S` of game time while the run goes on,
-and ``final`` at the end, the same counts as the summary's). Log times are the wall clock at the
+and ``final`` at the end, the same counts as the summary's), ``/ddr/game`` once when the drives arm (the game
+actually played: the controller's parameters after every configure-time change, the vehicle fit's,
+:mod:`ddr_pursuit.runtime.record_game`). Log times are the wall clock at the
 start plus the game time, so Foxglove's timeline reads in game seconds. The 3D
 view's ``/ddr/scene``, ``/ddr/tf``, ``/ddr/pose`` (Foxglove's well-known schemas,
 :mod:`ddr_pursuit.runtime.record_foxglove`) every 0.1 s of game time.
@@ -52,6 +54,7 @@ from .record_format import (
     tick_json,
     tick_message,
 )
+from .record_game import game_message
 from .record_inputs import status_words
 from .record_read import being_written
 
@@ -246,7 +249,8 @@ class RunTap:
 
     ``surfaces`` (set once the transport exists: :func:`ddr_pursuit.runtime.record_inputs.surfaces`) are the
     run's input surfaces, whose refusals by reason go to ``/ddr/inputs`` and (but the target's, which come
-    from ``inputs``) to the status line.
+    from ``inputs``) to the status line. ``game_fit`` (set once the transport exists: a callable returning its
+    vehicle fit dict or None) goes into ``/ddr/game`` with the controller's parameters when the drives arm.
     """
 
     def __init__(self, controller, *, path: str = "", config: dict | None = None, capacity: int = 8192,
@@ -282,6 +286,7 @@ class RunTap:
         self._flushed_wall = clock()
         self.flushes = 0
         self.surfaces: list = []
+        self.game_fit = None  # callable -> the transport's vehicle fit (dict) or None, read when the drives arm
         self._inputs_t = -math.inf  # game time of the next periodic /ddr/inputs count [s]
 
     # -- producer (the loop's thread) -------------------------------------------------------
@@ -380,6 +385,8 @@ class RunTap:
             evs = self.events.rows()
             for t, kind, value in evs:
                 self._write_event(t, EVENTS[int(kind)], "", value)
+                if int(kind) == _EV_ARM:
+                    self._write_game(t)
             self.events.release(len(evs))
             ring = self.ticks
             if self._file is None or self.error:  # the status line needs the newest row only
@@ -472,6 +479,22 @@ class RunTap:
         log_ns = self._epoch_ns + int(t * 1e9)
         for name, c in counts:
             f.add("inputs", log_ns, prune({"t": finite(t), "surface": name, "final": final, **c}))
+
+    def _write_game(self, t: float) -> None:
+        """``/ddr/game`` at arm time ``t`` [s]: the controller is configured for good by then (it cannot be
+        reconfigured while active). A fit that cannot be read is left out (logged), never the record's end."""
+        if self._file is None or self.error:
+            return
+        try:
+            fit = self.game_fit() if self.game_fit is not None else None
+        except Exception as e:  # the transport's business: the game's parameters are still worth writing
+            logging.getLogger("ddr_pursuit.record").warning("record: the vehicle fit not read: %s", e)
+            fit = None
+        try:
+            self._file.add("game", self._epoch_ns + int((finite(t) or 0.0) * 1e9),
+                           game_message(self.c, fit, t))
+        except (OSError, ValueError) as e:
+            self._fail(e)
 
     def _write_event(self, t: float, name: str, detail: str, value: float) -> None:
         if self._file is None or self.error:

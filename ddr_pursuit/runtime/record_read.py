@@ -25,7 +25,8 @@ class RecordError(ValueError):
 class Record:
     """A run record read back: ``config`` (the ``/ddr/config`` message), ``ticks`` (``/ddr/tick`` messages
     in order), ``events`` (``/ddr/event`` messages), ``inputs`` (``/ddr/inputs`` messages in order: every
-    input surface's refusals by reason), ``channels`` topic -> message count (every channel,
+    input surface's refusals by reason), ``game`` (the ``/ddr/game`` message: the game played, {} in a record
+    from before it or of a run that never armed), ``channels`` topic -> message count (every channel,
     the 3D view's included). ``recovered`` is None for a complete record, else what a recovering read
     kept of an incomplete one: ``bytes_used`` / ``bytes_total`` [byte], ``messages`` [-] and ``why`` (the
     reading's verdict on the rest)."""
@@ -34,6 +35,7 @@ class Record:
     ticks: list = field(default_factory=list)
     events: list = field(default_factory=list)
     inputs: list = field(default_factory=list)
+    game: dict = field(default_factory=dict)
     channels: dict = field(default_factory=dict)
     recovered: dict | None = None
 
@@ -190,3 +192,5 @@ def _take(rec: Record, topic: str | None, data: bytes, state: dict) -> None:
         rec.events.append(obj)
     elif topic == TOPICS["inputs"]:
         rec.inputs.append(obj)
+    elif topic == TOPICS["game"]:
+        rec.game = obj

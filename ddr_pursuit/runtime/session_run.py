@@ -228,6 +228,7 @@ def _tap_and_transport(opts: RunOptions, mod, scenario, games, controller, secon
     tap.inputs = input_status(transport)  # the status line's target refusals by reason (None: nothing to say)
     from .record_inputs import surfaces
     tap.surfaces = surfaces(transport)  # every input surface's refusals by reason: record and status line
+    tap.game_fit = lambda: getattr(transport, "law_model", None)  # /ddr/game: what a connect changed (MAVLink)
     return tap, transport
 
 

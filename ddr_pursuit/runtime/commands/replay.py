@@ -94,6 +94,22 @@ def _refusals(rec) -> dict:
     return out
 
 
+def _game(rec) -> dict:
+    """The game the run played (``/ddr/game``: the law's Vp [m/s], b [m], Ve [m/s], l [m] after the vehicle fit),
+    else the robot file's as ``/ddr/config`` has it (a record from before ``/ddr/game``, a run that never armed);
+    ``source`` says which, ``changed`` what the vehicle fit changed and why."""
+    g = rec.game
+    if g:
+        fit = g.get("fit") or {}
+        keep = ("mode", "vp_max", "ve_max", "b", "track_width", "r", "wheel_rate_max", "l", "L", "L_min", "L_max")
+        return {"source": "played", **{k: g[k] for k in keep if k in g}, "rebuilt": bool(fit.get("rebuilt")),
+                "changed": list(fit.get("why") or []), "robot": g.get("robot")}
+    p = ((rec.config.get("options") or {}).get("scenario") or {}).get("params") or {}
+    keep = ("vp_max", "ve_max", "b", "r", "l", "L", "L_min", "L_max")
+    return {"source": "robot file (no /ddr/game)", **{k: p[k] for k in keep if isinstance(p.get(k), (int, float))},
+            "rebuilt": False, "changed": [], "robot": None}
+
+
 def summarize(rec) -> dict:
     """The summary of a :class:`ddr_pursuit.runtime.record_read.Record` (times [s], wheel speeds [rad/s], shares [-])."""
     ticks = rec.ticks
@@ -117,6 +133,7 @@ def summarize(rec) -> dict:
         "max_wheel_rad_s": {"left": _max_abs(ticks, "sent", "left"), "right": _max_abs(ticks, "sent", "right")},
         "distance_m": {"min": min(d) if d else None, "final": d[-1] if d else None},
         "inputs": _refusals(rec),
+        "game": _game(rec),
     }
 
 
@@ -140,6 +157,8 @@ def text(s: dict) -> str:
              f"  reasons: {_pct(s['reason_shares'])}",
              f"  max wheel speed sent: left {f(s['max_wheel_rad_s']['left'], ' rad/s')}, right "
              f"{f(s['max_wheel_rad_s']['right'], ' rad/s')}"]
+    lines.append(_game_line(s.get("game") or {}))
+    lines += [f"    changed at connect: {w}" for w in (s.get("game") or {}).get("changed", [])]
     for name, c in s.get("inputs", {}).items():
         why = ", ".join(f"{v} {k}" for k, v in c["rejected"].items()) or "none"
         took = "" if c["accepted"] is None else f"{c['accepted']} accepted, "
@@ -150,6 +169,15 @@ def text(s: dict) -> str:
         lines.insert(1, f"  recovered, incomplete: {r['messages']} messages ({s['ticks']} ticks) from the first "
                         f"{r['bytes_used']} of {r['bytes_total']} bytes; the rest: {r['why']}")
     return "\n".join(lines)
+
+
+def _game_line(g: dict) -> str:
+    """``  game played: Vp 1.5 m/s, b 0.716 m, Ve 0.5 m/s, l 1 m (rebuilt for the vehicle)`` of :func:`_game`."""
+    names = (("vp_max", "Vp", " m/s"), ("b", "b", " m"), ("ve_max", "Ve", " m/s"), ("l", "l", " m"),
+             ("L", "L", " m"), ("L_min", "L_min", " m"), ("L_max", "L_max", " m"))
+    parts = ", ".join(f"{n} {g[k]:.4g}{u}" for k, n, u in names if isinstance(g.get(k), (int, float))) or "-"
+    what = "game played" if g.get("source") == "played" else "game (the robot file's; the record has no /ddr/game)"
+    return f"  {what}: {parts}" + (" (the law rebuilt for the vehicle at connect)" if g.get("rebuilt") else "")
 
 
 def _series(ticks: list, *path) -> list:
@@ -197,12 +225,18 @@ def plot_record(rec, path: str) -> None:
     w.plot(t, _series(ticks, "sent", "right"), label="right (sent)", color="tab:purple")
     w.plot(t, _series(ticks, "command", "left"), ":", color="tab:green", lw=0.8, label="left (command)")
     w.plot(t, _series(ticks, "command", "right"), ":", color="tab:purple", lw=0.8, label="right (command)")
+    g = _game(rec)
+    top = g.get("wheel_rate_max") or (g["vp_max"] / g.get("r", 1.0) if g.get("vp_max") else None)
+    if top:  # the top wheel speed of the game played (the vehicle's, where the fit changed it)
+        for sign in (1.0, -1.0):
+            w.axhline(sign * top, color="0.5", lw=0.8, ls="--", label="Vp / r (played)" if sign > 0 else None)
     w.set_title("wheel speeds [rad/s]", fontsize=9)
     w.set_xlabel("t [s]")
     w.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=7)
     _categorical(ax[1][0], t, [m["region"] for m in ticks], "region")
     _categorical(ax[1][1], t, [m["reason"] for m in ticks], "reason")
-    fig.suptitle(f"record: {rec.config.get('scenario')} over {rec.config.get('transport')}", fontsize=10)
+    fig.suptitle(f"record: {rec.config.get('scenario')} over {rec.config.get('transport')}\n"
+                 f"{_game_line(g).strip()}", fontsize=10)
     fig.tight_layout()
     save_png(fig, path, dpi=100)
 
