@@ -105,8 +105,8 @@ def _game(rec) -> dict:
         return {"source": "played", **{k: g[k] for k in keep if k in g}, "rebuilt": bool(fit.get("rebuilt")),
                 "changed": list(fit.get("why") or []), "robot": g.get("robot")}
     p = ((rec.config.get("options") or {}).get("scenario") or {}).get("params") or {}
-    keep = ("vp_max", "ve_max", "b", "r", "l", "L", "L_min", "L_max")
-    return {"source": "robot file (no /ddr/game)", **{k: p[k] for k in keep if isinstance(p.get(k), (int, float))},
+    given = ("vp_max", "ve_max", "b", "r", "l", "L", "L_min", "L_max")
+    return {"source": "robot file (no /ddr/game)", **{k: p[k] for k in given if isinstance(p.get(k), (int, float))},
             "rebuilt": False, "changed": [], "robot": None}
 
 
