@@ -69,3 +69,10 @@ def test_table_shows_hints_only_for_rows_that_did_not_pass_and_counts():
 def test_a_check_refuses_an_unknown_verdict():
     with pytest.raises(ValueError):
         Check("a", "1", "1", "MAYBE")
+
+
+def test_warnings_are_shown_under_their_row_whatever_the_verdict_and_counted():
+    rows = [Check("a", "1", "1", PASS, "hidden", warnings=("slow: set X = 3",)), Check("b", "2", "1", FAIL, "fix b")]
+    text = table(rows).splitlines()
+    assert text[3] == "    warning: slow: set X = 3" and "hidden" not in "\n".join(text)
+    assert text[-1] == "1 passed, 1 failed, 0 skipped, 1 warning"

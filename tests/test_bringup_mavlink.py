@@ -106,3 +106,34 @@ def test_disarmed_rover_fails_armed_only():
     from ddr_pursuit.runtime.bringup.mavlink_steps import _verdicts
     checks = _verdicts(_fake(3, 10, base_mode=0x01), _rover(), None)
     assert {c.name for c in checks if c.verdict == FAIL} == {"armed"}
+
+
+def _stock_limits(monkeypatch) -> None:
+    """The command's simulated Rover with a stock Rover's limits (what SITL reports: ATC_ACCEL_MAX 1 ...)."""
+    from ddr_pursuit.runtime.bringup import mavlink_steps
+    real = mavlink_steps.run_mavlink
+    monkeypatch.setattr(mavlink_steps, "run_mavlink",
+                        lambda rf, **kw: real(rf, **dict(kw, sim_args=["--stock-limits"])))
+
+
+def test_the_plain_table_prints_the_limits_warnings_when_piped(capsys, monkeypatch):
+    """stdout is not a terminal here (captured), as in ``bringup ... | tee log``: the warnings that show on a
+    terminal (stderr) and in --json are printed under the limits row, each with the value to set."""
+    _stock_limits(monkeypatch)
+    assert main(["bringup", "--config", ROVER, "--sil"]) == 0
+    cap = capsys.readouterr()
+    lines = cap.out.splitlines()
+    row = next(k for k, line in enumerate(lines) if line.startswith("limits "))
+    warned = [line for line in lines[row + 1:] if line.startswith("    warning: ")]
+    assert any("ATC_ACCEL_MAX = 1 m/s^2" in w and "set ATC_ACCEL_MAX = 3" in w for w in warned), cap.out
+    assert any("set ATC_DECEL_MAX = 3" in w for w in warned)
+    assert lines[row + 1:row + 1 + len(warned)] == warned            # right under their row
+    assert lines[-1].endswith(f", {len(warned)} warnings") and " 0 failed" in lines[-1]
+    assert cap.err == ""                                             # not a terminal: no progress lines
+
+
+def test_the_json_carries_the_same_warnings_as_a_list(capsys, monkeypatch):
+    _stock_limits(monkeypatch)
+    assert main(["bringup", "--config", ROVER, "--sil", "--json"]) == 0
+    lim = {c["name"]: c for c in json.loads(capsys.readouterr().out)["checks"]}["limits"]
+    assert lim["warnings"] and lim["hint"] == " | ".join(lim["warnings"])

@@ -2,7 +2,9 @@
 
 A :class:`Check` is one row: what was checked, what was measured, what was
 expected, the verdict (``PASS``, ``FAIL`` or ``SKIP``: could not be measured here)
-and, when it did not pass, a hint naming what to change in the robot file.
+and, when it did not pass, a hint naming what to change in the robot file. A check that passed may still
+carry ``warnings`` (a vehicle limit that costs capture time, with the value to set): the table prints them
+under their row whatever the verdict, so a piped or logged bring-up shows them as a terminal does.
 """
 from __future__ import annotations
 
@@ -18,13 +20,15 @@ VERDICTS = (PASS, FAIL, SKIP)
 
 @dataclass
 class Check:
-    """One row of the bring-up table (``name`` e.g. ``left.direction``; ``hint`` empty on PASS)."""
+    """One row of the bring-up table (``name`` e.g. ``left.direction``; ``hint`` shown unless PASS;
+    ``warnings`` one sentence each, always shown)."""
 
     name: str
     measured: str
     expected: str
     verdict: str
     hint: str = ""
+    warnings: tuple[str, ...] = ()
 
     def __post_init__(self) -> None:
         if self.verdict not in VERDICTS:
@@ -37,7 +41,7 @@ def exit_status(checks) -> int:
 
 
 def table(checks) -> str:
-    """The checks as an aligned text table (one row each; hints on their own indented line)."""
+    """The checks as an aligned text table (one row each; hints, and every warning, on their own indented line)."""
     head = ("check", "measured", "expected", "verdict")
     rows = [(c.name, c.measured, c.expected, c.verdict) for c in checks]
     w = [max(len(r[i]) for r in rows + [head]) for i in range(4)]
@@ -47,9 +51,12 @@ def table(checks) -> str:
         out.append(line(r))
         if c.hint and c.verdict != PASS:
             out.append(f"    -> {c.hint}")
+        out += [f"    warning: {w}" for w in c.warnings]
     n_fail = sum(c.verdict == FAIL for c in checks)
     n_skip = sum(c.verdict == SKIP for c in checks)
-    out.append(f"{len(checks) - n_fail - n_skip} passed, {n_fail} failed, {n_skip} skipped")
+    n_warn = sum(len(c.warnings) for c in checks)
+    out.append(f"{len(checks) - n_fail - n_skip} passed, {n_fail} failed, {n_skip} skipped"
+               + (f", {n_warn} warning{'s' if n_warn != 1 else ''}" if n_warn else ""))
     return "\n".join(out)
 
 

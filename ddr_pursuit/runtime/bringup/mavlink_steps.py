@@ -220,7 +220,7 @@ def _limits(b, rf, say) -> Check:
     shown = ", ".join(f"{k} {v:g}" for k, v in lim.values.items())
     missing = f"; not answered: {', '.join(lim.missing)}" if lim.missing else ""
     return Check("limits", shown + missing, "read back (the run clips its setpoints to them)", PASS,
-                 " | ".join(warn))
+                 " | ".join(warn), warnings=tuple(warn))
 
 
 def _streams(b) -> Check:
