@@ -284,9 +284,8 @@ class WheelResponseId:
                  max_spread: float = 0.15) -> None:
         w = check_positive("wheel_rate_max", wheel_rate_max)
         window = max(2, int(round(0.04 / check_positive("dt_s", dt_s))))
-        kw = dict(settle_s=settle_s, timeout_s=timeout_s, window=window, dt_s=dt_s)
-        self.axes = (WheelAxisId(step_min_fraction * w, ramp_fraction * w, **kw),
-                     WheelAxisId(step_min_fraction * w, ramp_fraction * w, **kw))
+        self.axes = tuple(WheelAxisId(step_min_fraction * w, ramp_fraction * w, settle_s=settle_s, timeout_s=timeout_s,
+                                      window=window, dt_s=dt_s) for _ in (0, 1))
         self.min_episodes, self.max_spread = max(1, int(min_episodes)), float(max_spread)
         self.d, self.tau, self.accel = _Stat(), _Stat(), _Stat()
         self.tau_bound = math.inf    # smallest upper bound on tau seen [s]
