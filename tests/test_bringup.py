@@ -25,7 +25,8 @@ EXPECTED = {
     "wrong-sign-left": ({"left.direction"}, "robot.direction_left"),
     "wrong-sign-right": ({"right.direction"}, "robot.direction_right"),
     "watchdog-off": ({"drive_side_stop"}, None),
-    "gear-x2": ({"left.gear", "right.gear"}, "robot.gear_ratio"),
+    # the encoders read through the wrong gear: the identified accel bound is twice the file's too
+    "gear-x2": ({"left.gear", "right.gear", "wheel_response"}, "robot.gear_ratio"),
 }
 WATCHDOG_HINT = {"odrive": "enable_watchdog = True", "cia402": "0x1016"}
 
@@ -189,7 +190,7 @@ def test_cli_table_names_every_check(capsys):
     out = capsys.readouterr().out
     assert all(name in out for name in CHECK_NAMES)
     assert "-> the motor is mounted the other way: set robot.direction_left = -1" in out
-    assert out.strip().endswith("15 passed, 1 failed, 0 skipped")
+    assert "\n16 passed, 1 failed, 0 skipped\n" in out  # then the identified wheel response's lines to paste
 
 
 @pytest.mark.parametrize("argv, needle", [

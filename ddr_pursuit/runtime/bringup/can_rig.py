@@ -68,12 +68,13 @@ class CanRig:
     """The drives of robot file ``rf`` (:class:`ddr_pursuit.runtime.robotfile.RobotFile`), ticked every ``dt_s`` [s].
 
     ``sil``: emulated drives (``fault`` one of :data:`FAULTS`) on simulated time; else the file's
-    bus on the wall clock (``clock`` [ns], ``sleep`` [s] injectable). ``on_tick(rig)`` is called after
-    every tick (tests raise signals there). Raises ParameterError / BusSpecError for a bad bus or profile.
+    bus on the wall clock (``clock`` [ns], ``sleep`` [s] injectable). ``plant``: with ``sil``, the emulated
+    wheels' true (lag [s], accel bound [rad/s^2]) where they differ from the file's (tests).
+    ``on_tick(rig)`` is called after every tick (tests raise signals there). Raises ParameterError / BusSpecError for a bad bus or profile.
     """
 
     def __init__(self, rf, *, sil: bool, fault: str = "none", dt_s: float = 0.01, seed: int = 0,
-                 clock=time.monotonic_ns, sleep=time.sleep, on_tick=None) -> None:
+                 clock=time.monotonic_ns, sleep=time.sleep, on_tick=None, plant=None) -> None:
         if fault != "none" and not sil:
             raise ParameterError(f"sil fault={fault!r}: needs --sil (a real robot has its own faults)")
         physical_wheels(rf.wheel_map, fault)  # checks the name
@@ -86,7 +87,8 @@ class CanRig:
         self.dt_ns = int(round(dt_s * 1e9))
         self._clock, self._sleep, self.on_tick = clock, sleep, on_tick
         self.transport = _BenchTransport(opts, rf.params(), sil=sil, fault=fault, wheels=self.wheels,
-                                         lag_s=v["robot.motor_lag"], accel=v["robot.max_wheel_accel"], seed=seed)
+                                         lag_s=v["robot.motor_lag"] if plant is None else plant[0],
+                                         accel=v["robot.max_wheel_accel"] if plant is None else plant[1], seed=seed)
         self.drive, self.supervisor = self.transport.drive, self.transport.supervisor
         self.bus_spec = str(self.transport.spec)
         self.t0_ns = self.now = 0 if sil else clock()

@@ -9,9 +9,11 @@
    wheel still, then a step down to half the speed (latency to 63 % of it), then a ramp to
    zero; an observer (:mod:`.observers`) says which way and how far the wheel really turned
    (direction, gear ratio);
-3. **drive-side stop**: both wheels turning slowly, then no more setpoints; the drives must
+3. **wheel response** (:mod:`.step_response`, unless ``Settings.step_response`` is off): both wheels
+   stepped, the dead time, lag and acceleration bound identified, the robot-file lines to paste;
+4. **drive-side stop**: both wheels turning slowly, then no more setpoints; the drives must
    stop by themselves (ODrive watchdog, CiA 402 RPDO deadline) within their timeout;
-4. **stop**: zero and disarm, the wheels must come to rest.
+5. **stop**: zero and disarm, the wheels must come to rest.
 
 Every ending of the sequence (exception, signal) leaves it to the caller's ``finally`` to
 put the stop on the wire (:meth:`CanRig.close`).
@@ -23,6 +25,7 @@ from dataclasses import dataclass
 
 from ddr_pursuit.bridge.can.drive import DriveSetupError
 
+from . import step_response
 from .checks import FAIL, PASS, SKIP, Check, mean, ratio_error, settle_latency
 from .drive_state import errors_check, identity_check, running_nodes
 from .observers import WHEELS, NoObserver
@@ -32,7 +35,7 @@ __all__ = ["Settings", "run_can", "CHECK_NAMES"]
 #: every row the CAN sequence produces, in order
 CHECK_NAMES = ("setup", "errors", "identity", "arming") + tuple(
     f"{w}.{c}" for w in WHEELS for c in ("tracking", "other_still", "latency", "direction", "gear")) + (
-    "drive_side_stop", "stop")
+    "wheel_response", "drive_side_stop", "stop")
 
 
 @dataclass(frozen=True)
@@ -48,6 +51,7 @@ class Settings:
     latency_margin_s: float = 0.1
     still_fraction: float = 0.05
     settle_s: float = 0.3
+    step_response: bool = True  # the step-response test (:mod:`.step_response`) after the spins
 
     def __post_init__(self) -> None:
         if not 0.0 < self.speed_fraction <= 0.5:
@@ -87,6 +91,7 @@ def run_can(rig, settings: Settings = Settings(), observer=None, say=lambda text
     checks.append(errors_check(rig))
     v = settings.speed_fraction * rig.wheel_rate_max
     observer.intro([_expected_turn(rig, v, settings)] * 2)  # may block: nothing is armed yet
+    free = settings.step_response and step_response.confirm(observer, rig)  # may block: nothing armed yet
     # CiA 402 identity by SDO now (blocking, nothing armed); ODrive's firmware comes with its arming
     early = None if rig.drive.name.startswith("odrive") else identity_check(rig, None)
     say("arming (ODrive: firmware version and watchdog probe)")
@@ -110,6 +115,11 @@ def run_can(rig, settings: Settings = Settings(), observer=None, say=lambda text
                                 "a drive faulted while turning: its current / velocity limits, encoder, supply"))
             checks.append(_final_stop(rig, v, settings))
             return _skip_rest(checks, f"not reached: the drives halted ({why})")
+    row, rig.wheel_response = step_response.run_steps(rig, free, say, enabled=settings.step_response)
+    checks.append(row)
+    if rig.supervisor.halted:
+        checks.append(_final_stop(rig, v, settings))
+        return _skip_rest(checks, f"not reached: the drives halted ({rig.supervisor.reason})")
     say("drive-side stop: no more setpoints")
     checks.append(_drive_side_stop(rig, v, settings, probe))
     say("stop")

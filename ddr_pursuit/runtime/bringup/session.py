@@ -44,7 +44,7 @@ def run_bringup(rf, *, sil: bool, fault: str = "none", settings: Settings = _SET
         finally:
             rig.close()
     return {"source": rf.source, "drive": rf["can.drive"], "bus": rig.bus_spec, "sil": sil, "fault": fault,
-            "checks": checks}
+            "checks": checks, "wheel_response": getattr(rig, "wheel_response", None)}
 
 
 def _mavlink(rf, sil: bool, fault: str, say, sim_args) -> dict:

@@ -39,6 +39,8 @@ def add_arguments(parser) -> None:
                         help="how long each wheel holds the test speed [s] (default 1)")
     parser.add_argument("--tolerance", type=bounded(1.0, 100.0, "%"), default=10.0, metavar="PCT",
                         help="allowed speed and gear ratio error [%%] (default 10)")
+    parser.add_argument("--no-step-response", action="store_true",
+                        help="CAN: leave out the step-response test (steps of up to 60 %% of the top wheel speed)")
     parser.add_argument("--no-ask", action="store_true",
                         help="real drives: do not ask the operator (the direction and gear checks SKIP)")
 
@@ -72,7 +74,8 @@ def main(args) -> int:
     except OSError as e:
         sys.stderr.write(f"ddr-pursuit bringup: error: {args.config!r}: {e.strerror or e}\n")
         return 2
-    settings = Settings(speed_fraction=args.speed_fraction, hold_s=args.hold, tolerance_pct=args.tolerance)
+    settings = Settings(speed_fraction=args.speed_fraction, hold_s=args.hold, tolerance_pct=args.tolerance,
+                        step_response=not args.no_step_response)
     try:
         res = run_bringup(rf, sil=args.sil, fault=args.sil_fault, settings=settings, observer=_observer(args),
                           say=_say(args))
@@ -93,4 +96,8 @@ def main(args) -> int:
         where = f"{sim} (--sil" + (f", fault {args.sil_fault})" if args.sil_fault != "none" else ")")
         print(f"bring-up of {res['source']}: {res['drive']} on {res['bus']}, {where if args.sil else real}")
         print(table(checks))
+        if res.get("wheel_response"):
+            from ddr_pursuit.runtime.bringup.step_response import robot_file_lines
+            print("\nidentified wheel response, to paste into the robot file:")
+            print("\n".join(robot_file_lines(res["wheel_response"])))
     return status
