@@ -26,6 +26,7 @@ from ddr_pursuit.bridge.can.odometry import WheelOdometry
 from ddr_pursuit.bridge.can.supervisor import DriveSupervisor
 from ddr_pursuit.controller.errors import ParameterError
 from ddr_pursuit.controller.session import Transport
+from ddr_pursuit.controller.wheel_id import WheelResponseId
 from ddr_pursuit.registry import Registry
 
 from .options import CanOptions, WheelMap
@@ -97,7 +98,7 @@ class CanTransport(Transport):
     """
 
     def __init__(self, opts: CanOptions, robot, pose, evader, *, sil: bool, lockstep: bool, seed: int = 0,
-                 bench_period_s: float = 0.005, wheels: WheelMap = _DIRECT) -> None:
+                 bench_period_s: float = 0.005, wheels: WheelMap = _DIRECT, period_s: float = 0.01) -> None:
         if lockstep and not sil:
             raise ParameterError("lockstep needs sil: real drives run on the wall clock")
         if not 0.0 <= opts.drop_rate < 1.0 or (opts.drop_rate and not sil):
@@ -138,6 +139,9 @@ class CanTransport(Transport):
         self._fb_count = 0
         self._last_ns = 0
         self._sent = (0.0, 0.0)
+        # the wheel response identified on line from what was sent vs what the encoders report (``period_s``
+        # [s]: the loop's period); reported, not handed to the law (docs/bringup.md says why)
+        self.wheel_id = WheelResponseId(prm.vp_max / prm.r, dt_s=period_s)
 
     #: the SIL drive side this transport opens (a :data:`SIL_RIGS` name); the bring-up's bench has its own
     sil_rig = "can"
@@ -171,6 +175,9 @@ class CanTransport(Transport):
             if self.odometry.update(*self.wheels.to_wheel(fb.pos[0], fb.pos[1])):
                 x, y, th = self.odometry.pose
                 self._pose_put(x, y, th, now_ns)
+            vl, vr = self.wheels.to_wheel(fb.vel[0], fb.vel[1])
+            sl, sr = self._sent  # in force since the last send
+            self.wheel_id.update(now_ns * 1e-9, sl, sr, vl, vr)
         if self.ready(now_ns):
             self.evader.publish(self._ev_box, now_ns)
 
@@ -254,14 +261,51 @@ class CanTransport(Transport):
             "drive_side_dropped": emu,
             "drive_side_stop": getattr(self.drive, "drive_side_stop", None),
             "odometry_error": round(math.hypot(ox - tx, oy - ty), 6),
+            "wheel_response": wheel_response_summary(self.wheel_id.estimate()),
         }
+
+    @property
+    def wheel_surface(self):
+        """The identifier as an input surface of the record (``/ddr/inputs``): samples taken, the samples it
+        refused (non-finite, stamp not after the last), and its estimate in integer units (us, mrad/s^2)."""
+        from .record_inputs import Surface
+        ident = self.wheel_id
+
+        def read():
+            est = ident.estimate()
+            rej = est["rejected"]
+            return est["samples"], {"nan": rej["nan"], "time": rej["time"]}, _integer_estimate(est)
+        return Surface("wheel response", "wheels", read)
+
+
+def wheel_response_summary(est: dict) -> dict:
+    """The identifier's estimate for the run summary: finite numbers or None (the JSON has no NaN / inf)."""
+    out = {}
+    for k, v in est.items():
+        if isinstance(v, float):
+            out[k] = round(v, 6) if math.isfinite(v) else None
+        else:
+            out[k] = v
+    return out
+
+
+def _integer_estimate(est: dict) -> dict:
+    """Dead time and lag [us], accel bound [mrad/s^2] (-1: not identified), their states 0..3, episodes."""
+    from ddr_pursuit.controller.wheel_id import STATE_NAMES
+
+    def i(v, scale):
+        return int(round(v * scale)) if math.isfinite(v) else -1
+    return {"dead_time_us": i(est["dead_time"], 1e6), "motor_lag_us": i(est["motor_lag"], 1e6),
+            "max_wheel_accel_mrad_s2": i(est["max_wheel_accel"], 1e3), "episodes": est["episodes"],
+            **{f"{k}_state": STATE_NAMES.index(est[f"{k}_state"]) for k in ("dead_time", "motor_lag",
+                                                                             "max_wheel_accel")}}
 
 
 # -- the composition hooks (ddr_pursuit.runtime.TRANSPORTS) ---------------------------------------
 def make(opts, scenario, games, seconds: float, rate_hz: float) -> CanTransport:
     """The CAN transport of run options ``opts`` (:class:`ddr_pursuit.runtime.options.RunOptions`)."""
     return CanTransport(opts.can, scenario.params, scenario.pursuer_pose, make_target(opts, scenario, games),
-                        sil=opts.sil, lockstep=opts.lockstep, seed=opts.seed, wheels=opts.wheels)
+                        sil=opts.sil, lockstep=opts.lockstep, seed=opts.seed, wheels=opts.wheels, period_s=1.0 / rate_hz)
 
 
 

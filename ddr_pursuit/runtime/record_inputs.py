@@ -101,6 +101,9 @@ def surfaces(transport) -> list[Surface]:
     stats = getattr(getattr(transport, "link", None), "stats", None)
     if stats is not None and hasattr(stats, "bad_data"):
         out.append(Surface("mavlink link", "link", _stats(stats, LINK_REFUSED, LINK_DETAIL)))
+    wheels = getattr(transport, "wheel_surface", None)  # CAN: the wheel response identified on line
+    if isinstance(wheels, Surface):
+        out.append(wheels)
     return out
 
 
