@@ -22,12 +22,13 @@ from ddr_pursuit.controller.session import TransportError
 from ddr_pursuit.runtime.mavlink import MavlinkTransport, refuse_autopilot
 from ddr_pursuit.runtime.options import MavlinkOptions
 
+from . import step_response_mavlink
 from .checks import FAIL, PASS, SKIP, Check
 
 __all__ = ["run_mavlink", "CHECK_NAMES", "ROVER_TYPES", "limit_warnings"]
 
 CHECK_NAMES = ("heartbeat", "autopilot", "vehicle_type", "mode", "armed", "ekf_origin", "streams", "target", "limits",
-               "stop")
+               "step_response", "stop")
 #: the vehicle types ArduPilot Rover reports
 ROVER_TYPES = (mavlink.MAV_TYPE_GROUND_ROVER, mavlink.MAV_TYPE_SURFACE_BOAT)
 
@@ -63,12 +64,16 @@ def _transport(rf, sil: bool, sim_args) -> MavlinkTransport:
     return t
 
 
-def run_mavlink(rf, *, sil: bool, say=lambda text: None, sim_args=(), settle_s: float = 8.0) -> list:
+def run_mavlink(rf, *, sil: bool, say=lambda text: None, sim_args=(), settle_s: float = 8.0, steps=None,
+                out=None) -> list:
     """The MAVLink check list of robot file ``rf``; one :class:`Check` per :data:`CHECK_NAMES`.
 
     ``settle_s`` [s]: how long to wait for the requested stream rates and the origin after connecting.
-    ``sim_args``: extra options of the simulated autopilot (tests). Stops on every ending.
+    ``sim_args``: extra options of the simulated autopilot (tests). ``steps``: run the step-response test
+    (None: :func:`.step_response_mavlink.confirm` asks); ``out`` (a dict) receives what it measured
+    (``vehicle_response``) and the robot-file lines (``paste``). Stops on every ending.
     """
+    steps = step_response_mavlink.confirm(sil) if steps is None else steps  # before anything moves
     say("connecting to the autopilot")
     t = _transport(rf, sil, sim_args)
     try:
@@ -81,7 +86,7 @@ def run_mavlink(rf, *, sil: bool, say=lambda text: None, sim_args=(), settle_s: 
             raise TransportError(why or "the MAVLink bridge did not start")
         say("waiting for the stream rates and the EKF origin")
         _settle(t, settle_s)
-        return _verdicts(t, rf, why, say)
+        return _verdicts(t, rf, why, say, steps=steps, extra=out)
     finally:
         t.stop(0)
         t.close()
@@ -103,7 +108,7 @@ def _settle(t, seconds: float) -> None:
         time.sleep(0.01)
 
 
-def _verdicts(t, rf, connect_error, say=lambda text: None) -> list:
+def _verdicts(t, rf, connect_error, say=lambda text: None, steps: bool = False, extra=None) -> list:
     b = t.bridge
     inp = b.inputs
     sysid = rf["mavlink.target_sysid"]
@@ -137,6 +142,11 @@ def _verdicts(t, rf, connect_error, say=lambda text: None) -> list:
     else:  # Rover sends no local position, and no target can be placed, without an origin
         out += [Check(n, "-", "-", SKIP, "not measurable without an EKF origin") for n in ("streams", "target")]
     out.append(_limits(b, rf, say))
+    row, measured = step_response_mavlink.run_steps(t, rf, steps, say)
+    out.append(row)
+    if extra is not None and measured is not None:
+        extra["vehicle_response"] = measured
+        extra["paste"] = step_response_mavlink.robot_file_lines(measured, rf)
     out.append(_stop(t))
     return out
 

@@ -12,6 +12,7 @@ from ddr_pursuit.controller.session import signals_raise
 from .can_rig import CanRig
 from .can_steps import Settings, run_can
 from .observers import NoObserver, SimObserver
+from .step_response import robot_file_lines
 
 __all__ = ["run_bringup", "SUPPORTED_TRANSPORTS"]
 
@@ -35,7 +36,7 @@ def run_bringup(rf, *, sil: bool, fault: str = "none", settings: Settings = _SET
         raise ParameterError(f"output.transport = {transport!r}: the bring-up checks CAN drives and MAVLink "
                              "autopilots (a ROS 2 base is brought up with its own controller's tools)")
     if transport == "mavlink":
-        return _mavlink(rf, sil, fault, say, sim_args)
+        return _mavlink(rf, sil, fault, say, sim_args, None if settings.step_response else False)
     observer = observer or (SimObserver() if sil else NoObserver())
     with signals_raise():
         rig = CanRig(rf, sil=sil, fault=fault, dt_s=dt_s, on_tick=on_tick)
@@ -43,15 +44,18 @@ def run_bringup(rf, *, sil: bool, fault: str = "none", settings: Settings = _SET
             checks = run_can(rig, settings, observer, say)
         finally:
             rig.close()
+    est = getattr(rig, "wheel_response", None)
     return {"source": rf.source, "drive": rf["can.drive"], "bus": rig.bus_spec, "sil": sil, "fault": fault,
-            "checks": checks, "wheel_response": getattr(rig, "wheel_response", None)}
+            "checks": checks, "wheel_response": est, "paste": robot_file_lines(est) if est else None}
 
 
-def _mavlink(rf, sil: bool, fault: str, say, sim_args) -> dict:
+def _mavlink(rf, sil: bool, fault: str, say, sim_args, steps) -> dict:
     from .mavlink_steps import run_mavlink
     if fault != "none":
         raise ParameterError(f"sil fault={fault!r}: the faults are the CAN drives' (a MAVLink bring-up takes none)")
+    extra: dict = {}
     with signals_raise():
-        checks = run_mavlink(rf, sil=sil, say=say, sim_args=sim_args)
+        checks = run_mavlink(rf, sil=sil, say=say, sim_args=sim_args, steps=steps, out=extra)
     url = "udpin:127.0.0.1 (simulated Rover)" if sil else rf["mavlink.url"]
-    return {"source": rf.source, "drive": "mavlink", "bus": url, "sil": sil, "fault": fault, "checks": checks}
+    return {"source": rf.source, "drive": "mavlink", "bus": url, "sil": sil, "fault": fault, "checks": checks,
+            "vehicle_response": extra.get("vehicle_response"), "paste": extra.get("paste")}

@@ -40,7 +40,8 @@ def add_arguments(parser) -> None:
     parser.add_argument("--tolerance", type=bounded(1.0, 100.0, "%"), default=10.0, metavar="PCT",
                         help="allowed speed and gear ratio error [%%] (default 10)")
     parser.add_argument("--no-step-response", action="store_true",
-                        help="CAN: leave out the step-response test (steps of up to 60 %% of the top wheel speed)")
+                        help="leave out the step-response test (CAN: steps of up to 60 %% of the top wheel speed; "
+                        "MAVLink: a speed step and a pivot)")
     parser.add_argument("--no-ask", action="store_true",
                         help="real drives: do not ask the operator (the direction and gear checks SKIP)")
 
@@ -96,8 +97,7 @@ def main(args) -> int:
         where = f"{sim} (--sil" + (f", fault {args.sil_fault})" if args.sil_fault != "none" else ")")
         print(f"bring-up of {res['source']}: {res['drive']} on {res['bus']}, {where if args.sil else real}")
         print(table(checks))
-        if res.get("wheel_response"):
-            from ddr_pursuit.runtime.bringup.step_response import robot_file_lines
-            print("\nidentified wheel response, to paste into the robot file:")
-            print("\n".join(robot_file_lines(res["wheel_response"])))
+        if res.get("paste"):
+            print("\nidentified response, to paste into the robot file:")
+            print("\n".join(res["paste"]))
     return status
