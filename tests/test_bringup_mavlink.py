@@ -30,8 +30,9 @@ def test_stock_rover_passes_every_check_streams_raised_from_1hz(capsys):
 
 
 @pytest.mark.parametrize("sim_args, failed, skipped", [
-    (["--no-origin"], {"ekf_origin"}, {"streams", "target"}),
-    (["--mode", "0"], {"mode"}, set()),  # MANUAL
+    # the step-response test needs an origin and GUIDED: it does not run (SKIP) without them
+    (["--no-origin"], {"ekf_origin"}, {"streams", "target", "step_response"}),
+    (["--mode", "0"], {"mode"}, {"step_response"}),  # MANUAL
 ])
 def test_rover_fault_fails_exactly_its_check(sim_args, failed, skipped):
     checks = run_bringup(_rover(), sil=True, sim_args=sim_args)["checks"]
