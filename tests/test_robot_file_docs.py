@@ -29,7 +29,7 @@ def test_guide_bringup_section_names_the_mavlink_checks_the_bringup_runs():
     s = " ".join(_section(_doc("guide.md"), "## 3. Bench bring-up").split())
     assert "Autopilots and ROS 2 bases are refused" not in s
     words = {1: "one", 2: "two", 3: "three", 4: "four", 5: "five", 6: "six", 7: "seven", 8: "eight", 9: "nine",
-             10: "ten"}
+             10: "ten", 11: "eleven", 12: "twelve"}
     assert f"runs {words[len(CHECK_NAMES)]} checks" in s
     assert "A ROS 2 base is refused (exit 2)" in s
 
