@@ -102,6 +102,20 @@ def test_a_wheel_stuck_on_both_sides_is_never_called_identified():
     assert est["max_wheel_accel_state"] in ("not seen", "bound") and math.isnan(est["max_wheel_accel"])
 
 
+def test_a_wheel_that_turns_against_its_command_is_never_identified():
+    ident = WheelResponseId(W, dt_s=DT)
+    plant = DDRPlant(PlantConfig(b=0.15, r=0.05, wheel_rate_max=W, tau=0.05, accel_max=20.0))
+    for k, c in enumerate(_schedule(STEPS, 4.0)):
+        plant.set_wheel_command(-c, -c)  # a mirrored motor the file does not know of
+        plant.step(DT)
+        ml, mr = plant.wheel_speeds
+        ident.update((k + 1) * DT, c, c, ml, mr)
+    est = ident.estimate()
+    assert est["episodes"] == 0 and est["rejected"]["timeout"] >= 8
+    # back to 0 the wheel does ramp towards its command: a true lower bound on the accel, never above it
+    assert math.isnan(est["max_wheel_accel"]) and est["max_wheel_accel_min"] <= 20.0 * 1.01
+
+
 def test_noise_of_2_percent_of_the_small_step_still_identifies():
     est = _run(_schedule(STEPS, 2.0), tau=0.05, accel=20.0, noise=0.02, seed=3).estimate()
     assert _close(est["max_wheel_accel"], 20.0, 15)
@@ -156,9 +170,10 @@ def test_any_stream_never_raises_and_reads_back_sane(rows):
 @settings(max_examples=15)
 @given(st.floats(0.02, 0.2), st.floats(5.0, 60.0), st.integers(0, 4))
 def test_any_saturating_drive_is_identified_within_20_percent(tau, accel, dead_ticks):
-    """Steps of 60 % of W saturate whenever a * tau < 0.6 W * 0.6 (the ramp covers 60 % of the step)."""
+    """Steps of 60 % of W show the bound from its slope when the ramp covers half of them at least
+    (a * tau < 0.5 x 0.6 W); these assert it where it covers 58 %."""
     ident = _run(_schedule((0, 0.6, 0, -0.6, 0, 0.6, 0), 2.5), tau=tau, accel=accel, dead_s=dead_ticks * DT)
-    if accel * tau < 0.36 * W:
+    if accel * tau < 0.25 * W:
         assert ident.accel_state >= CONFIDENT - 1
         assert _close(ident.accel_max, accel, 20)
         assert abs(ident.estimate()["dead_time"] - (dead_ticks + 1) * DT) <= 1.5 * DT

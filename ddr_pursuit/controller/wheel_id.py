@@ -38,7 +38,7 @@ LEVELS = (0.1, 0.2, 0.5, 0.8, 0.9)
 _LN4 = math.log(4.0)
 _LN125 = math.log(1.25)
 #: (t50 - t20) / (t80 - t50): 1 for a ramp through 80 %, 0.51 for a pure lag
-_SATURATED_RATIO = 0.75
+_SATURATED_RATIO = 0.66
 _LAG_RATIO = 0.62
 _IDLE, _HOLD, _EPISODE = 0, 1, 2
 
@@ -331,7 +331,7 @@ class WheelResponseId:
         if n == 0:
             return math.nan, NOT_SEEN
         mean = (mid.s + big.s) / n
-        if mid.n >= 3 and big.n >= 3 and mid.mean > 0 and big.mean < 1.25 * mid.mean:
+        if mid.n >= 3 and big.n >= 3 and mid.mean > 0 and 0.8 * mid.mean < big.mean < 1.25 * mid.mean:
             return mean, CONFIDENT if n >= 4 * self.min_episodes else ESTIMATED
         return max(mid.mean if mid.n else 0.0, big.mean if big.n else 0.0), BOUND
 
