@@ -32,9 +32,23 @@ def _can(s: dict) -> list[str]:
                  f"ignored, {b['error_frames']} error frames, {b['tx_failed']} failed sends, load {load} of "
                  f"{b['bitrate'] / 1000:g} kbit/s, odometry error {_f(s['odometry_error'], ' m')}"
                  + (f", {s['drive_side_dropped']} frames dropped by the drive side" if s.get("drive_side_dropped") else ""))
+    lines += _wheel_response(s.get("wheel_response"))
     if s.get("halt_reason") and s["outcome"] == "halted":
         lines.append(f"  HALTED: {s['halt_reason']}")
     return lines
+
+
+def _wheel_response(w) -> list[str]:
+    """The wheel response the run identified on line (runtime.can), when it saw anything."""
+    if not isinstance(w, dict) or all(w.get(f"{k}_state") in (None, "not seen") for k in
+                                      ("max_wheel_accel", "motor_lag", "dead_time")):
+        return []
+    a, tau, d = w.get("max_wheel_accel"), w.get("motor_lag"), w.get("dead_time")
+    parts = [f"accel {a:.3g} rad/s^2 ({w['max_wheel_accel_state']})" if a is not None else
+             f"accel >= {w.get('max_wheel_accel_min') or 0:.3g} rad/s^2",
+             f"lag {tau * 1e3:.0f} ms ({w['motor_lag_state']})" if tau is not None else "lag ?",
+             f"dead time {d * 1e3:.0f} ms" if d is not None else "dead time ?"]
+    return [f"  wheel response (identified on line, {w.get('episodes', 0)} steps): " + ", ".join(parts)]
 
 
 def _mavlink(s: dict) -> list[str]:
