@@ -96,3 +96,28 @@ def test_the_simulated_rover_with_stock_limits_end_to_end():
     assert checks["step_response"].verdict == PASS
     assert abs(m["accel"] - 1.0) <= 0.25 and m["turn_limited"]
     assert abs(math.degrees(m["turn_rate"]) - 120.0) <= 30.0
+
+
+def test_sigterm_on_the_speed_step_stops_the_vehicle_at_once_and_reaps_the_simulator(monkeypatch):
+    import signal
+
+    import ddr_pursuit.runtime.bringup.mavlink_steps as ms
+    from ddr_pursuit.controller.session import Terminated
+    from ddr_pursuit.runtime.bringup.session import run_bringup
+    made, sent = [], []
+    real = ms._transport
+    monkeypatch.setattr(ms, "_transport", lambda *a: made.append(real(*a)) or made[-1])
+
+    def say(text):
+        if text.startswith("step response: speed") and not text.startswith("step response: speed 0.00"):
+            sent.append(made[0].bridge.setpoint.last_vx)
+            signal.raise_signal(signal.SIGTERM)  # as the speed step begins
+    with pytest.raises(Terminated):
+        run_bringup(load("examples/ardupilot-rover.toml"), sil=True, say=say)
+    t = made[0]
+    assert sent == [0.0]                        # it came before the vehicle moved off
+    assert t.bridge.setpoint.last_vx == 0.0 and t.bridge.setpoint.last_yaw_rate == 0.0  # the stop went out last
+    assert t.bridge.stats.stops_out >= 1
+    assert t.proc is None and t.sil_summary and "error" not in t.sil_summary
+    assert t.bridge.setpoint.limits is not None  # the bridge's own clipping is given back
+    assert signal.getsignal(signal.SIGTERM) is signal.SIG_DFL
