@@ -190,7 +190,7 @@ def test_cli_table_names_every_check(capsys):
     out = capsys.readouterr().out
     assert all(name in out for name in CHECK_NAMES)
     assert "-> the motor is mounted the other way: set robot.direction_left = -1" in out
-    assert "\n16 passed, 1 failed, 0 skipped\n" in out  # then the identified wheel response's lines to paste
+    assert "\n17 passed, 1 failed, 0 skipped\n" in out  # feedback.interval, wheel_response; then the lines to paste
 
 
 @pytest.mark.parametrize("argv, needle", [
