@@ -304,8 +304,12 @@ class WheelResponseId:
         self.episodes += 1
         if res[1] == res[1]:
             self.d.add(res[1])
+        dt = self.axes[0].dt_s
         if res[2] == res[2]:
-            self.tau.add(res[2])
+            if res[2] >= dt:
+                self.tau.add(res[2])
+            elif dt < self.tau_bound:  # a lag under one sample period is not resolved: only a bound
+                self.tau_bound = dt
         if res[0] == 1:
             self.accel.add(res[3])
             if res[4] == res[4] and res[4] < self.tau_bound:

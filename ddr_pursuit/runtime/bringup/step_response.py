@@ -141,8 +141,8 @@ def robot_file_lines(est: dict) -> list[str]:
     if tau == tau:
         out.append(f"motor_lag = {tau:.3g}    # [s] identified by bringup ({est['motor_lag_state']})")
     elif est["motor_lag_max"] < math.inf:
-        out.append(f"# motor_lag: at most {est['motor_lag_max']:.2g} s, the accel bound hides it (leave it out, or 0 "
-                   "if the drive is known to be fast)")
+        out.append(f"# motor_lag: at most {est['motor_lag_max']:.2g} s, not resolved (the accel bound hides it, or it "
+                   "is under one sample period): leave it out, or 0 if the drive is known to be fast")
     d = est["dead_time"]
     if d == d:
         out.append(f"# dead time {max(d, 0.0) * 1e3:.0f} ms from command to encoder (no key: part of the loop's "
