@@ -118,6 +118,9 @@ def surfaces(transport) -> list[Surface]:
     if stats is not None and hasattr(stats, "bad_data"):
         pose_ages = getattr(getattr(getattr(transport, "bridge", None), "inputs", None), "pose_ages", None)
         out.append(Surface("mavlink link", "link", _stats(stats, LINK_REFUSED, LINK_DETAIL), pose_ages))
+    wheels = getattr(transport, "wheel_surface", None)  # CAN: the wheel response identified on line
+    if isinstance(wheels, Surface):
+        out.append(wheels)
     return out
 
 
