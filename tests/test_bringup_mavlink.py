@@ -129,7 +129,8 @@ def test_the_plain_table_prints_the_limits_warnings_when_piped(capsys, monkeypat
     assert any("ATC_ACCEL_MAX = 1 m/s^2" in w and "set ATC_ACCEL_MAX = 3" in w for w in warned), cap.out
     assert any("set ATC_DECEL_MAX = 3" in w for w in warned)
     assert lines[row + 1:row + 1 + len(warned)] == warned            # right under their row
-    assert lines[-1].endswith(f", {len(warned)} warnings") and " 0 failed" in lines[-1]
+    counts = next(line for line in lines if " passed, " in line)     # the table's last line (lines to paste follow)
+    assert counts.endswith(f", {len(warned)} warnings") and " 0 failed" in counts
     assert cap.err == ""                                             # not a terminal: no progress lines
 
 
