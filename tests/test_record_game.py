@@ -122,3 +122,29 @@ def test_foxglove_studio_loads_every_channel_of_a_fitted_mavlink_record(node_mod
     assert out["first"][TOPICS["game"]] == json.loads(json.dumps(rec.game))
     for name in ("ddr_pursuit.Game", "ddr_pursuit.Game.fit", "ddr_pursuit.Game.robot"):
         assert name in out["datatypes"]  # a plot panel offers /ddr/game.b, /ddr/game.fit.vehicle_accel_max
+
+
+def test_a_wp_speed_below_the_files_vp_is_said_on_every_status_line_and_in_the_summary(tmp_path, capsys, caplog):
+    """A file of Vp 3.5 m/s against the SIL Rover's stock WP_SPEED = 3 m/s: the law plays Vp 3, and the user is
+    told so at connect (a warning with the reason), on each status line and in the plain summary (stdout)."""
+    import logging
+
+    from ddr_pursuit.runtime.cli import main
+    from ddr_pursuit.runtime.mavlink import MavlinkTransport
+    text = FILE.replace("max_motor_speed = 19.5", "max_motor_speed = 35").replace(
+        f"track_width = {2 * B}", "track_width = 2.9").replace("capture_radius = 1.0", "capture_radius = 1.5")
+    (tmp_path / "wp.toml").write_text(text)
+    caplog.set_level(logging.INFO)
+    mp = pytest.MonkeyPatch()
+    mp.setattr(MavlinkTransport, "sil_extra_args", ("--stock-limits",))
+    try:
+        assert main(["run", "--config", str(tmp_path / "wp.toml"), "--sil", "--seconds", "1.5", "--no-plot"]) == 0
+    finally:
+        mp.undo()
+    out = capsys.readouterr().out
+    assert "game played: the vehicle's, not the robot file's: Vp 3 m/s (file 3.5)" in out
+    assert "    because WP_SPEED = 3 m/s: the law plans with Vp = 3 m/s, not the robot file's 3.5" in out
+    status = [r.getMessage() for r in caplog.records if r.name == "ddr_pursuit.status"]
+    assert status and all(line.endswith(" game=vehicle:Vp=3,b=1.45") for line in status)
+    warned = [r.getMessage() for r in caplog.records if r.levelno == logging.WARNING]
+    assert any("WP_SPEED = 3 m/s" in w for w in warned)

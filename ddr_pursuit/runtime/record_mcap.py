@@ -287,6 +287,7 @@ class RunTap:
         self.flushes = 0
         self.surfaces: list = []
         self.game_fit = None  # callable -> the transport's vehicle fit (dict) or None, read when the drives arm
+        self._game_words: str | None = None  # the status line's game word, once known
         self._inputs_t = -math.inf  # game time of the next periodic /ddr/inputs count [s]
 
     # -- producer (the loop's thread) -------------------------------------------------------
@@ -544,7 +545,19 @@ class RunTap:
         inputs = getattr(self, "inputs", None)  # runtime.targets.input_status: refusals by reason
         if inputs is not None:
             line += inputs()
-        return line + status_words(self.surfaces)  # the bus's, the link's, odometry's (when they refused any)
+        return line + status_words(self.surfaces) + self._game_word()  # + the refusals (when any), the fit
+
+    def _game_word(self) -> str:
+        """`` game=vehicle:Vp=3,b=1.45`` when the vehicle fit replaced the robot file's game at connect (read once
+        the drives armed: the fit is done by then), else ""."""
+        if self._game_words is None and self.armed:
+            try:
+                fit = self.game_fit() if self.game_fit is not None else None
+            except Exception:  # the transport's business: the status line goes on without it
+                fit = None
+            self._game_words = (f" game=vehicle:Vp={fit['vp']:.3g},b={fit['b']:.3g}"
+                                if isinstance(fit, dict) and fit.get("rebuilt") else "")
+        return self._game_words or ""
 
     # -- the end ----------------------------------------------------------------------------
     def close(self, result=None, *, end: str | None = None, status: int | None = None) -> None:

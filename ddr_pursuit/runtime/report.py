@@ -61,7 +61,16 @@ def _mavlink(s: dict) -> list[str]:
     if "outcome" in sil:
         lines.append(f"  sil ground truth: {sil['outcome']} at t={sil['time']} s, "
                      f"setpoints accepted {sil['autopilot']['setpoints_accepted']}")
-    return lines
+    return lines + _law_lines(s.get("law_model"))
+
+
+def _law_lines(law) -> list[str]:
+    """What the vehicle fit changed at connect and why (the game played is not the robot file's), or nothing."""
+    if not isinstance(law, dict) or not law.get("rebuilt"):
+        return []
+    return ([f"  game played: the vehicle's, not the robot file's: Vp {law['vp']:.4g} m/s (file {law['file_vp']:.4g}), "
+             f"b {law['b']:.4g} m (file {law['file_b']:.4g}); the law rebuilt at connect"]
+            + [f"    because {why}" for why in law.get("why") or []])
 
 
 def _ros2(s: dict) -> list[str]:
