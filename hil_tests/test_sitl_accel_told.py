@@ -6,7 +6,7 @@ import math
 
 import pytest
 
-from hil_tests.test_sitl_rover import L, VE, Fleeing, finish, robot_file, start_run, true_capture
+from hil_tests.test_sitl_rover import VE, Fleeing, L, finish, robot_file, start_run, true_capture
 
 pytestmark = [pytest.mark.sitl, pytest.mark.timeout(300)]
 
