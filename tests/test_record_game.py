@@ -148,3 +148,18 @@ def test_a_wp_speed_below_the_files_vp_is_said_on_every_status_line_and_in_the_s
     assert status and all(line.endswith(" game=vehicle:Vp=3,b=1.45") for line in status)
     warned = [r.getMessage() for r in caplog.records if r.levelno == logging.WARNING]
     assert any("WP_SPEED = 3 m/s" in w for w in warned)
+
+
+def test_the_runs_plot_is_given_the_game_played(tmp_path, monkeypatch):
+    """``run --plot`` draws the partition of the result's scenario: after the fit it is the vehicle's game."""
+    from ddr_pursuit.runtime import report
+    from ddr_pursuit.runtime.cli import main
+    from ddr_pursuit.runtime.mavlink import MavlinkTransport
+    (tmp_path / "rover.toml").write_text(FILE)
+    drawn = []
+    monkeypatch.setattr(report, "write_plot", lambda result, path: drawn.append(result) or 0)
+    monkeypatch.setattr(MavlinkTransport, "sil_extra_args", ("--stock-limits",))
+    assert main(["run", "--config", str(tmp_path / "rover.toml"), "--sil", "--seconds", "1", "--plot",
+                 str(tmp_path / "p.png")]) == 0
+    p = drawn[0].scenario.params
+    assert p.b == pytest.approx(VP / W, rel=1e-6) and p.vp_max == pytest.approx(VP) and p.l == 1.0

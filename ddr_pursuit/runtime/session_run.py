@@ -149,6 +149,9 @@ def run_session(opts: RunOptions, *, on_open=None) -> RunOutcome:
     # a target from outside the process is not the scenario's evader: its forecast means nothing there
     predicted = _predict(scenario, games) if opts.target.source == "sim" else (None, None)
     result = recorder.result(dt=period_ns * 1e-9, seed=opts.seed, predicted=predicted)
+    played = getattr(controller, "params", None)  # a vehicle fit at connect may have changed the game
+    if isinstance(played, type(scenario.params)) and played != scenario.params:
+        result.scenario = scenario.with_(params=played)  # the run's plot draws the game played, not the file's
     # the region history re-classifies a sampled state every 0.25 s: skipped for long runs
     summary = summarize(result, games=games if res.run_s < 120 else None)
     loop_s = res.ticks * period_ns * 1e-9  # the time the loop ran for (simulated in lockstep)
