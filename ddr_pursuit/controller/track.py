@@ -34,7 +34,7 @@ __all__ = [
     "COS_EPS", "DEFAULT_ALIGN_GAIN", "wrap_angle", "align_error", "s_sign", "psi",
     "g_value", "g_max", "optimal_heading", "u3_star", "phi_dot", "phi_dot_general",
     "omega_budget", "tracking_unicycle", "TrackingGame", "real_wheel_refusal", "real_wheel_play", "play_duration",
-    "CHECK_SHARE",
+    "CHECK_SHARE", "REAL_WHEEL_TOL",
 ]
 
 #: |cos delta| below this counts as det A = 0 (3.14): the rod is perpendicular to the wheels.
@@ -386,6 +386,9 @@ class TrackingGame:
         return saturate_rims(left, right, self.vp)
 
 
+#: the tolerance [-] of L a real robot holds the distance within (issue 21: "say +-10 %"): what the configure-time
+#: check judges and what a run on declared real wheels is judged by (the ideal figures keep their 5 %)
+REAL_WHEEL_TOL = 0.1
 #: share of the tolerance a configure-time play may use: the rest is left for what it does not see (other
 #: noise draws over a long run, an evader that is not the game's optimal one, a declared value a little off)
 CHECK_SHARE = 0.75
@@ -415,7 +418,7 @@ def turn_period(game: TrackingGame, delay: float, accel_max: float, tau: float, 
 
 
 def real_wheel_refusal(game: TrackingGame, theta: float, phi: float, *, delay: float = 0.0,
-                       accel_max: float = 0.0, tau: float = 0.0, noise: float = 0.0, tol: float = 0.1,
+                       accel_max: float = 0.0, tau: float = 0.0, noise: float = 0.0, tol: float = REAL_WHEEL_TOL,
                        r: float | None = None, period: float = 0.01, estimator_alpha: float = 1.0,
                        estimator_beta: float | None = None) -> str:
     """Why a real robot cannot hold the distance within ``+-tol L`` from this start, or ``""``.

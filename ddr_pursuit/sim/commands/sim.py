@@ -105,7 +105,33 @@ def _imperfections(args, sc) -> dict:
             co.update(delay=args.delay, noise=args.noise, accel_max=args.accel_max, tau=args.tau,
                       period=args.dt or sc.dt)
         kw["pursuer_options"] = {"capture_options": co}
+    elif sc.game == "track" and args.pursuer in (None, "optimal"):
+        kw["pursuer_options"] = _track_options(args, sc)
     return kw
+
+
+def _track_options(args, sc) -> dict:
+    """The track game's pursuer options: the simulated robot's delay [s], lag [s], acceleration bound
+    [rad/s^2] and noise [m] as the declared ``robot`` (the configure-time real-wheel check refuses a start
+    they lose, with the reason), and for a noisy target the estimator's steady-state (Kalata) gains at the
+    lockstep period, as a robot file's run gets them (runtime.robotfile.load)."""
+    robot = {"delay": args.delay, "tau": args.tau, "accel_max": args.accel_max, "noise": args.noise}
+    opts: dict = {"robot": robot} if any(robot.values()) else {}
+    if args.noise > 0.0:
+        from ddr_pursuit.controller.capture.robust import kalata_gains
+        a, b = kalata_gains(args.noise, args.dt or sc.dt)
+        opts["estimator"] = {"estimator_alpha": a, "estimator_beta": b}
+    return opts
+
+
+def _track_tolerance(args, sc):
+    """The scenario judged at the real-wheel tolerance (``controller.track.REAL_WHEEL_TOL`` of L, the one
+    the configure-time check judges) once a real wheel or sensor is simulated: a start the check accepted
+    is never called lost by the ideal figures' tighter ``track_tol``; the ideal game keeps its own."""
+    if sc.game != "track" or not (args.delay or args.tau or args.accel_max or args.noise):
+        return sc
+    from ddr_pursuit.controller.track import REAL_WHEEL_TOL
+    return sc.with_(track_tol=max(sc.track_tol, REAL_WHEEL_TOL))
 
 
 def _text(s: dict) -> str:
@@ -139,6 +165,7 @@ def main(args) -> int:
         if not args.duration > 0:
             raise UsageError(f"--duration={args.duration}: must be > 0 [s]")
         sc = sc.with_(duration=args.duration)
+    sc = _track_tolerance(args, sc)
     kw = dict(dt=args.dt, seed=args.seed, sil=False if args.direct else None)
     if args.tau or args.accel_max:
         from ddr_pursuit.sim.plant import PlantConfig
