@@ -95,7 +95,13 @@ SECTIONS: dict[str, str] = {
 IMPERFECTIONS = {"robot.sensing_delay": "delay", "robot.sensing_noise": "noise",
                  "robot.max_wheel_accel": "accel_max", "robot.motor_lag": "tau"}
 _LEFT_OUT = (" Left out: undeclared, which the capture law measures or assumes conservatively and the track "
-             "game's real-wheel check cannot count; write it, even as 0, to declare it.")
+             "game's configure-time real-wheel check counts as 0 (it refuses only what is declared); write it, "
+             "even as 0, to declare it.")
+#: the acceleration bound is the one undeclared key the track check still plays (for a warning, not a refusal)
+_LEFT_OUT_ACCEL = (" Left out: undeclared, which the capture law measures or assumes conservatively; the track "
+                   "game's configure-time real-wheel check refuses only what is declared, but plays the start at "
+                   "the capture law's conservative 6 rad/s^2 and, where that loses it, warns (config check and "
+                   "run) with the bound the start needs. Write it, even as 0, to declare it.")
 
 SCHEMA: tuple[Key, ...] = (
     # -- robot ------------------------------------------------------------------------------------------------
@@ -111,7 +117,7 @@ SCHEMA: tuple[Key, ...] = (
     _k("robot", "max_motor_speed", float, 62.8, "Highest motor shaft speed the drive may be asked for; the robot's "
        "top speed is Vp = max_motor_speed x wheel_radius / gear_ratio.", "rad/s", 0.0, 1e5, lo_open=True),
     _k("robot", "max_wheel_accel", float, 0.0, "Wheel acceleration bound of the drive (0: declared unlimited); the "
-       "capture game's robust pursuer plans with it (its accel_max)." + _LEFT_OUT, "rad/s^2", 0.0, 1e5),
+       "capture game's robust pursuer plans with it (its accel_max)." + _LEFT_OUT_ACCEL, "rad/s^2", 0.0, 1e5),
     _k("robot", "motor_lag", float, 0.0, "First-order time constant of the wheel speed response (0: declared "
        "ideal); the capture game's robust pursuer plans with it (its tau)." + _LEFT_OUT, "s", 0.0, 10.0),
     _k("robot", "sensing_delay", float, 0.0, "Age of a target position when it reaches the controller (0: declared "
