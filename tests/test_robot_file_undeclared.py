@@ -116,3 +116,38 @@ def test_none_in_the_games_options_is_undeclared_for_the_law_and_the_track_check
     build_controller(track, options={"robot": {"delay": None, "accel_max": None, "tau": None, "noise": None}})
     with pytest.raises(ValueError, match="speed margin"):
         build_controller(track, options={"robot": {"delay": None, "accel_max": 4.0, "tau": 0.05, "noise": None}})
+
+
+def test_run_prints_the_warning_config_check_gives_a_silent_track_file(tmp_path, capsys):
+    """``run`` says before anything moves what ``config check`` says: the undeclared acceleration bound,
+    played at the conservative default, loses this start; and which bound it needs. The run still runs."""
+    f = tmp_path / "robot.toml"
+    f.write_text('[game]\nmode = "track"\nevader_speed = 0.3\n')
+    assert cli(["config", "check", str(f)]) == 0
+    check = capsys.readouterr().out
+    assert cli(["run", "--config", str(f), "--transport", "plant", "--sim-time", "--seconds", "0.2",
+                "--no-plot", "--json"]) == 0
+    cap = capsys.readouterr()
+    line = next(w for w in cap.err.splitlines() if "robot.max_wheel_accel" in w)
+    assert line.startswith(f"ddr-pursuit run: warning: {f}: robot.max_wheel_accel undeclared: at the conservative 6")
+    said = line.split("undeclared: ", 1)[1]
+    assert said in check  # the same words as config check's WARNING line
+    assert "declare it: the check holds this start from about" in said
+    assert json.loads(cap.out.splitlines()[-1])["outcome"] == "tracked"
+    # declared (and held): no warning
+    f.write_text('[game]\nmode = "track"\nevader_speed = 0.3\n[robot]\nmax_wheel_accel = 200.0\n')
+    assert cli(["run", "--config", str(f), "--transport", "plant", "--sim-time", "--seconds", "0.2",
+                "--no-plot", "--json"]) == 0
+    assert "undeclared" not in capsys.readouterr().err
+
+
+def test_the_key_descriptions_say_what_the_track_check_does_with_a_left_out_key():
+    from ddr_pursuit.controller.capture.robust import UNDECLARED
+    from ddr_pursuit.runtime.robotfile.schema import key
+    for path in IMPERFECTIONS:
+        doc = key(path).doc
+        assert "cannot count" not in doc
+        assert "track game's configure-time real-wheel check" in doc
+    accel = key("robot.max_wheel_accel").doc
+    assert f"conservative {UNDECLARED['accel_max']:g} rad/s^2" in accel and "warns" in accel
+    assert "counts as 0" in key("robot.motor_lag").doc

@@ -214,6 +214,7 @@ def _resolve(args):
         from ddr_pursuit.runtime.robotfile.plausible import warnings
         for w in warnings(rf):  # valid but unlike a real robot (a unit mistake?): said before anything moves
             sys.stderr.write(f"ddr-pursuit run: warning: {cfg}: {w}\n")
+        _warn_undeclared(rf, cfg)
         values, fields = cli_values(rf), run_fields(rf)
         for dest, check, path in (("plot", png_path, "log.plot"), ("record", _mcap_path, "log.record")):
             if values.get(dest):
@@ -225,6 +226,15 @@ def _resolve(args):
         if isinstance(v, _Unset):
             setattr(args, dest, values.get(dest, v.value))
     return args, fields
+
+
+def _warn_undeclared(rf, cfg: str) -> None:
+    """The warnings ``config check`` gives about keys the file leaves out, on stderr before anything moves: a
+    silent track file whose start the real-wheel check would refuse at the conservative acceleration bound,
+    with the bound [rad/s^2] the start needs (the run is not refused: the robot may be faster)."""
+    for path, what in rf.undeclared().items():
+        if what.startswith("WARNING: "):
+            sys.stderr.write(f"ddr-pursuit run: warning: {cfg}: {path} undeclared: {what.removeprefix('WARNING: ')}\n")
 
 
 def _add_ros2_arguments(parser) -> None:
