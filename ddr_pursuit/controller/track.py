@@ -34,7 +34,7 @@ __all__ = [
     "COS_EPS", "DEFAULT_ALIGN_GAIN", "wrap_angle", "align_error", "s_sign", "psi",
     "g_value", "g_max", "optimal_heading", "u3_star", "phi_dot", "phi_dot_general",
     "omega_budget", "tracking_unicycle", "TrackingGame", "real_wheel_refusal", "real_wheel_play", "play_duration",
-    "CHECK_SHARE", "REAL_WHEEL_TOL",
+    "CHECK_SHARE", "REAL_WHEEL_TOL", "TURN_RESERVE", "START_WINDOW",
 ]
 
 #: |cos delta| below this counts as det A = 0 (3.14): the rod is perpendicular to the wheels.
@@ -45,6 +45,8 @@ DEFAULT_ALIGN_GAIN = 5.0
 HOLD_FIRST = 0.06
 #: share of the wheel bound the band game keeps for turning onto the rod once the wheels cannot follow it
 TURN_RESERVE = 0.5
+#: how long [s] the chapter-3 policy averages the speed margin M at the start to decide whether it keeps the reserve
+START_WINDOW = 0.1
 _PI = math.pi
 _TWO_PI = 2.0 * math.pi
 
@@ -477,12 +479,13 @@ def _refusal(game: TrackingGame, theta: float, phi: float, delay: float, accel_m
     margin = 1.0 - game.rho / rc if rc > 0.0 else -math.inf
     what = ", ".join(_IMP_WORDS[k].format(v * _IMP_SCALE[k]) for k, v in imp.items() if v > 0.0) or "none"
     share = "the tolerance" if limit >= tol else f"the check's share of the +-{100 * tol:g} % tolerance"
+    ideal = (f"the start wins the ideal game by a speed margin of {100 * margin:.1f} %" if margin >= 0.0 else
+             f"the start loses even the ideal game (the evader wins, Theorem 3.8: a speed margin of "
+             f"{100 * margin:.1f} %)")
     return (f"a configure-time play of this start against {who} on the declared robot ({what}) leaves the "
             f"distance by {100 * worst:.0f} % of L at t = {when:.2f} s, more than {100 * limit:g} % ({share}): "
-            f"the start wins the "
-            f"ideal game by a speed margin of {100 * margin:.1f} % (Ve/Vp = {game.rho:.4g} against the "
-            f"critical {rc:.4g})" + (f"; {'; '.join(alone)}" if alone else "")
-            + f": the distance cannot be held within +-{100 * tol:g} % of L")
+            f"{ideal} (Ve/Vp = {game.rho:.4g} against the critical {rc:.4g})"
+            + (f"; {'; '.join(alone)}" if alone else "") + f": the distance cannot be held within +-{100 * tol:g} % of L")
 
 
 _IMP_WORDS = {"delay": "delay {:.4g} ms", "tau": "lag {:.4g} ms", "accel_max": "acceleration bound {:g} rad/s^2",
