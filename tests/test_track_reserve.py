@@ -91,3 +91,13 @@ def test_where_the_evader_wins_the_ideal_game_stays_lost(name):
     r = runner.run(scenarios.get(name))
     assert r.outcome == "lost"  # measured at 2.97 s and 0.62 s, as without the reserve
     assert _dev(name, duration=20.0) > 0.3  # measured 0.72 L and 0.37 L: the reserve did not hold it
+
+
+def test_the_checks_reason_says_when_the_start_loses_even_the_ideal_game():
+    from ddr_pursuit.controller.track import real_wheel_refusal
+    sc = scenarios.get("fig3.11")
+    xp, yp, th = sc.pursuer_pose
+    why = real_wheel_refusal(TrackingGame(sc.params), th, math.atan2(yp - sc.evader_xy[1], xp - sc.evader_xy[0]),
+                             tau=0.05)
+    assert "loses even the ideal game (the evader wins, Theorem 3.8: a speed margin of -2.9 %)" in why, why
+    assert "wins the ideal game" not in why
