@@ -176,7 +176,8 @@ def tracking_unicycle(theta: float, phi: float, evader_vx: float, evader_vy: flo
     L_ref : distance to hold [m]; NaN (default) holds the current one.
     dist_gain : gain [1/s] pulling ``L`` back to ``L_ref`` (cancels integration drift).
     reserve : share [-] of the wheel bound kept for turning once the wheels cannot follow the rod
-        (0, the default: the thesis's law; the band game passes ``TURN_RESERVE``).
+        (0, the default: the thesis's law; the band game passes ``TURN_RESERVE``, and TrackPolicy
+        from a won start).
 
     ``u3`` is (3.23) (plus the drift correction) clamped to ``+-vp_max``. ``u4`` is
     ``phi_dot - align_gain * align_error(delta)`` clamped to the (3.28) budget: outside a
@@ -193,8 +194,9 @@ def tracking_unicycle(theta: float, phi: float, evader_vx: float, evader_vy: flo
     (``|phi_dot| b >= vp_max - |u3|``: the exact hold is lost whatever the pursuer does) that share of
     the bound is kept for turning onto the rod, where the margin comes back, and the distance gives
     for a while. That gives up the constant distance the thesis's chapter 3 asks for (its fig3.9 and
-    fig3.11, where the evader wins, would be held within 5 %), so only the band game, whose distance
-    may vary, uses it. Neither is active along the ideal game's play from a winning start.
+    fig3.11, where the evader wins, would be held within 5 %), so the band game, whose distance may
+    vary, always uses it and chapter 3's :class:`controller.policies.TrackPolicy` only where the start
+    is won. Neither is active along the ideal game's play from a winning start.
     """
     delta = theta - phi
     if not (math.isfinite(delta) and math.isfinite(evader_vx) and math.isfinite(evader_vy)
