@@ -8,6 +8,9 @@ Examples::
     ddr-pursuit sim --game track --vp 1 --ve 0.41 --b 1 --L 1 --theta 40 --phi 180 --json
 
 Angles on the command line are in degrees; everything in the JSON is SI ([m], [s], [rad]).
+The simulated robot (``--accel-max``, ``--tau``, ``--delay``, ``--noise``) is also what the game is told:
+the capture law plans with it, and the track game's configure-time check refuses (exit 2, with the
+reason) a start those wheels cannot hold within +-10 % of L, the tolerance such a run is then judged by.
 """
 from __future__ import annotations
 
