@@ -151,3 +151,14 @@ def test_the_key_descriptions_say_what_the_track_check_does_with_a_left_out_key(
     accel = key("robot.max_wheel_accel").doc
     assert f"conservative {UNDECLARED['accel_max']:g} rad/s^2" in accel and "warns" in accel
     assert "counts as 0" in key("robot.motor_lag").doc
+
+
+def test_a_robot_files_track_run_is_judged_at_the_checks_tolerance():
+    """The real-wheel check holds a start to +-10 % of L; the run's verdict uses the same tolerance (the
+    thesis's scenarios keep 5 %), so an accepted start is not reported lost at 6 % (named edge case)."""
+    from ddr_pursuit.controller.track import REAL_WHEEL_TOL
+    from ddr_pursuit.runtime.robotfile import loads
+    sc = loads('[game]\nmode = "track"\nevader_speed = 0.3\n').scenario()
+    assert sc.track_tol == REAL_WHEEL_TOL == 0.1
+    cap = loads('[game]\nmode = "capture"\nevader_speed = 0.5\n').scenario()
+    assert cap.track_tol == 0.05  # other games untouched

@@ -97,6 +97,10 @@ class RobotFile:
                       evader_xy=evader)
         told = {name: value for name, value in self.imperfections().items() if value is not None}
         if mode == "track":
+            # a real robot is judged at the tolerance the configure-time check holds it to (the thesis's
+            # scenarios keep their 5 %): a start the check accepted is never called lost by a tighter one
+            from ddr_pursuit.controller.track import REAL_WHEEL_TOL
+            sc = sc.with_(track_tol=REAL_WHEEL_TOL)
             return sc.with_(pursuer_options=self._track_options(told)) if told else sc
         if mode != "capture":
             return sc
@@ -115,7 +119,8 @@ class RobotFile:
     def undeclared(self) -> dict:
         """``section.name`` -> what the run does about each imperfection key the file leaves out (for
         ``config check``): the capture law measures it or assumes a conservative default; the track game's
-        real-wheel check cannot count it."""
+        real-wheel check counts a delay, lag or noise left out as 0 and plays a missing acceleration bound
+        at the conservative default (:meth:`_track_undeclared`)."""
         from ddr_pursuit.controller.capture.robust import UNDECLARED, default_capture_policy
         mode = self.values["game.mode"]
         exact = mode == "capture" and default_capture_policy(self.params()) == "exact"
