@@ -34,7 +34,7 @@ __all__ = [
     "COS_EPS", "DEFAULT_ALIGN_GAIN", "wrap_angle", "align_error", "s_sign", "psi",
     "g_value", "g_max", "optimal_heading", "u3_star", "phi_dot", "phi_dot_general",
     "omega_budget", "tracking_unicycle", "TrackingGame", "real_wheel_refusal", "real_wheel_play", "play_duration",
-    "CHECK_SHARE",
+    "CHECK_SHARE", "REAL_WHEEL_TOL", "TURN_RESERVE", "START_WINDOW",
 ]
 
 #: |cos delta| below this counts as det A = 0 (3.14): the rod is perpendicular to the wheels.
@@ -45,6 +45,8 @@ DEFAULT_ALIGN_GAIN = 5.0
 HOLD_FIRST = 0.06
 #: share of the wheel bound the band game keeps for turning onto the rod once the wheels cannot follow it
 TURN_RESERVE = 0.5
+#: how long [s] the chapter-3 policy averages the speed margin M at the start to decide whether it keeps the reserve
+START_WINDOW = 0.1
 _PI = math.pi
 _TWO_PI = 2.0 * math.pi
 
@@ -174,7 +176,8 @@ def tracking_unicycle(theta: float, phi: float, evader_vx: float, evader_vy: flo
     L_ref : distance to hold [m]; NaN (default) holds the current one.
     dist_gain : gain [1/s] pulling ``L`` back to ``L_ref`` (cancels integration drift).
     reserve : share [-] of the wheel bound kept for turning once the wheels cannot follow the rod
-        (0, the default: the thesis's law; the band game passes ``TURN_RESERVE``).
+        (0, the default: the thesis's law; the band game passes ``TURN_RESERVE``, and TrackPolicy
+        from a won start).
 
     ``u3`` is (3.23) (plus the drift correction) clamped to ``+-vp_max``. ``u4`` is
     ``phi_dot - align_gain * align_error(delta)`` clamped to the (3.28) budget: outside a
@@ -191,8 +194,9 @@ def tracking_unicycle(theta: float, phi: float, evader_vx: float, evader_vy: flo
     (``|phi_dot| b >= vp_max - |u3|``: the exact hold is lost whatever the pursuer does) that share of
     the bound is kept for turning onto the rod, where the margin comes back, and the distance gives
     for a while. That gives up the constant distance the thesis's chapter 3 asks for (its fig3.9 and
-    fig3.11, where the evader wins, would be held within 5 %), so only the band game, whose distance
-    may vary, uses it. Neither is active along the ideal game's play from a winning start.
+    fig3.11, where the evader wins, would be held within 5 %), so the band game, whose distance may
+    vary, always uses it and chapter 3's :class:`controller.policies.TrackPolicy` only where the start
+    is won. Neither is active along the ideal game's play from a winning start.
     """
     delta = theta - phi
     if not (math.isfinite(delta) and math.isfinite(evader_vx) and math.isfinite(evader_vy)
@@ -386,6 +390,9 @@ class TrackingGame:
         return saturate_rims(left, right, self.vp)
 
 
+#: the tolerance [-] of L a real robot holds the distance within (issue 21: "say +-10 %"): what the configure-time
+#: check judges and what a run on declared real wheels is judged by (the ideal figures keep their 5 %)
+REAL_WHEEL_TOL = 0.1
 #: share of the tolerance a configure-time play may use: the rest is left for what it does not see (other
 #: noise draws over a long run, an evader that is not the game's optimal one, a declared value a little off)
 CHECK_SHARE = 0.75
@@ -415,7 +422,7 @@ def turn_period(game: TrackingGame, delay: float, accel_max: float, tau: float, 
 
 
 def real_wheel_refusal(game: TrackingGame, theta: float, phi: float, *, delay: float = 0.0,
-                       accel_max: float = 0.0, tau: float = 0.0, noise: float = 0.0, tol: float = 0.1,
+                       accel_max: float = 0.0, tau: float = 0.0, noise: float = 0.0, tol: float = REAL_WHEEL_TOL,
                        r: float | None = None, period: float = 0.01, estimator_alpha: float = 1.0,
                        estimator_beta: float | None = None) -> str:
     """Why a real robot cannot hold the distance within ``+-tol L`` from this start, or ``""``.
@@ -474,12 +481,13 @@ def _refusal(game: TrackingGame, theta: float, phi: float, delay: float, accel_m
     margin = 1.0 - game.rho / rc if rc > 0.0 else -math.inf
     what = ", ".join(_IMP_WORDS[k].format(v * _IMP_SCALE[k]) for k, v in imp.items() if v > 0.0) or "none"
     share = "the tolerance" if limit >= tol else f"the check's share of the +-{100 * tol:g} % tolerance"
+    ideal = (f"the start wins the ideal game by a speed margin of {100 * margin:.1f} %" if margin >= 0.0 else
+             f"the start loses even the ideal game (the evader wins, Theorem 3.8: a speed margin of "
+             f"{100 * margin:.1f} %)")
     return (f"a configure-time play of this start against {who} on the declared robot ({what}) leaves the "
             f"distance by {100 * worst:.0f} % of L at t = {when:.2f} s, more than {100 * limit:g} % ({share}): "
-            f"the start wins the "
-            f"ideal game by a speed margin of {100 * margin:.1f} % (Ve/Vp = {game.rho:.4g} against the "
-            f"critical {rc:.4g})" + (f"; {'; '.join(alone)}" if alone else "")
-            + f": the distance cannot be held within +-{100 * tol:g} % of L")
+            f"{ideal} (Ve/Vp = {game.rho:.4g} against the critical {rc:.4g})"
+            + (f"; {'; '.join(alone)}" if alone else "") + f": the distance cannot be held within +-{100 * tol:g} % of L")
 
 
 _IMP_WORDS = {"delay": "delay {:.4g} ms", "tau": "lag {:.4g} ms", "accel_max": "acceleration bound {:g} rad/s^2",
