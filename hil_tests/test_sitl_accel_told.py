@@ -21,7 +21,8 @@ def test_the_vehicles_accel_bound_told_or_not_captures_a_fleeing_target(sitl, tm
             text = f.read().replace("gear_ratio = 1.0", f"gear_ratio = 1.0\nmax_wheel_accel = {told}")
         with open(path, "w") as f:
             f.write(text)
-    rc, s, err = finish(start_run(path))
+    rec_path = tmp_path / "run.mcap"
+    rc, s, err = finish(start_run(path, "--record", str(rec_path)))
     t_true, d_min = true_capture(sitl, target)
     law = s.get("law_model") or {}
     print(f"told {told}: capture controller {s.get('capture_time')} s, truth "
@@ -31,3 +32,9 @@ def test_the_vehicles_accel_bound_told_or_not_captures_a_fleeing_target(sitl, tm
     assert rc == 0 and s["outcome"] == "captured", (s, err[-2000:])
     assert law["accel_max"] == told and law["vehicle_accel_max"] == pytest.approx(10.0)
     assert t_true is not None and d_min <= L
+    # the record says which game was played: the law's robot model as told, the vehicle's bound reported
+    from ddr_pursuit.runtime.record_read import read_record
+    game = read_record(rec_path).game
+    assert game["fit"]["vehicle_accel_max"] == pytest.approx(10.0) and not game["fit"]["rebuilt"]
+    assert ("accel_max" in game["robot"]["undeclared"]) == (told is None)
+    assert told is None or game["robot"]["accel_max"] == told
