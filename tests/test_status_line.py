@@ -10,7 +10,9 @@ import pytest
 from ddr_pursuit.runtime.record_mcap import RunTap
 
 LINE = re.compile(r"^status t=-?\d+\.\ds mode=(track|band|capture|none) region=\S+ d=(\d+\.\d\d|-)m "
-                  r"reason=[a-z_]+( load=(\d+\.\d%|-))?$")
+                  r"reason=[a-z_]+( load=(\d+\.\d%|-))?"
+                  # then the optional words: refusals, the measured ages ("can interval 10/10 ms"), the game fit
+                  r"( [a-z].*)?$")
 
 
 def _status(caplog) -> list[str]:
@@ -38,7 +40,7 @@ def test_a_run_logs_status_lines_at_info(run_rig, caplog, transport):
     if transport == "can":
         assert all(" load=" in ln for ln in lines)
         # the first line has no interval to measure over; every later one has one (game time moved on)
-        assert all(re.search(r" load=\d+\.\d%$", ln) for ln in lines[1:]), lines
+        assert all(re.search(r" load=\d+\.\d%( |$)", ln) for ln in lines[1:]), lines
         loads = [float(m.group(1)) for m in (re.search(r"load=([\d.]+)%", ln) for ln in lines) if m]
         assert all(abs(v - 100 * s["bus"]["bus_load"]) < 1.5 for v in loads)
     else:
