@@ -181,6 +181,7 @@ class MavlinkTransport(Transport):
         self.law_model: dict | None = None  # what fit_law_to_vehicle did at connect
         self.sil_summary: dict | None = None
         self.lock_timeouts = 0
+        self._ages: dict | None = None  # the ages and time sync when the run stopped (report)
         self._stopped = self._closed = False
         self.link = MavlinkLink(self.url, source_system=opts.target_sysid, key=self.key,
                                 require_signed_inputs=self.signed_inputs, peer=opts.peer)
@@ -242,7 +243,8 @@ class MavlinkTransport(Transport):
         limit = time.monotonic() + self.opts.lockstep_wait_s
         while True:
             bridge.receive(now_ns)
-            if inp.pos_ns == now_ns and inp.att_ns == now_ns and (inp.ev_ns == now_ns or not need_ev):
+            # arrival times: once TIMESYNC has synced the clocks the pose's stamps are its capture times
+            if inp.pos_rx_ns == now_ns and inp.att_rx_ns == now_ns and (inp.ev_ns == now_ns or not need_ev):
                 return
             if time.monotonic() > limit:
                 self.lock_timeouts += 1
@@ -284,6 +286,7 @@ class MavlinkTransport(Transport):
             self._stopped = True
             return
         self._stopped = True
+        self._ages = _ages_report(self.bridge)  # the run's: a lockstep run lingers on the wall clock
         try:
             self.bridge.stop(self.clock())
             self._linger(self.opts.linger_s)
@@ -337,6 +340,7 @@ class MavlinkTransport(Transport):
             "setpoints_clipped": dict(b.setpoint.clipped) if b is not None else None,
             "armed_by_us": self.armed_by_us,
             "law_model": self.law_model,
+            **(self._ages or _ages_report(b)),
         }
         if self.sil_summary is not None:
             out["sil"] = self.sil_summary
@@ -468,6 +472,19 @@ def _stop_child(proc: subprocess.Popen | None) -> dict | None:
         except ValueError:
             continue
     return {"error": (err or "").strip().splitlines()[-1:] or ["no output"], "returncode": proc.returncode}
+
+
+def _ages_report(bridge) -> dict:
+    """The summary's ``ages``: the rover's pose (time_boot_ms through TIMESYNC) and the target's (its own
+    clock: the jitter only) (:meth:`ddr_pursuit.controller.clock_offset.ClockOffset.summary`, [s]), and
+    ``timesync``: requests, answers, the offset [s] and the answers refused by reason
+    (:meth:`ddr_pursuit.bridge.mavlink.timesync.TimeSync.counters`); None before the bridge exists."""
+    inp = getattr(bridge, "inputs", None)
+    if inp is None:
+        return {"ages": None, "timesync": None}
+    return {"ages": {"pose": inp.pose_ages.summary(), "target": inp.target_ages.summary(),
+                     "odometry_epoch": inp.odometry_epoch, "clock_restarts": inp.clock_restarts},
+            "timesync": inp.timesync.counters()}
 
 
 # -- the composition hooks (ddr_pursuit.runtime.TRANSPORTS) ---------------------------------------

@@ -10,7 +10,10 @@ A surface is one way input gets into a run, validated in one place that counts w
   and not used (:data:`CAN_REFUSED`), by the names the summary's ``bus`` has;
 * the MAVLink link of ``output.transport = "mavlink"`` (``mavlink link``): the
   :class:`ddr_pursuit.bridge.mavlink.stats.LinkStats` counters of refused input (:data:`LINK_REFUSED`), by the
-  names the summary's ``link`` has.
+  names the summary's ``link`` has, and the rover's pose ages (time_boot_ms through TIMESYNC);
+* the target of that link (``mavlink target``): the evader's local positions refused because they are relative
+  to the evader's own EKF origin (``evader_local_ignored``; its duplicates and replays are the link's), and its
+  ages (its own clock: the jitter only).
 
 A surface whose samples tell their age (:class:`ddr_pursuit.controller.clock_offset.ClockOffset`: the UDP
 target's ``t``, ROS 2 header stamps, the autopilot's and the MAVLink target's ``time_boot_ms``) or at least
@@ -47,13 +50,23 @@ LINK_DETAIL = ("crc_errors", "bad_signatures", "replays")
 
 class Surface:
     """One input surface: ``name`` (``target udp``, ``can bus`` ...), ``short`` (its word in the status line)
-    and :meth:`counts`; ``ages`` its samples' age estimator (a ``summary()``, or None)."""
+    and :meth:`counts`; ``ages`` its samples' age estimator (a ``summary()``, or None). ``ages`` may be given
+    as a function returning it: read each time (the MAVLink bridge exists only once the transport is open,
+    and a restart of our clock replaces its estimators)."""
 
-    __slots__ = ("name", "short", "_read", "ages")
+    __slots__ = ("name", "short", "_read", "_ages")
 
     def __init__(self, name: str, short: str, read, ages=None) -> None:
         self.name, self.short, self._read = str(name), str(short), read
-        self.ages = ages if ages is not None and hasattr(ages, "summary") else None
+        self._ages = ages
+
+    @property
+    def ages(self):
+        """The age estimator (with a ``summary()``), or None."""
+        a = self._ages
+        if a is not None and not hasattr(a, "summary") and callable(a):
+            a = a()
+        return a if a is not None and hasattr(a, "summary") else None
 
     def counts(self) -> dict:
         """``{"accepted": n or None, "refused": n, "rejected": {reason: n}, "detail": {counter: n}}`` [-], the
@@ -64,8 +77,9 @@ class Surface:
         out = {"accepted": None if accepted is None else int(accepted), "refused": sum(rejected.values()),
                "rejected": dict(sorted(rejected.items(), key=lambda kv: (-kv[1], kv[0]))),
                "detail": {k: int(v) for k, v in detail.items()}}
-        if self.ages is not None:
-            out["ages"] = self.ages.summary()
+        ages = self.ages
+        if ages is not None:
+            out["ages"] = ages.summary()
         return out
 
 
@@ -116,9 +130,22 @@ def surfaces(transport) -> list[Surface]:
         out.append(Surface("can bus", "can", _stats(stats, CAN_REFUSED, CAN_DETAIL), arrivals))
     stats = getattr(getattr(transport, "link", None), "stats", None)
     if stats is not None and hasattr(stats, "bad_data"):
-        pose_ages = getattr(getattr(getattr(transport, "bridge", None), "inputs", None), "pose_ages", None)
-        out.append(Surface("mavlink link", "link", _stats(stats, LINK_REFUSED, LINK_DETAIL), pose_ages))
+        out.append(Surface("mavlink link", "link", _stats(stats, LINK_REFUSED, LINK_DETAIL),
+                           lambda: _bridge_ages(transport, "pose_ages")))
+        if getattr(getattr(transport, "opts", None), "evader_sysid", 0):
+            out.append(Surface("mavlink target", "target", lambda: _mavlink_target(transport),
+                               lambda: _bridge_ages(transport, "target_ages")))
     return out
+
+
+def _bridge_ages(transport, name: str):
+    """The MAVLink bridge's ``pose_ages`` / ``target_ages`` (None before the transport is open)."""
+    return getattr(getattr(getattr(transport, "bridge", None), "inputs", None), name, None)
+
+
+def _mavlink_target(transport) -> tuple:
+    inp = getattr(getattr(transport, "bridge", None), "inputs", None)
+    return None, {"evader_local_ignored": getattr(inp, "evader_local_ignored", 0)}, {}
 
 
 def status_words(surfaces_: list, skip: tuple = ("target",)) -> str:
@@ -142,9 +169,10 @@ def age_words(surfaces_: list) -> str:
     ``!``; "" when none has a sample yet."""
     text = ""
     for s in surfaces_:
-        if s.ages is None:
+        ages = s.ages
+        if ages is None:
             continue
-        a = s.ages.summary()
+        a = ages.summary()
         med, p95 = a.get("median_s"), a.get("p95_s")
         if med is None or p95 is None:
             continue

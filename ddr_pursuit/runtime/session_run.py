@@ -8,9 +8,12 @@ stop was on the wire before any of them.
 """
 from __future__ import annotations
 
+import logging
 import math
 import signal
+from array import array
 from dataclasses import dataclass
+from typing import Any
 
 from ddr_pursuit.controller.errors import ParameterError
 from ddr_pursuit.controller.session import EXIT_FAILED, Session, Terminated, TransportError, exit_status, signals_raise
@@ -23,6 +26,8 @@ from .record import Recorder, SimResult
 from .scenario import named
 
 __all__ = ["RunOutcome", "run_session", "MAX_RATE_HZ", "MAX_SECONDS"]
+
+_log = logging.getLogger("ddr_pursuit.run")
 
 #: highest control rate a run accepts [Hz]
 MAX_RATE_HZ = 2000.0
@@ -67,8 +72,12 @@ class _Observer:
     def __init__(self, recorder: Recorder, controller, transport, tap) -> None:
         self.rec, self.status, self.transport, self.tap = recorder, controller.status, transport, tap
         self._captured = False
+        self.teller: _AgeTeller | None = None  # set once the transport is open; None again once it has told
 
     def __call__(self, t: float, now_ns: int) -> bool:
+        teller = self.teller
+        if teller is not None and teller(t):
+            self.teller = None
         st = self.status
         truth = self.transport.truth()
         sent = self.transport.sent()
@@ -141,6 +150,7 @@ def run_session(opts: RunOptions, *, on_open=None) -> RunOutcome:
         transport.close()
         tap.close(end=f"exception {type(e).__name__}: {e}", status=EXIT_FAILED)
         raise
+    age_told = _age_teller(controller, transport, scenario, session.observe)
     if on_open is not None:
         on_open(transport, session)
     res = session.run()  # owns stop, deactivate, close and the record's close on every path
@@ -162,10 +172,128 @@ def run_session(opts: RunOptions, *, on_open=None) -> RunOutcome:
         "exit_status": res.status,
         "controller": controller.counters(),
         "wall_time_s": round(res.wall_s, 3),
+        "age_told": _age_final(age_told),
     })
     if opts.record:
         summary["record"] = tap.report()
     return RunOutcome(summary, result, res.status)
+
+
+class _AgeTeller:
+    """Hands the capture law, once, the measured age of what its observations' stamps do not carry
+    (``PursuitController.tell_robot(delay=...)``, the robot file's silence on ``delay`` assumed), from inside
+    the loop: after :data:`ddr_pursuit.runtime.bringup.ages.MIN_SAMPLES` honest samples (a shared or synced
+    clock: a lockstep SIL syncs only once its simulated clock runs), their median (:func:`delay_to_tell`).
+
+    Which age: the law predicts the evader across ``delay`` plus the age of its box's stamp, and its own pose
+    across ``delay`` plus the time since the tick that first saw it, never the pose's stamp. So the pose's
+    age is what the law cannot see however honest its stamps are (MAVLink time_boot_ms through TIMESYNC, ROS 2
+    odometry headers), and it is what is told. The evader's age is never told again: where its stamps are
+    honest its box already holds its capture time (the UDP target's ``t``, ROS 2 target headers; told, it
+    would count twice), and where they are not (a MAVLink target: another vehicle's clock) it is not known.
+    The one ``delay`` then predicts an evader whose stamps are honest by the pose's age further than needed
+    (the same the law's own heading identification settles on when nothing is declared), and a MAVLink
+    evader, arrival-stamped, by the pose's age (the link's part of its own age).
+
+    Called by the observer every tick until it returns True (told, or refused): until then it reads the
+    estimator's counters only (no container is built); the telling itself allocates, once. ``result`` is the
+    summary's ``age_told``."""
+
+    __slots__ = ("controller", "owner", "attr", "_est", "_n", "_k", "_ages", "result")
+
+    def __init__(self, controller, owner, attr: str, result: dict) -> None:
+        from .bringup.ages import MIN_SAMPLES
+        self.controller, self.owner, self.attr, self.result = controller, owner, attr, result
+        self._ages = array("q", [0] * MIN_SAMPLES)
+        self._est: Any = None  # the ClockOffset read last
+        self._n = self._k = 0
+
+    def __call__(self, t: float) -> bool:
+        est = getattr(self.owner, self.attr, None)  # read each time: a restart of our clock replaces it
+        if est is not self._est:
+            self._est, self._k = est, 0
+            self._n = est.n if est is not None else 0
+            return False
+        if est is None or est.n == self._n:
+            return False
+        self._n = est.n
+        if est.mode == "free":  # not honest (yet): only samples of a shared or synced clock count
+            self._k = 0
+            return False
+        ages, k = self._ages, self._k
+        ages[k] = est.age_ns + est.offset_ns  # arrival - stamp: told against the offset known then
+        k += 1
+        self._k = k
+        if k < len(ages):
+            return False
+        self._tell(t)
+        return True
+
+    def summary(self) -> dict:
+        """What :func:`delay_to_tell` reads: the honest samples' median age [s] (against the newest offset: a
+        round trip measured since then is as good or better) and their count."""
+        est, d = self._est, sorted(self._ages[:self._k])
+        return {"mode": est.mode, "n": len(d), "clock_mismatch": est.summary()["clock_mismatch"],
+                "median_s": (d[len(d) // 2] - est.offset_ns) * 1e-9 if d else None}
+
+    def _tell(self, t: float) -> None:
+        from ddr_pursuit.controller.errors import DDRPursuitError
+
+        from .bringup.ages import delay_to_tell
+        r = self.result
+        seen = self.summary()
+        r.update(at_s=round(t, 3), samples=seen["n"], median_s=seen["median_s"])
+        value = delay_to_tell(self)
+        if value is None:
+            r["why"] = "not told: the source's clock does not match ours (clock_mismatch)"
+            _log.warning("measured age of %s: %s", r["source"], r["why"])
+            return
+        try:
+            modes = self.controller.tell_robot(delay=value)
+        except DDRPursuitError as e:  # the run goes on with what the law measures itself
+            r["why"] = f"not told: {e}"
+            _log.warning("measured age of %s: %s", r["source"], r["why"])
+            return
+        r.update(delay_s=round(value, 4), modes=list(modes), why="measured")
+        _log.info("measured age of %s: %.0f ms (median of %d samples at %.2f s): told the capture law (%s)",
+                  r["source"], value * 1e3, seen["n"], t, ", ".join(modes))
+
+
+def _age_teller(controller, transport, scenario, observe) -> dict:
+    """Set up the hand-over of the pose's measured age (:class:`_AgeTeller`) on ``observe`` (the session's
+    observer, or the continuous run's wrapper of it); returns the summary's ``age_told`` (filled in when it
+    tells): ``delay_s`` [s] told (None: not told), ``source``, ``why``."""
+    declared = ((scenario.pursuer_options or {}).get("capture_options") or {}).get("delay")
+    out: dict = {"delay_s": None, "source": None, "why": ""}
+    if declared is not None:  # a declared value wins over a measured one
+        out.update(why=f"declared: delay = {declared:g} s in the robot file wins over the measured age")
+        _log.info("measured age: not told, %s", out["why"][len("declared: "):])
+        return out
+    if not any(p is not None and hasattr(p, "tell") for p in getattr(controller, "policies", ())):
+        out["why"] = "no policy of this game takes a delay"
+        return out
+    bridge_inputs = getattr(getattr(transport, "bridge", None), "inputs", None)
+    if bridge_inputs is not None and hasattr(bridge_inputs, "pose_ages"):
+        owner, attr = bridge_inputs, "pose_ages"  # MAVLink: the rover's time_boot_ms through TIMESYNC
+    elif hasattr(getattr(transport, "source", None), "odometry_ages"):
+        owner, attr = transport.source, "odometry_ages"  # ROS 2: the odometry's header stamps
+    else:  # CAN feedback carries no stamp; the plant's pose is now
+        out["why"] = "no stamped pose: the pose's age is not measurable here (the target's stamps carry its own)"
+        return out
+    out.update(source=getattr(getattr(owner, attr), "name", attr), why="waiting for honest stamps")
+    obs = getattr(observe, "inner", observe)
+    if isinstance(obs, _Observer):
+        obs.teller = _AgeTeller(controller, owner, attr, out)
+    return out
+
+
+def _age_final(out: dict) -> dict:
+    """``age_told`` at the end of the run: a teller still waiting says why it never told."""
+    if out["delay_s"] is None and out["why"] == "waiting for honest stamps":
+        from .bringup.ages import MIN_SAMPLES
+        out["why"] = (f"not told: fewer than {MIN_SAMPLES} samples on a shared or synced clock (no TIMESYNC answer, "
+                      "or no stamped sample)")
+    return out
 
 
 def _observe(opts: RunOptions, scenario, recorder, controller, transport, tap):

@@ -18,7 +18,17 @@ Behaviour copied from ArduPilot Rover (``GCS_MAVLink_Rover.cpp``, ``mode_guided.
   (WP_SPEED, CRUISE_SPEED, ATC_*, SCHED_LOOP_RATE) is answered with PARAM_VALUE;
 * signing like ArduPilot's ``GCS_MAVLINK::accept_unsigned_callback``: with a key,
   every unsigned (or badly signed) message is dropped except RADIO_STATUS,
-  and the drops are counted.
+  and the drops are counted;
+* TIMESYNC like ArduPilot's ``GCS_MAVLINK::handle_timesync``: a request (``tc1`` 0)
+  is answered at once with ``tc1`` = its boot clock in nanoseconds when it handled
+  the request (the clock its ``time_boot_ms`` counts) and ``ts1`` echoed; a message
+  whose ``tc1`` is set (an answer) is not answered.
+
+``delay_s`` (``--delay``) makes every position and attitude it publishes that much
+older than when it is sent, each stamped with the time it was taken (honest stamps,
+as from an estimator whose output waits in a queue; none is sent in the first
+``delay_s`` after boot): the age a controller measures through TIMESYNC is then
+``delay_s`` plus the link's own.
 
 (vx, yaw_rate) drive the plant through the skid-steer mix ``omega = -yaw_rate``,
 ``(u1, u2) = (v - omega b, v + omega b)``. Runs the plant and the evader in real time
@@ -167,7 +177,8 @@ class SimAutopilot:
                  seed: int = 0, rate_hz: float = 100.0, stream_hz: float = STOCK_STREAM_HZ,
                  mode: int = mavlink.ROVER_MODE_GUIDED, origin=DEFAULT_ORIGIN,
                  wait_first_command: bool = True, wp_speed: float = WP_SPEED,
-                 secure_channel: bool = False, loop_hz: float | None = None, limits: dict | None = None) -> None:
+                 secure_channel: bool = False, loop_hz: float | None = None, limits: dict | None = None,
+                 delay_s: float = 0.0) -> None:
         """Configure-time: the link, the stock-Rover settings and the evader (a flat list of the
         state the message handlers share, hence its length)."""
         from ddr_pursuit.runtime.record import Recorder
@@ -241,6 +252,14 @@ class SimAutopilot:
         self._timed_out = True
         self.started = not wait_first_command
         self.ended = False       # set by the controller's "ddr: stopped": the world freezes
+        self.timesyncs = 0       # TIMESYNC requests answered [-]
+        self.lockstep = False    # set by run_lockstep: simulated time advances per setpoint
+        self._period_tick: int | None = None  # lockstep: the tick the last setpoint arrived at
+        if not (math.isfinite(delay_s) and 0.0 <= delay_s <= 10.0):
+            raise ValueError(f"delay_s={delay_s!r}: must be in [0, 10] s")
+        # what publish sends: the state of `delay_s` ago, one snapshot per loop iteration (oldest first)
+        from collections import deque
+        self._seen: deque = deque(maxlen=int(round(delay_s / self.dt)) + 1)
 
     # -- link in --------------------------------------------------------------------------
     def poll(self) -> int:
@@ -286,12 +305,16 @@ class SimAutopilot:
         if mid == mavlink.MAVLINK_MSG_ID_PARAM_REQUEST_READ:
             self._param_read(m)
             return
+        if mid == mavlink.MAVLINK_MSG_ID_TIMESYNC:
+            self._timesync(m)
+            return
         if mid == mavlink.MAVLINK_MSG_ID_SET_GPS_GLOBAL_ORIGIN:
             if m.target_system in (0, self.sysid):
                 self.origin = (m.latitude, m.longitude)
             return
         if mid != mavlink.MAVLINK_MSG_ID_SET_POSITION_TARGET_LOCAL_NED:
             return
+        self._period_tick = self.tick  # lockstep: a setpoint begins the controller's period
         if self.mode != mavlink.ROVER_MODE_GUIDED or m.target_system not in (0, self.sysid):
             self.ignored += 1
             return
@@ -353,6 +376,26 @@ class SimAutopilot:
         names = list(self.params)
         self._send(self.mav, mavlink.MAVLink_param_value_message(
             name.encode(), float(self.params[name]), mavlink.MAV_PARAM_TYPE_REAL32, len(names), names.index(name)))
+
+    def _timesync(self, m) -> None:
+        """Answer a TIMESYNC request (``tc1`` 0) with ``tc1`` = the boot clock [ns] now and ``ts1`` echoed, as
+        ArduPilot does; its answers to requests it never sent are not answered."""
+        if m.tc1 != 0:
+            return
+        self.timesyncs += 1
+        self._send(self.mav, mavlink.MAVLink_timesync_message(self._boot_ns(), m.ts1))
+
+    def _boot_ns(self) -> int:
+        """The boot clock [ns] when a request is handled (the loop's iterations x its period: what
+        ``time_boot_ms`` counts). In lockstep no time passes inside a period, and a request the controller
+        sends after its setpoint belongs to the period that setpoint began, whichever poll reads it: the
+        clock is read at the middle of that period (any instant inside it is as true; the middle is where
+        the round trip's midpoint puts it, so the offset comes out exact and a lockstep pose's age is the
+        injected delay alone)."""
+        k = self.tick
+        if self.lockstep and self._period_tick is not None:
+            return int(round((self._period_tick + 0.5) * self.dt * 1e9))
+        return int(round(k * self.dt * 1e9))
 
     def _text(self, text: str) -> None:
         self._send(self.mav, mavlink.MAVLink_statustext_message(mavlink.MAV_SEVERITY_INFO, text[:50].encode(), 0, 0))
@@ -472,12 +515,17 @@ class SimAutopilot:
                 mavlink.MAV_TYPE_GCS, mavlink.MAV_AUTOPILOT_INVALID, 0, 0, mavlink.MAV_STATE_ACTIVE, 3))
             if self.origin is not None:
                 self._send_origin()
-        if self.origin is None:
-            return  # no EKF origin: no local position (and nothing to project a global one about)
-        xp, yp, th = self.plant.pose
+        body = self.body
         wl, wr = self.plant.wheel_command
         r, b = self.prm.r, self.prm.b
-        v, omega = 0.5 * r * (wl + wr), r * (wr - wl) / (2.0 * b)
+        self._seen.append((t_ms, *self.plant.pose, 0.5 * r * (wl + wr), r * (wr - wl) / (2.0 * b), body.x, body.y,
+                           body.vx, body.vy))
+        if self.origin is None or len(self._seen) < (self._seen.maxlen or 1):
+            # no EKF origin: no local position (and nothing to project a global one about); nothing is older
+            # than delay_s yet: no position either (a repeated one would carry a stale stamp)
+            return
+        # the state of delay_s ago (the oldest kept), stamped when it was taken
+        t_ms, xp, yp, th, v, omega, bx, by, bvx, bvy = self._seen[0]
         # controller frame (x east, y north, theta CCW from east) -> NED
         yaw = math.remainder(0.5 * math.pi - th, 2.0 * math.pi)
         vn, ve = v * math.sin(th), v * math.cos(th)
@@ -490,14 +538,12 @@ class SimAutopilot:
             lat, lon = self._global(yp, xp)
             self._send(self.mav, mavlink.MAVLink_global_position_int_message(
                 t_ms, lat, lon, 0, 0, int(vn * 100), int(ve * 100), 0, int(math.degrees(yaw) % 360 * 100)))
-        body = self.body
         if self._due(iv[(ev, _LPN)], k):
-            self._send(self.evmav, mavlink.MAVLink_local_position_ned_message(
-                t_ms, body.y, body.x, 0.0, body.vy, body.vx, 0.0))
+            self._send(self.evmav, mavlink.MAVLink_local_position_ned_message(t_ms, by, bx, 0.0, bvy, bvx, 0.0))
         if self._due(iv[(ev, _GPI)], k):
-            lat, lon = self._global(body.y, body.x)
+            lat, lon = self._global(by, bx)
             self._send(self.evmav, mavlink.MAVLink_global_position_int_message(
-                t_ms, lat, lon, 0, 0, int(body.vy * 100), int(body.vx * 100), 0, 65535))
+                t_ms, lat, lon, 0, 0, int(bvy * 100), int(bvx * 100), 0, 65535))
 
     @staticmethod
     def _due(every: int, k: int) -> bool:
@@ -548,13 +594,16 @@ class SimAutopilot:
         """Lockstep loop: one physics step (and one publish) per received setpoint.
 
         Simulated time then advances only as fast as the controller answers, so the
-        result does not depend on CPU load (ArduPilot SITL's lockstep idea). Before
+        result does not depend on CPU load (ArduPilot SITL's lockstep idea). A step's
+        state goes out stamped with the boot clock at its end (honest stamps; the
+        real-time loop stamps the send time, as ArduPilot does). Before
         the first setpoint the state is published every ``idle_s`` [s] of wall time
         so the controller can connect. Stops after ``seconds`` [s] of wall time, or
         ``linger`` idle publishes after a decided game.
         """
         import select
 
+        self.lockstep = True
         end = clock() + int(seconds * 1e9)
         next_idle = 0
         running = True
@@ -574,8 +623,11 @@ class SimAutopilot:
             for _ in range(n):
                 if running and self.started and not self.ended:
                     running = self.step()
-                self.publish()
+                # the world is now one period on: its state is stamped with the time it shows (a TIMESYNC
+                # answered before the step read the period's start), so a lockstep pose's age is exactly
+                # the injected delay
                 self.tick += 1
+                self.publish()
 
     def result(self):
         """The run as a :class:`ddr_pursuit.runtime.record.SimResult` (ground truth)."""
@@ -587,6 +639,7 @@ class SimAutopilot:
                 "commands": {str(c): n for c, n in sorted(self.commands.items())},
                 "stream_intervals_ticks": {f"{s}/{m}": e for (s, m), e in sorted(self.intervals.items())},
                 "command_timeouts": self.timeouts, "msgs_in": self.msgs_in, "msgs_out": self.msgs_out,
+                "timesyncs_answered": self.timesyncs,
                 "bad_data": self.bad_data,
                 "rejected_unsigned": self.policy.rejected if self.policy is not None else 0,
                 "setpoint_sources": {f"{s}/{c}": n for (s, c), n in sorted(self.setpoint_sources.items())}}
@@ -633,6 +686,8 @@ def main(argv: list[str] | None = None) -> int:
                     help="behave by a stock Rover's limits (ATC_*, 50 Hz loop: streams at most 40 Hz; STOCK_LIMITS)")
     ap.add_argument("--loop-rate", type=float, default=None,
                     help="SCHED_LOOP_RATE [Hz]: streams at most 0.8 x it (default: 1.25 x --rate; --stock-limits: 50)")
+    ap.add_argument("--delay", type=float, default=0.0,
+                    help="publish positions and attitude this much older than sent, stamped when taken [s]")
     ap.add_argument("--lockstep", action="store_true",
                     help="one physics step of 1/--rate per received setpoint (load-independent)")
     a = ap.parse_args(argv)
@@ -648,7 +703,7 @@ def main(argv: list[str] | None = None) -> int:
                        rate_hz=a.rate, stream_hz=a.stream_rate, mode=a.mode,
                        origin=None if a.no_origin else DEFAULT_ORIGIN, loop_hz=a.loop_rate,
                        limits=(dict(STOCK_LIMITS, **({"SCHED_LOOP_RATE": a.loop_rate} if a.loop_rate else {}))
-                               if a.stock_limits else None))
+                               if a.stock_limits else None), delay_s=a.delay)
     try:
         limit = sc.duration if a.seconds is None else a.seconds
         ap_.run_lockstep(limit) if a.lockstep else ap_.run(limit)

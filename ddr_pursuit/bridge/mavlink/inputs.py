@@ -34,7 +34,15 @@ it really is. Before the first TIMESYNC answer (or from an autopilot that does
 not answer) stamps stay the arrival times and the age reported is the jitter
 above the fastest sample. The evader's messages are stamped by another vehicle's
 clock, never synced here: their ages (``target_ages``) are that jitter, and the
-evader keeps its arrival stamps.
+evader keeps its arrival stamps. ODOMETRY's ``time_usec`` is measured and stamped
+the same way when it counts the autopilot's boot clock (the MAVLink spec lets the
+sender pick: a value below :data:`EPOCH_US` is time since boot, above it UNIX time,
+which is not the clock TIMESYNC measures: such a sample keeps its arrival stamp,
+counted in ``odometry_epoch``). ``pos_rx_ns``, ``att_rx_ns`` are the arrival times
+whatever the stamp (the lockstep SIL waits on them). Our own clock going back (a
+lockstep run on simulated time after a connect on the wall clock: nothing else
+does that) is a new clock on our side: the round trips and the ages restart
+(``clock_restarts``).
 
 The rover's own pose, heartbeat and origin count only from the autopilot
 component ``(target_system, target_component)``. Nothing here raises on any
@@ -52,7 +60,7 @@ from .signing import STEERING_MSG_IDS
 from .stats import LinkStats
 from .timesync import TimeSync
 
-__all__ = ["InputState", "NEVER"]
+__all__ = ["InputState", "NEVER", "EPOCH_US"]
 
 #: stamp of a value never received [ns]
 NEVER = -1
@@ -62,6 +70,9 @@ _NAN = math.nan
 _REBOOT_MS = 5000
 #: ... if the stream had been silent for at least this long on our clock [ns]
 _REBOOT_SILENCE_NS = 1_000_000_000
+#: an ODOMETRY ``time_usec`` at or above this is UNIX time, below it time since boot [us] (2001-09-09: no
+#: autopilot has been up for 31 years; the MAVLink spec's "infer it from the magnitude")
+EPOCH_US = 10**15
 #: the evader's global position (1e-7 deg ~ 1.1 cm steps) is used only if no local one came for this long [ns]
 _PREFER_LOCAL_NS = 1_000_000_000
 
@@ -79,6 +90,7 @@ _TEXT = mavlink.MAVLINK_MSG_ID_STATUSTEXT
 _SYNC = mavlink.MAVLINK_MSG_ID_TIMESYNC
 _MS = 1_000_000
 _WRAP32 = 1 << 32
+_WRAP_NS = wrap_ms(32)  # time_boot_ms's wrap [ns]
 _MIN_PACKET = mavlink.HEADER_LEN_V1 + 2  # the parser's initial expected_length
 _UNKNOWN = mavlink.MAVLINK_MSG_ID_UNKNOWN
 #: heartbeats from these vehicle types are never "the autopilot"
@@ -127,7 +139,8 @@ class InputState:
                  "x", "y", "theta", "pos_ns", "att_ns", "ex", "ey", "ev_ns",
                  "hb_ns", "custom_mode", "base_mode", "autopilot", "vehicle_type",
                  "lat0", "lon0", "_own_ned", "_last_ms", "_last_rx", "_ev_local_ns", "streams", "evader_local",
-                 "evader_local_ignored", "limits", "texts", "timesync", "pose_ages", "target_ages")
+                 "evader_local_ignored", "limits", "texts", "timesync", "pose_ages", "target_ages", "pos_rx_ns",
+                 "att_rx_ns", "odometry_epoch", "clock_restarts", "_last_now")
 
     def __init__(self, target_system: int = 1, evader_system: int = 0, stats: LinkStats | None = None,
                  require_signed_inputs: bool = False, parser=None, policy=None, target_component: int = 1,
@@ -158,7 +171,15 @@ class InputState:
         self.limits = limits               # VehicleLimits or None: the autopilot's PARAM_VALUEs go there
         self.texts: list[str] = []         # the autopilot's last STATUSTEXTs (at most 8; pre-arm reasons)
         self.timesync = TimeSync(target_system, target_component)
-        # time_boot_ms is a uint32 of ms (wraps after 49.7 days); a reboot is a stamp 5 s back
+        self.pos_rx_ns = self.att_rx_ns = NEVER  # arrival of the last own position / attitude [ns]
+        self.odometry_epoch = 0            # ODOMETRY samples stamped in UNIX time: arrival stamps kept [-]
+        self.clock_restarts = 0            # our clock went back (a lockstep start): ages measured afresh [-]
+        self._last_now: int | None = None  # the last receive time [ns]
+        self._new_ages()
+
+    def _new_ages(self) -> None:
+        """Fresh age estimators (time_boot_ms is a uint32 of ms: wraps after 49.7 days; a reboot is a stamp
+        5 s back)."""
         self.pose_ages = ClockOffset("mavlink pose", wrap_ns=wrap_ms(32))
         self.target_ages = ClockOffset("mavlink target", wrap_ns=wrap_ms(32))
 
@@ -186,6 +207,10 @@ class InputState:
         n = 0
         st = self.stats
         st.bytes_in += len(data)
+        last = self._last_now
+        if last is not None and now_ns < last:
+            self._our_clock_restarted()
+        self._last_now = now_ns
         try:
             msgs = self.parser.parse_buffer(data)
         except Exception:  # pymavlink raises only without robust parsing; count, never die
@@ -216,6 +241,13 @@ class InputState:
             st.bad_signatures = pol.bad_signatures
             st.replays = pol.replays
         return n
+
+    def _our_clock_restarted(self) -> None:
+        """Our receive clock went back (a lockstep session's simulated time after a wall-clock connect): the
+        round trips and the ages were measured against the old clock; measure both again."""
+        self.clock_restarts += 1
+        self.timesync.forget()
+        self._new_ages()
 
     # -- messages in ----------------------------------------------------------------------
     def _fresh(self, m, mid: int, t_ms: int, now_ns: int) -> bool:
@@ -301,12 +333,14 @@ class InputState:
         elif mid == _LPN:
             if _finite(m.x, m.y) and self._fresh(m, mid, m.time_boot_ms, now_ns):
                 self.x, self.y = ned_to_plane(m.x, m.y)
-                self.pos_ns = self._captured(m.time_boot_ms, now_ns)
+                self.pos_ns = self._captured(m.time_boot_ms * _MS, now_ns)
+                self.pos_rx_ns = now_ns
                 self._own_ned = (m.x, m.y)
         elif mid == _ATT:
             if _finite(m.yaw) and self._fresh(m, mid, m.time_boot_ms, now_ns):
                 self.theta = yaw_ned_to_theta(m.yaw)
-                self.att_ns = self._captured(m.time_boot_ms, now_ns)
+                self.att_ns = self._captured(m.time_boot_ms * _MS, now_ns)
+                self.att_rx_ns = now_ns
 
         elif mid == _ODO:
             q = m.q
@@ -314,7 +348,8 @@ class InputState:
                     and self._fresh(m, mid, m.time_usec // 1000, now_ns)):
                 self.x, self.y = ned_to_plane(m.x, m.y)
                 self.theta = yaw_ned_to_theta(yaw_from_quaternion(q[0], q[1], q[2], q[3]))
-                self.pos_ns = self.att_ns = now_ns
+                self.pos_ns = self.att_ns = self._odometry_stamp(m.time_usec, now_ns)
+                self.pos_rx_ns = self.att_rx_ns = now_ns
                 self._own_ned = (m.x, m.y)
         elif mid == _GPI:
             if self.lat0 is None and _finite(*self._own_ned) and m.lat != 0:
@@ -324,12 +359,21 @@ class InputState:
         elif mid == _ORIGIN:
             self.lat0, self.lon0 = m.latitude, m.longitude
 
-    def _captured(self, t_ms: int, now_ns: int) -> int:
-        """The stamp [ns] of a rover sample sent at ``t_ms`` [ms, the autopilot's clock] that arrived at
-        ``now_ns``: its capture time once TIMESYNC has synced the clocks, else the arrival (age measured)."""
+    def _odometry_stamp(self, t_us: int, now_ns: int) -> int:
+        """The stamp [ns] of an ODOMETRY sample of ``time_usec`` ``t_us`` [us]: on the autopilot's boot clock as
+        :meth:`_captured` (wrapped as time_boot_ms is, one clock for all the rover's samples); UNIX time
+        (:data:`EPOCH_US`) is another clock than TIMESYNC's: the arrival, counted."""
+        if not 0 <= t_us < EPOCH_US:
+            self.odometry_epoch += 1
+            return now_ns
+        return self._captured((t_us * 1000) % _WRAP_NS, now_ns)
+
+    def _captured(self, stamp_ns: int, now_ns: int) -> int:
+        """The stamp [ns] of a rover sample taken at ``stamp_ns`` [ns, the autopilot's boot clock] that arrived
+        at ``now_ns``: its capture time once TIMESYNC has synced the clocks, else the arrival (age measured)."""
         ages = self.pose_ages
         resets = ages.resets
-        age = ages.observe(t_ms * _MS, now_ns)
+        age = ages.observe(stamp_ns, now_ns)
         if ages.resets != resets:
             self.timesync.forget()  # a reboot seen in time_boot_ms: the round trips were of the old clock
         if age == REFUSED or ages.mode != "synced" or age < 0:
