@@ -181,7 +181,6 @@ class MavlinkTransport(Transport):
         self.law_model: dict | None = None  # what fit_law_to_vehicle did at connect
         self.sil_summary: dict | None = None
         self.lock_timeouts = 0
-        self._ages: dict | None = None  # the ages and time sync when the run stopped (report)
         self._stopped = self._closed = False
         self.link = MavlinkLink(self.url, source_system=opts.target_sysid, key=self.key,
                                 require_signed_inputs=self.signed_inputs, peer=opts.peer)
@@ -286,7 +285,7 @@ class MavlinkTransport(Transport):
             self._stopped = True
             return
         self._stopped = True
-        self._ages = _ages_report(self.bridge)  # the run's: a lockstep run lingers on the wall clock
+        self.bridge.inputs.ages_frozen = True  # the run's ages: a lockstep run lingers on the wall clock
         try:
             self.bridge.stop(self.clock())
             self._linger(self.opts.linger_s)
@@ -340,7 +339,7 @@ class MavlinkTransport(Transport):
             "setpoints_clipped": dict(b.setpoint.clipped) if b is not None else None,
             "armed_by_us": self.armed_by_us,
             "law_model": self.law_model,
-            **(self._ages or _ages_report(b)),
+            **_ages_report(b),
         }
         if self.sil_summary is not None:
             out["sil"] = self.sil_summary

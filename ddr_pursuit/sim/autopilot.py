@@ -612,8 +612,8 @@ class SimAutopilot:
             if n == 0:
                 now = clock()
                 if (self.accepted + self.ignored == 0 or not running or self.ended) and now >= next_idle:
+                    self.tick += 1  # as after a step: the clock moves on, then the state goes out
                     self.publish()
-                    self.tick += 1
                     next_idle = now + int(idle_s * 1e9)
                 try:
                     select.select([self.conn.port], [], [], 0.005)

@@ -42,7 +42,9 @@ counted in ``odometry_epoch``). ``pos_rx_ns``, ``att_rx_ns`` are the arrival tim
 whatever the stamp (the lockstep SIL waits on them). Our own clock going back (a
 lockstep run on simulated time after a connect on the wall clock: nothing else
 does that) is a new clock on our side: the round trips and the ages restart
-(``clock_restarts``).
+(``clock_restarts``). ``ages_frozen`` (set when the run stops) ends the measuring:
+the stop setpoints that linger after a run (on the wall clock after a lockstep one)
+are no part of it; the samples then keep their arrival stamps.
 
 The rover's own pose, heartbeat and origin count only from the autopilot
 component ``(target_system, target_component)``. Nothing here raises on any
@@ -140,7 +142,7 @@ class InputState:
                  "hb_ns", "custom_mode", "base_mode", "autopilot", "vehicle_type",
                  "lat0", "lon0", "_own_ned", "_last_ms", "_last_rx", "_ev_local_ns", "streams", "evader_local",
                  "evader_local_ignored", "limits", "texts", "timesync", "pose_ages", "target_ages", "pos_rx_ns",
-                 "att_rx_ns", "odometry_epoch", "clock_restarts", "_last_now")
+                 "att_rx_ns", "odometry_epoch", "clock_restarts", "_last_now", "ages_frozen")
 
     def __init__(self, target_system: int = 1, evader_system: int = 0, stats: LinkStats | None = None,
                  require_signed_inputs: bool = False, parser=None, policy=None, target_component: int = 1,
@@ -175,6 +177,7 @@ class InputState:
         self.odometry_epoch = 0            # ODOMETRY samples stamped in UNIX time: arrival stamps kept [-]
         self.clock_restarts = 0            # our clock went back (a lockstep start): ages measured afresh [-]
         self._last_now: int | None = None  # the last receive time [ns]
+        self.ages_frozen = False           # the run stopped: no more age or time-sync measuring
         self._new_ages()
 
     def _new_ages(self) -> None:
@@ -208,7 +211,7 @@ class InputState:
         st = self.stats
         st.bytes_in += len(data)
         last = self._last_now
-        if last is not None and now_ns < last:
+        if last is not None and now_ns < last and not self.ages_frozen:
             self._our_clock_restarted()
         self._last_now = now_ns
         try:
@@ -310,6 +313,8 @@ class InputState:
                 self.stats.heartbeats_in += 1
             return
         if mid == _SYNC:  # judged by the time sync, which counts an answer from anyone else
+            if self.ages_frozen:
+                return
             ts = self.timesync
             if ts.on_message(m, now_ns) and ts.offset_ns is not None and ts.width_ns is not None:
                 self.pose_ages.sync(ts.offset_ns, ts.width_ns)
@@ -371,6 +376,8 @@ class InputState:
     def _captured(self, stamp_ns: int, now_ns: int) -> int:
         """The stamp [ns] of a rover sample taken at ``stamp_ns`` [ns, the autopilot's boot clock] that arrived
         at ``now_ns``: its capture time once TIMESYNC has synced the clocks, else the arrival (age measured)."""
+        if self.ages_frozen:
+            return now_ns
         ages = self.pose_ages
         resets = ages.resets
         age = ages.observe(stamp_ns, now_ns)
@@ -388,7 +395,8 @@ class InputState:
             if _finite(m.x, m.y) and self._fresh(m, mid, m.time_boot_ms, now_ns):
                 self.ex, self.ey = ned_to_plane(m.x, m.y)
                 self.ev_ns = self._ev_local_ns = now_ns
-                self.target_ages.observe(m.time_boot_ms * _MS, now_ns)
+                if not self.ages_frozen:
+                    self.target_ages.observe(m.time_boot_ms * _MS, now_ns)
         elif mid == _GPI or mid == _FT:
             lat0, lon0 = self.lat0, self.lon0
             if lat0 is None or lon0 is None:
@@ -407,4 +415,5 @@ class InputState:
                 n, e = global_to_ned(m.lat, m.lon, lat0, lon0)
                 self.ex, self.ey = ned_to_plane(n, e)
                 self.ev_ns = now_ns
-                self.target_ages.observe((t_ms % _WRAP32) * _MS, now_ns)  # FOLLOW_TARGET's ms are a uint64
+                if not self.ages_frozen:  # FOLLOW_TARGET's ms are a uint64
+                    self.target_ages.observe((t_ms % _WRAP32) * _MS, now_ns)
