@@ -16,7 +16,7 @@ import pytest
 from ddr_pursuit.controller.clock_offset import ClockOffset
 from ddr_pursuit.runtime.bringup.ages import MIN_SAMPLES
 from ddr_pursuit.runtime.mavlink import MavlinkTransport
-from ddr_pursuit.runtime.session_run import _AgeTeller
+from ddr_pursuit.runtime.session_run import MIN_SYNCS, _AgeTeller
 from ddr_pursuit.sim import scenarios
 
 MS = 1_000_000
@@ -48,11 +48,15 @@ def test_a_sil_run_tells_the_law_the_injected_age_measured_through_timesync(run_
         assert s["ages"]["target"]["mode"] == "free"  # another vehicle's clock: never synced
         told = s["age_told"]
         assert told["source"] == "mavlink pose" and told["why"] == "measured" and told["modes"] == ["capture"]
-        assert told["samples"] == MIN_SAMPLES and told["at_s"] < 0.5
+        assert told["samples"] == MIN_SAMPLES and told["at_s"] < 1.0
         # told what was measured, and the law uses it (counted as declared from then on)
-        assert told["delay_s"] == pytest.approx(s["ages"]["pose"]["median_s"], abs=0.005)
-    assert s0["age_told"]["delay_s"] == pytest.approx(0.0, abs=0.005)
-    assert s50["age_told"]["delay_s"] == pytest.approx(0.05, abs=0.005)
+        assert told["delay_s"] == pytest.approx(s["ages"]["pose"]["median_s"], abs=0.005 + 1e-9)
+    # the injected age, within what a round trip of one lockstep period can tell (an answer read a period
+    # late, on a loaded machine, moves the offset's midpoint by half of it)
+    half = s50["timesync"]["width_s"] / 2 + 1e-9
+    assert s50["timesync"]["width_s"] <= 0.01 + 1e-9
+    assert s0["age_told"]["delay_s"] == pytest.approx(0.0, abs=half)
+    assert s50["age_told"]["delay_s"] == pytest.approx(0.05, abs=half)
     assert law0.imp.delay == s0["age_told"]["delay_s"] and "delay" not in law0.imp.undeclared
     assert law50.imp.delay == s50["age_told"]["delay_s"] and "delay" not in law50.imp.undeclared
 
@@ -114,7 +118,11 @@ def test_free_clock_samples_do_not_count_and_synced_ones_are_told_their_median()
     assert not _feed(teller, est, 3 * MIN_SAMPLES, 30 * MS, offset=5 * MS)
     assert c.told == []  # a free clock: its ages are jitter, never told
     est.sync(5 * MS, 2 * MS)
-    assert _feed(teller, est, MIN_SAMPLES, 30 * MS, t0=2 * 10**12, offset=5 * MS)
+    assert not _feed(teller, est, 3 * MIN_SAMPLES, 30 * MS, t0=2 * 10**12, offset=5 * MS)
+    assert c.told == []  # one round trip is not enough: a late-read one moves the midpoint
+    for _ in range(MIN_SYNCS - 1):
+        est.sync(5 * MS, 2 * MS)
+    assert _feed(teller, est, MIN_SAMPLES, 30 * MS, t0=3 * 10**12, offset=5 * MS)
     assert c.told == [pytest.approx(0.030, abs=1e-6)] and out["delay_s"] == pytest.approx(0.030, abs=1e-6)
     assert out["why"] == "measured" and out["samples"] == MIN_SAMPLES
 

@@ -29,6 +29,12 @@ __all__ = ["RunOutcome", "run_session", "MAX_RATE_HZ", "MAX_SECONDS"]
 
 _log = logging.getLogger("ddr_pursuit.run")
 
+#: round trips a synced clock's offset needs before its ages count towards the told one [-]: one bounds the
+#: offset to its own width, and one read late (a busy receiver: a lockstep SIL run on a loaded machine read
+#: 5 ms off) moves the midpoint; the intersection of a few is as narrow as the fastest (TIMESYNC's fast
+#: requests: about 0.6 s)
+MIN_SYNCS = 3
+
 #: highest control rate a run accepts [Hz]
 MAX_RATE_HZ = 2000.0
 #: longest run [s] (the record is preallocated: 9 floats per tick)
@@ -182,8 +188,9 @@ def run_session(opts: RunOptions, *, on_open=None) -> RunOutcome:
 class _AgeTeller:
     """Hands the capture law, once, the measured age of what its observations' stamps do not carry
     (``PursuitController.tell_robot(delay=...)``, the robot file's silence on ``delay`` assumed), from inside
-    the loop: after :data:`ddr_pursuit.runtime.bringup.ages.MIN_SAMPLES` honest samples (a shared or synced
-    clock: a lockstep SIL syncs only once its simulated clock runs), their median (:func:`delay_to_tell`).
+    the loop: after :data:`ddr_pursuit.runtime.bringup.ages.MIN_SAMPLES` honest samples (a shared clock, or
+    one synced by :data:`MIN_SYNCS` round trips: a lockstep SIL syncs only once its simulated clock runs),
+    their median (:func:`delay_to_tell`).
 
     Which age: the law predicts the evader across ``delay`` plus the age of its box's stamp, and its own pose
     across ``delay`` plus the time since the tick that first saw it, never the pose's stamp. So the pose's
@@ -217,8 +224,8 @@ class _AgeTeller:
         if est is None or est.n == self._n:
             return False
         self._n = est.n
-        if est.mode == "free":  # not honest (yet): only samples of a shared or synced clock count
-            self._k = 0
+        if est.mode == "free" or (est.mode == "synced" and est.syncs < MIN_SYNCS):
+            self._k = 0  # not honest (yet): only a shared clock's samples or a well synced one's count
             return False
         ages, k = self._ages, self._k
         ages[k] = est.age_ns + est.offset_ns  # arrival - stamp: told against the offset known then
