@@ -193,8 +193,8 @@ class _Transport:
 def test_the_mavlink_surfaces_find_their_ages_once_the_bridge_exists():
     tr = _Transport()
     got = {s.name: s for s in surfaces(tr)}
-    assert set(got) == {"mavlink link", "mavlink target"}
-    assert got["mavlink link"].ages is None and got["mavlink target"].ages is None  # not open yet
+    assert set(got) == {"mavlink link", "mavlink evader"}
+    assert got["mavlink link"].ages is None and got["mavlink evader"].ages is None  # not open yet
     inp = InputState(1, 2, evader_local=False)
     tr.bridge = type("Bridge", (), {"inputs": inp})()
     ap = _Autopilot(3 * 10**9)
@@ -203,7 +203,7 @@ def test_the_mavlink_surfaces_find_their_ages_once_the_bridge_exists():
                  10**12 + k * 20 * MS)
         for data in ap.pose(10**12 + k * 20 * MS):
             inp.feed(data, 10**12 + k * 20 * MS + 7 * MS)
-    c = got["mavlink target"].counts()
+    c = got["mavlink evader"].counts()
     assert c["rejected"] == {"evader_local_ignored": 5} and c["refused"] == 5
     assert got["mavlink link"].counts()["ages"]["n"] == 10 and "ages" in c
     assert " link age ~" in age_words(list(got.values()))

@@ -11,9 +11,9 @@ A surface is one way input gets into a run, validated in one place that counts w
 * the MAVLink link of ``output.transport = "mavlink"`` (``mavlink link``): the
   :class:`ddr_pursuit.bridge.mavlink.stats.LinkStats` counters of refused input (:data:`LINK_REFUSED`), by the
   names the summary's ``link`` has, and the rover's pose ages (time_boot_ms through TIMESYNC);
-* the target of that link (``mavlink target``): the evader's local positions refused because they are relative
-  to the evader's own EKF origin (``evader_local_ignored``; its duplicates and replays are the link's), and its
-  ages (its own clock: the jitter only).
+* the target of that link (``mavlink evader``; not the ``target mavlink`` source of a CAN run): the evader's
+  local positions refused because they are relative to the evader's own EKF origin (``evader_local_ignored``;
+  its duplicates and replays are the link's), and its ages (its own clock: the jitter only).
 
 A surface whose samples tell their age (:class:`ddr_pursuit.controller.clock_offset.ClockOffset`: the UDP
 target's ``t``, ROS 2 header stamps, the autopilot's and the MAVLink target's ``time_boot_ms``) or at least
@@ -133,7 +133,7 @@ def surfaces(transport) -> list[Surface]:
         out.append(Surface("mavlink link", "link", _stats(stats, LINK_REFUSED, LINK_DETAIL),
                            lambda: _bridge_ages(transport, "pose_ages")))
         if getattr(getattr(transport, "opts", None), "evader_sysid", 0):
-            out.append(Surface("mavlink target", "target", lambda: _mavlink_target(transport),
+            out.append(Surface("mavlink evader", "target", lambda: _mavlink_target(transport),
                                lambda: _bridge_ages(transport, "target_ages")))
     return out
 
