@@ -135,6 +135,9 @@ def surfaces(transport) -> list[Surface]:
         if getattr(getattr(transport, "opts", None), "evader_sysid", 0):
             out.append(Surface("mavlink evader", "target", lambda: _mavlink_target(transport),
                                lambda: _bridge_ages(transport, "target_ages")))
+    wheels = getattr(transport, "wheel_surface", None)  # CAN: the wheel response identified on line
+    if isinstance(wheels, Surface):
+        out.append(wheels)
     return out
 
 
