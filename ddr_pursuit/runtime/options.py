@@ -7,7 +7,8 @@ from typing import TYPE_CHECKING
 if TYPE_CHECKING:
     from .scenario import Scenario
 
-__all__ = ["RunOptions", "CanOptions", "MavlinkOptions", "Ros2Options", "TargetOptions", "WheelMap", "ON_CAPTURE"]
+__all__ = ["RunOptions", "CanOptions", "MavlinkOptions", "Ros2Options", "TargetOptions", "WheelMap", "LiveOptions",
+           "ON_CAPTURE"]
 
 #: what a run does after a capture (``RunOptions.on_capture``)
 ON_CAPTURE = ("end", "hold", "next")
@@ -164,6 +165,21 @@ class Ros2Options:
     gate_margin: float = 1.5
     gate_slack_m: float = 0.1
     connect_timeout_s: float = 10.0
+
+
+@dataclass(frozen=True)
+class LiveOptions:
+    """The live view's address (``run --foxglove-live``, :mod:`ddr_pursuit.runtime.live_view`): listen on
+    ``host`` (default this machine only) at ``port`` (0: the system picks one)."""
+
+    host: str = "127.0.0.1"
+    port: int = 8765
+
+    def __post_init__(self) -> None:
+        if not (isinstance(self.port, int) and 0 <= self.port <= 65535):
+            raise ValueError(f"port={self.port!r}: must be an integer in 0..65535")
+        if not (isinstance(self.host, str) and self.host):
+            raise ValueError(f"host={self.host!r}: must name an address")
 
 
 @dataclass(frozen=True)

@@ -156,6 +156,9 @@ def _add_robot_arguments(parser) -> None:
                    help="logging level on stderr (default warning; info adds a status line about once a second)")
     g.add_argument("--record", metavar="PATH.mcap", type=_mcap_path, default="",
                    help="write a run record of every tick (MCAP; `ddr-pursuit replay PATH.mcap` reads it)")
+    g.add_argument("--foxglove-live", metavar="[HOST:]PORT", type=_live_address, default=None,
+                   help="serve the record's channels live over Foxglove's WebSocket protocol (needs the [live] "
+                        "extra; HOST default 127.0.0.1, this machine only; PORT 0: any free port)")
 
 
 def _lat_lon(text: str) -> tuple[float, float]:
@@ -167,6 +170,18 @@ def _lat_lon(text: str) -> tuple[float, float]:
     if not (math.isfinite(lat) and math.isfinite(lon) and -90.0 <= lat <= 90.0 and -180.0 <= lon <= 180.0):
         raise argparse.ArgumentTypeError(f"{text!r}: latitude in -90..90, longitude in -180..180 [deg]")
     return lat, lon
+
+
+def _live_address(text: str):
+    """argparse type: ``PORT``, ``HOST:PORT`` or ``[IPv6]:PORT`` as :class:`runtime.options.LiveOptions`
+    (the host 127.0.0.1 when none is named: the view never leaves this machine unasked)."""
+    from ddr_pursuit.runtime.options import LiveOptions
+    host, _, port = str(text).rpartition(":")
+    host = host[1:-1] if host.startswith("[") and host.endswith("]") else host
+    try:
+        return LiveOptions(host=host or "127.0.0.1", port=int(port))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r}: expected [HOST:]PORT with PORT in 0..65535") from None
 
 
 def _mcap_path(text: str) -> str:
@@ -403,7 +418,8 @@ def main(args) -> int:
     with bar(1, "policy table", quiet=args.json) as pb:  # the table build, on a terminal's stderr only
         games.prepare(named(sc) if isinstance(opts.scenario, str) else opts.scenario, pb)
     try:
-        outcome = run(opts)
+        with _live_view(args.foxglove_live) as live:  # stopped on every way the run ends
+            outcome = run(opts, on_open=None if live is None else live.attach)
     except DriveSetupError as e:
         sys.stderr.write(f"ddr-pursuit run: drive setup failed: {e}\n")
         return 1
@@ -416,6 +432,19 @@ def main(args) -> int:
         if status:
             return status if outcome.status == 0 else outcome.status
     return outcome.status
+
+
+def _live_view(live):
+    """The context of ``--foxglove-live``: the started live view (its address said on stderr), or None.
+    LiveViewError (exit 2, naming the address) when it cannot listen."""
+    import contextlib
+    if live is None:
+        return contextlib.nullcontext()
+    from ddr_pursuit.runtime.live_view import LiveView
+    view = LiveView(live).open()
+    sys.stderr.write(f"ddr-pursuit run: live view on {view.url} (Foxglove: Open connection, Foxglove WebSocket)\n")
+    sys.stderr.flush()
+    return view
 
 
 def _logging(level: str):
