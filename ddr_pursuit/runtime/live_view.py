@@ -51,6 +51,19 @@ class LiveViewError(ValueError):
     """The live view cannot start (no ``foxglove-sdk``, the port taken): bad input, exit status 2."""
 
 
+def _listener(live: LiveView):
+    """The SDK's server listener, passing subscriptions on to ``live`` (the SDK's thread; never raises)."""
+    from foxglove.websocket import ServerListener
+
+    class Listener(ServerListener):
+        def on_subscribe(self, client, channel) -> None:
+            live.on_subscribe(client, channel)
+
+        def on_unsubscribe(self, client, channel) -> None:
+            live.on_unsubscribe(client, channel)
+    return Listener()
+
+
 class LiveView:
     """A Foxglove WebSocket server of one run's channels; a context manager (the exit stops it).
 
@@ -92,10 +105,10 @@ class LiveView:
         for name, topic, schema in CHANNELS:
             self.channels[name] = foxglove.Channel(
                 topic, message_encoding="json", context=self._ctx,
-                schema=foxglove.Schema(name=schema["title"], encoding="jsonschema", data=json.dumps(schema).encode()))
+                schema=foxglove.Schema(name=str(schema["title"]), encoding="jsonschema", data=json.dumps(schema).encode()))
         try:
             self.server = foxglove.start_server(name="ddr-pursuit", host=self.opts.host, port=self.opts.port,
-                                                context=self._ctx, server_listener=self)
+                                                context=self._ctx, server_listener=_listener(self))
         except RuntimeError as e:  # the SDK's FoxgloveError: "Failed to bind port: Address already in use"
             self._close_channels()
             raise LiveViewError(f"--foxglove-live {self.opts.host}:{self.opts.port}: cannot listen: {e}") from None
