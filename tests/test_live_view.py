@@ -218,6 +218,18 @@ def test_a_port_in_use_is_exit_2_naming_it(capsys):
     assert status == 2 and f"127.0.0.1:{port}" in err and "Traceback" not in err
 
 
+def test_run_foxglove_live_from_the_command_line(capsys):
+    """The flag's plumbing end to end: the address said on stderr, the server gone after, the view's figures
+    in the summary (the final scene goes out whoever listens)."""
+    from ddr_pursuit.runtime.cli import main as cli
+    status = cli(["run", "--sil", "--lockstep", "--no-plot", "--json", "--foxglove-live", "0"])
+    out, err = capsys.readouterr()
+    live = json.loads(out.strip().splitlines()[-1])["live"]
+    assert status == 0 and f"live view on {live['url']}" in err and live["url"].startswith("ws://127.0.0.1:")
+    assert live["errors"] == 0 and live["published"]["scene"] >= 1 and live["published"]["event"] >= 1
+    assert _refused(int(live["url"].rsplit(":", 1)[1]))
+
+
 @pytest.mark.parametrize("text, host, port", [("8765", "127.0.0.1", 8765), ("0", "127.0.0.1", 0),
                                               ("0.0.0.0:9000", "0.0.0.0", 9000), ("[::1]:8765", "::1", 8765),
                                               ("robot.local:1", "robot.local", 1)])

@@ -24,6 +24,7 @@ from __future__ import annotations
 import json
 import logging
 import math
+import socket
 import threading
 import time
 from typing import Any
@@ -49,6 +50,24 @@ CHANNELS = tuple((n, TOPICS[n], SCHEMAS[n]) for n in TOPICS) + \
 
 class LiveViewError(ValueError):
     """The live view cannot start (no ``foxglove-sdk``, the port taken): bad input, exit status 2."""
+
+
+def _released(host: str, port: int, timeout_s: float) -> bool:
+    """Wait until nothing listens on ``host``:``port`` any more, at most ``timeout_s`` [s]: the SDK's stop
+    returns before its listener closes, and the next run on the same port must be able to bind it. Probed
+    by binding (SO_REUSEADDR, as the SDK binds), not by connecting: no client the server would log."""
+    family = socket.AF_INET6 if ":" in host else socket.AF_INET
+    deadline = time.monotonic() + timeout_s
+    while True:
+        with socket.socket(family, socket.SOCK_STREAM) as probe:
+            probe.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+            try:
+                probe.bind((host, port))
+                return True
+            except OSError:
+                if time.monotonic() >= deadline:
+                    return False
+        time.sleep(0.01)
 
 
 def _listener(live: LiveView):
@@ -92,6 +111,7 @@ class LiveView:
         self._inputs_wall = -math.inf
         self._epoch_ns = time.time_ns()
         self._closed = False
+        self._port = opts.port
 
     # -- configure time -----------------------------------------------------------------------
     def open(self) -> LiveView:
@@ -112,12 +132,13 @@ class LiveView:
         except RuntimeError as e:  # the SDK's FoxgloveError: "Failed to bind port: Address already in use"
             self._close_channels()
             raise LiveViewError(f"--foxglove-live {self.opts.host}:{self.opts.port}: cannot listen: {e}") from None
+        self._port = int(self.server.port)  # kept: the SDK says 0 once stopped
         return self
 
     @property
     def port(self) -> int:
         """The port the server listens on [-] (the system's pick for port 0)."""
-        return int(self.server.port) if self.server is not None else self.opts.port
+        return self._port
 
     @property
     def url(self) -> str:
@@ -249,6 +270,10 @@ class LiveView:
         self.channels[name].log(data, log_time=max(0, log_ns))
         self.published[name] += 1
 
+    def report(self) -> dict:
+        """The view's figures for the run summary: address, messages handed to the SDK by channel, errors."""
+        return {"url": self.url, "published": dict(self.published), "errors": self.errors}
+
     # -- the end ------------------------------------------------------------------------------
     def _final(self, result) -> None:
         """After the record closed: the scene as the run left it, the last events and counts, the end."""
@@ -284,6 +309,7 @@ class LiveView:
         try:
             if self.server is not None:
                 self.server.stop()
+                _released(self.opts.host, self._port, JOIN_S)
             self._close_channels()
         except Exception as e:  # noqa: BLE001  (the run's own end must not fail for its viewer)
             log.error("live view: stopping the server: %s: %s", type(e).__name__, e)

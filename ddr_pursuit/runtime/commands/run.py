@@ -420,6 +420,8 @@ def main(args) -> int:
     try:
         with _live_view(args.foxglove_live) as live:  # stopped on every way the run ends
             outcome = run(opts, on_open=None if live is None else live.attach)
+        if live is not None:
+            outcome.summary["live"] = live.report()
     except DriveSetupError as e:
         sys.stderr.write(f"ddr-pursuit run: drive setup failed: {e}\n")
         return 1
