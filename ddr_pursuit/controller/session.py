@@ -186,6 +186,9 @@ class Session:
         #: ``on_shutdown(result)``: called last on every way the session ends, after the stop went out and
         #: the transport closed, with signals still held off (the run record is closed here)
         self.on_shutdown = None
+        #: what the composition records the run with (set above this layer; followers such as a live view
+        #: read it), or None
+        self.run_tap: object | None = None
         self.result = SessionResult()
         self.runner: RateRunner | None = None
         self._read = controller.read_inputs   # pre-bound: no bound-method objects per tick

@@ -32,6 +32,7 @@ from typing import Any
 from . import record_foxglove as view
 from .options import LiveOptions
 from .record_format import EVENTS, SCHEMAS, TOPICS, finite, jsonable, prune, tick_json, tick_message
+from .record_game import game_message
 
 __all__ = ["LiveView", "LiveViewError", "LIVE_PERIOD_S", "INPUTS_PERIOD_S", "CHANNELS"]
 
@@ -105,6 +106,7 @@ class LiveView:
         self._stop = threading.Event()
         self._subscribed = threading.Condition()
         self._config_due = False
+        self._game: bytes | None = None  # /ddr/game as sent at arm time (a viewer that joins later gets it too)
         self._drains = False
         self._head = 0          # ticks the tap's ring had at the last publish
         self._events = 0        # events of the tap's ring published
@@ -172,10 +174,10 @@ class LiveView:
     def attach(self, transport, session) -> None:
         """``run(opts, on_open=...)``'s hook: follow ``session``'s run tap and start the publisher thread.
 
-        The tap is the session's shutdown hook's owner (``session.on_shutdown`` is ``RunTap.close``); the
-        hook is wrapped so that the last scene and the end go out once the record is closed."""
+        The tap is ``session.run_tap`` (set by :func:`run_session`); the session's shutdown hook (which
+        closes the record) is wrapped so that the last scene and the end go out once the record is closed."""
         close = session.on_shutdown
-        tap = getattr(close, "__self__", None)
+        tap = getattr(session, "run_tap", None)
         if tap is None or not hasattr(tap, "ticks"):
             log.warning("live view: the session has no run tap: nothing to serve")
             return
@@ -217,6 +219,8 @@ class LiveView:
             self._log("config", self._epoch_ns, json.dumps(
                 {k: v for k, v in jsonable(dict(tap.config, capture_distance_m=finite(tap.capture_m))).items()
                  if v is not None}, separators=(",", ":")).encode())
+            if self._game is not None:
+                self._log("game", self._epoch_ns, self._game)
         self._events_out()
         row = self._newest()
         if row is not None:
@@ -252,7 +256,20 @@ class LiveView:
             b = (k % ring.capacity) * ring.width
             t, kind, value = ring.buf[b:b + 3].tolist()
             self._event(t, EVENTS[int(kind)], "", value)
+            if EVENTS[int(kind)] == "arm" and self._game is None:
+                self._game_out(t)
         self._events = head
+
+    def _game_out(self, t: float) -> None:
+        """``/ddr/game`` at arm time ``t`` [s], as the record writes it (:func:`.record_game.game_message`):
+        the game the run plays, after any fit at connect."""
+        tap = self.tap
+        try:
+            fit = tap.game_fit() if tap.game_fit is not None else None
+        except Exception:  # noqa: BLE001  (the transport's business: the game's parameters still go out)
+            fit = None
+        self._game = json.dumps(game_message(tap.c, fit, t), allow_nan=False, separators=(",", ":")).encode()
+        self._log("game", self._epoch_ns + int((finite(t) or 0.0) * 1e9), self._game)
 
     def _event(self, t: float, name: str, detail: str, value: float) -> None:
         t = finite(t)

@@ -344,6 +344,7 @@ def _session(opts: RunOptions, mod, scenario, controller, transport, tap, second
                       ready_ticks=int(mod.ready_seconds(opts) * rate) + 2, lockstep=opts.lockstep,
                       observe=observe, t0_ns=period_ns)
     session.on_shutdown = tap.close  # every way the session ends closes and flushes the record
+    session.run_tap = tap  # the record tap, for followers of the run (the live view reads its rings)
     return recorder, session
 
 
