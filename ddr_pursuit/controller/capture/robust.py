@@ -248,7 +248,24 @@ def region1_halfwidths(params, rho_max: float, us_band: float = 0.0, n: int = 25
 def _wheel(w: float, cmd: float, n: int, h: float, decay: float, lag_int: float, amax: float):
     """One wheel over ``n`` sub-steps of ``h`` [s] towards ``cmd`` [rad/s] from ``w`` [rad/s]: the
     lag's exponential (``decay``, ``lag_int = tau (1 - decay)`` [s]) then the rate clip ``amax``
-    [rad/s per sub-step], as the plant's drives apply them. Returns (speed [rad/s], angle [rad])."""
+    [rad/s per sub-step], as the plant's drives apply them. Returns (speed [rad/s], angle [rad]).
+
+    Closed forms where the sub-steps have one (the step's cost, docs/benchmarks.md): a wheel at its
+    command stays there; an exponential whose first sub-step is within the clip stays within it (its
+    steps shrink), so ``n`` sub-steps are one of ``decay ** n``; without a lag the clip is a ramp."""
+    d0 = cmd - w
+    if -1e-12 < d0 < 1e-12:
+        return cmd * 1.0, cmd * h * n
+    if -amax <= d0 * (1.0 - decay) <= amax:
+        dn = decay ** n
+        return cmd + (w - cmd) * dn, cmd * h * n + (w - cmd) * lag_int * (1.0 - dn) / (1.0 - decay)
+    if decay == 0.0:
+        # the ramp: m clipped sub-steps of +-amax (a trapezoid), then the command for the rest
+        s = amax if d0 > 0.0 else -amax
+        m = int((d0 if d0 > 0.0 else -d0) / amax)
+        if m >= n:
+            return w + s * n, h * n * (w + 0.5 * s * n)
+        return cmd * 1.0, h * m * (w + 0.5 * s * m) + cmd * h * (n - m)
     ang = 0.0
     for _ in range(n):
         nw = cmd + (w - cmd) * decay
@@ -313,7 +330,7 @@ class RobustCapturePolicy(_Policy):
                  "_id_m", "_id_k", "_id_cnt", "_id_oacc", "_id_macc", "_id_mod", "_id_head", "_id_err", "_id_pow",
                  "_id_n", "_th_prev", "_id_min_n", "_alpha_real", "_amax", "_rate_prev",
                  "accel_seen", "_r_over_b", "_accel_told", "pose_t_ns", "ev_t_ns", "_pose_seen",
-                 "_pose_at", "_ev_seen", "_id_span", "_id_t")
+                 "_pose_at", "_ev_seen", "_id_span", "_id_t", "_id_be", "_id_best", "_id_tot", "_id_o", "_id_h", "_id_w")
 
     def __init__(self, table, params, time_to_capture=None, imperfections: RobotImperfections | None = None,
                  period: float = 0.01, monitor: bool = True) -> None:
@@ -338,7 +355,8 @@ class RobustCapturePolicy(_Policy):
         self._id_m = m
         self._id_k = max(1, int(DELAY_ID_MAX / (m * self._period)))
         self._id_min_n = self._id_k + int(DELAY_ID_MIN_S / (m * self._period))
-        self._id_mod = array("d", bytes(8 * (self._id_k + 1)))
+        # (DELAY_ID_EVERY more than the ages: a cycle's comparison ends on its first sample, see _compare)
+        self._id_mod = array("d", bytes(8 * (self._id_k + 1 + DELAY_ID_EVERY)))
         self._id_err = array("d", bytes(8 * (self._id_k + 1)))
         rho_max = float(getattr(table, "half_width", 0.0)) or 3.0 * (params.l + params.b)
         band = float(getattr(table, "us_band", 0.0))
@@ -417,6 +435,7 @@ class RobustCapturePolicy(_Policy):
         if hasattr(self, "_id_err"):
             for k in range(self._id_k + 1):
                 self._id_err[k] = 0.0
+            for k in range(len(self._id_mod)):
                 self._id_mod[k] = 0.0
             if self._delay != self.imp.delay:
                 self._use_delay(self.imp.delay)
@@ -426,6 +445,12 @@ class RobustCapturePolicy(_Policy):
         self._id_head = 0
         self._id_pow = 0.0
         self._id_n = 0
+        self._id_be = math.inf
+        self._id_best = 0
+        self._id_tot = 0.0
+        self._id_o = 0.0
+        self._id_h = 0
+        self._id_w = 0.0
         self._th_prev = _NAN
         self._id_span = 0.0
         self._id_t = -1  # the stamp [ns] of the pose that closed the last grid sample
@@ -743,7 +768,7 @@ class RobustCapturePolicy(_Policy):
         self._seen_accel(o, (t - tp) * 1e-9 if tp >= 0 and t > tp else cnt * self._period)
         K = self._id_k
         h = self._id_head + 1
-        if h > K:
+        if h >= len(self._id_mod):
             h = 0
         mod = self._id_mod
         mod[h] = self._id_macc
@@ -752,27 +777,9 @@ class RobustCapturePolicy(_Policy):
         self._id_macc = 0.0
         self._id_cnt = 0
         self._id_n += 1
-        if self._id_n % DELAY_ID_EVERY:
-            return  # the comparison on every DELAY_ID_EVERY-th sample only: the step's cost (docs/benchmarks.md)
-        w = DELAY_ID_EVERY * self._id_span * self._period / DELAY_ID_TC
-        self._id_pow += (o * o - self._id_pow) * w
-        err = self._id_err
-        best = 0
-        be = math.inf
-        tot = 0.0
-        j = h
-        for k in range(K + 1):
-            r = o - mod[j]
-            e = err[k]
-            e += (r * r - e) * w
-            err[k] = e
-            tot += e
-            if e < be:
-                be = e
-                best = k
-            j = j - 1 if j > 0 else K
-        if self._id_n < self._id_min_n or self._id_pow < DELAY_ID_POWER or be > DELAY_ID_CONTRAST * tot / (K + 1):
+        if not self._compare(o, h, K):
             return
+        best = self._id_best
         seen = best * self._id_span * self._period
         self.delay_seen = seen
         if best > 1 and self._ideal_ok:
@@ -782,6 +789,53 @@ class RobustCapturePolicy(_Policy):
                        or seen < told / 1.5 - 0.5 * self._period) else told
         if use != self._delay:
             self._use_delay(use)
+
+    def _compare(self, o: float, h: int, K: int) -> bool:
+        """One share of the age comparison (:meth:`_identify`): the observed increment ``o`` [rad] of a
+        cycle's first grid sample (slot ``h``) against the model's ``k`` samples earlier, for every
+        ``DELAY_ID_EVERY``-th ``k`` up to ``K``; the cycle's next samples take the other ``k`` on the
+        same sample (the ring holds ``DELAY_ID_EVERY`` more): the step's cost spread, not its spikes.
+        True at the cycle's end when the best age (``_id_best``) is clearly the best."""
+        g = self._id_n % DELAY_ID_EVERY
+        if g == 0:
+            w = DELAY_ID_EVERY * self._id_span * self._period / DELAY_ID_TC
+            self._id_w = w
+            self._id_pow += (o * o - self._id_pow) * w
+            self._id_o = o
+            self._id_h = h
+            self._id_be = math.inf
+            self._id_best = 0
+            self._id_tot = 0.0
+        w = self._id_w
+        o = self._id_o
+        err = self._id_err
+        mod = self._id_mod
+        n_ring = len(mod)
+        best = self._id_best
+        be = self._id_be
+        tot = self._id_tot
+        j = self._id_h - g
+        if j < 0:
+            j += n_ring
+        for k in range(g, K + 1, DELAY_ID_EVERY):
+            r = o - mod[j]
+            e = err[k]
+            e += (r * r - e) * w
+            err[k] = e
+            tot += e
+            if e < be:
+                be = e * 1.0
+                best = k
+            j -= DELAY_ID_EVERY
+            if j < 0:
+                j += n_ring
+        self._id_best = best
+        self._id_be = be
+        self._id_tot = tot
+        if g != DELAY_ID_EVERY - 1:
+            return False
+        return not (self._id_n < self._id_min_n or self._id_pow < DELAY_ID_POWER
+                    or be > DELAY_ID_CONTRAST * tot / (K + 1))
 
     def _measure_noise(self) -> None:
         """The evader position noise [m] from the filter's mean squared residual: for the steady-state
