@@ -128,7 +128,7 @@ UNDECLARED = {"delay": 0.0, "accel_max": 6.0, "tau": 0.0, "noise": 0.0}
 #: applied every NOISE_EVERY [s] once NOISE_MIN_N samples are in): the declaration is only its start
 NOISE_TC = 1.0
 NOISE_EVERY = 0.1
-NOISE_MIN_N = 20
+NOISE_MIN_N = 6
 NOISE_JUMP = 0.1
 #: an undeclared robot is played as ideal (the exact law near the axis) until it shows it is not: a
 #: stall, a measured noise above NOISE_IDEAL [m], or more than REV_LATCH wheel reversals within about
@@ -330,7 +330,7 @@ class RobustCapturePolicy(_Policy):
                  "_id_m", "_id_k", "_id_cnt", "_id_oacc", "_id_macc", "_id_mod", "_id_head", "_id_err", "_id_pow",
                  "_id_n", "_th_prev", "_id_min_n", "_alpha_real", "_amax", "_rate_prev",
                  "accel_seen", "_r_over_b", "_accel_told", "pose_t_ns", "ev_t_ns", "_pose_seen",
-                 "_pose_at", "_ev_seen", "_id_span", "_id_t", "_id_be", "_id_best", "_id_tot", "_id_o", "_id_h", "_id_w")
+                 "_pose_at", "_ev_seen", "_id_span", "_id_t", "_id_be", "_id_best", "_id_tot", "_side_t", "_flip_hold", "_id_o", "_id_h", "_id_w")
 
     def __init__(self, table, params, time_to_capture=None, imperfections: RobotImperfections | None = None,
                  period: float = 0.01, monitor: bool = True) -> None:
@@ -374,6 +374,7 @@ class RobustCapturePolicy(_Policy):
         self._cap = max(8, int(math.ceil(max(imp.delay, DELAY_ID_MAX) / 0.001)) + 4)
         self._ring = array("d", bytes(8 * 3 * self._cap))
         self._amax = imp.accel_max
+        self._flip_hold = 2.0 * params.vp_max / params.r / imp.accel_max if imp.accel_max > 0.0 else 0.0
         self._accel_told = "accel_max" not in imp.undeclared
         self._r_over_b = params.r / params.b
         self._alpha_rot = imp.accel_max * params.r / (BRAKE * params.b) if imp.accel_max > 0.0 else math.inf
@@ -465,7 +466,7 @@ class RobustCapturePolicy(_Policy):
         if hasattr(self, "_amax") and self._amax != self.imp.accel_max:
             self._use_accel(self.imp.accel_max)
         self._r2_n = 0
-        self._noise_ns = 0
+        self._noise_ns = -(1 << 62)  # the first measurement as soon as NOISE_MIN_N samples are in
         self.noise_seen = _NAN
         self._rev = 0.0
         self._lsign = 0.0
@@ -481,6 +482,7 @@ class RobustCapturePolicy(_Policy):
         self._count = 0
         self._last_ns = None
         self._side = 0.0
+        self._side_t = 0.0  # [s] left of the hold after a front / back flip
         self._lev = 0
         self._ve_seen = 0.0
         self.x = _NAN
@@ -667,8 +669,12 @@ class RobustCapturePolicy(_Policy):
         self._alpha_rot = self._alpha_real
 
     def _use_accel(self, a: float) -> None:
-        """Model and brake with the wheel acceleration bound ``a`` [rad/s^2] (0: none) from now on."""
+        """Model and brake with the wheel acceleration bound ``a`` [rad/s^2] (0: none) from now on; the
+        front / back choice is held for the time the wheels need to reverse, ``2 wmax / a`` [s] (a flip
+        back sooner reverses wheels that never got there: measured on the x axis with 5 cm of noise
+        nobody declared, a flip every 10-30 ms before the noise was measured)."""
         self._amax = a
+        self._flip_hold = 2.0 * self.wmax / a if a > 0.0 else 0.0
         self._alpha_rot = a * self._r_over_b / BRAKE if a > 0.0 else math.inf
         self._alpha_real = self._alpha_rot
 
@@ -915,7 +921,9 @@ class RobustCapturePolicy(_Policy):
         ax = x if x > 0.0 else -x
         # the exact law knows the assumed Ve only: an evader seen faster gets the pursuit (measured:
         # 62 wheel reversals/s and a timeout, A at 0.6 with the evader 20 % faster, start (0.3, 1.3) l)
-        exact = self._handover and self._lev == 0 and self._ideal_ok
+        # (and only once the noise is measured: the bang-bang law on 5 cm of noise nobody declared reversed
+        # the wheels 3-9 times before it was, B)
+        exact = self._handover and self._lev == 0 and self._ideal_ok and self._r2_n >= NOISE_MIN_N
         zone = (exact and self._exact_everywhere) or (
             ax <= ay * (self._apex_k if ay <= self._y_c[self._lev] else self._us_k)
             and (exact or (self._zone_on[self._lev] == 1 and not (self._handover and self._ideal_ok))))
@@ -1053,14 +1061,18 @@ class RobustCapturePolicy(_Policy):
         branches a run has met, and a branch first taken late does not show as an allocation.
         """
         side = self._side
-        if side == 0.0 or y * side < -self._hyst:
+        if side == 0.0 or (y * side < -self._hyst and self._side_t <= 0.0):
             # the nearer end of the y-axis (the table's rotation sense); on the DS (the x-axis) the
             # table's seeded coin, the thesis's mixed strategy (6.6.3): CW turns the front to x > 0
             if y == 0.0:
-                side = 1.0 if (self._control(x, y) == CW) == (x > 0.0) else -1.0
+                new = 1.0 if (self._control(x, y) == CW) == (x > 0.0) else -1.0
             else:
-                side = 1.0 if y > 0.0 else -1.0
+                new = 1.0 if y > 0.0 else -1.0
+            if side != 0.0 and new != side:
+                self._side_t = self._flip_hold * 1.0
+            side = new
             self._side = side
+        self._side_t -= dt
         e = atan2(abs(x), y * side)  # bearing from that end [rad], >= 0
         rho = sqrt(x * x + y * y)
         i = int(rho * self._inv_hw)
