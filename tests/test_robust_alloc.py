@@ -11,6 +11,7 @@ from rigs import SilHarness, StepClock, default_params
 from test_loop_alloc import PERIOD, _run
 
 from ddr_pursuit.controller.capture import CaptureGame, CapturePolicyTable
+from ddr_pursuit.controller.capture import robust
 from ddr_pursuit.controller.capture.robust import RobustCapturePolicy
 from ddr_pursuit.controller.status import MODE_TRACK
 
@@ -61,9 +62,13 @@ def test_robust_capture_steady_state_allocates_nothing(opts):
     h.close()
 
 
-def test_robust_capture_with_the_exact_law_handover_at_a_fast_evader_allocates_nothing():
+def test_robust_capture_with_the_exact_law_handover_at_a_fast_evader_allocates_nothing(monkeypatch):
     # Ve/Vp = 0.7: the US layer and region I's apex are played by the exact law on the predicted
-    # state (called every tick); the respawning evader makes the harness go through both laws
+    # state (called every tick); the respawning evader makes the harness go through both laws.
+    # (the axis-only handover forced below reverses the wheels about 3 times a second on this respawning
+    # evader, past the not-ideal latch of 2.5: the latch at its old 5 keeps both laws in play, which is
+    # what this test measures; the latch itself is tested in test_robust_capture.py)
+    monkeypatch.setattr(robust, "REV_LATCH", 5.0)
     params = default_params(ve_max=0.7)
     table = CapturePolicyTable.build(CaptureGame(params["capture"]), resolution=0.01)
     gc.collect()

@@ -132,9 +132,10 @@ NOISE_MIN_N = 6
 NOISE_JUMP = 0.1
 #: an undeclared robot is played as ideal (the exact law near the axis) until it shows it is not: a
 #: stall, a measured noise above NOISE_IDEAL [m], or more than REV_LATCH wheel reversals within about
-#: REV_TC [s] (a leaky count; the ideal robot makes 0.2 per second, an unknown 30 ms delay 3)
+#: REV_TC [s] (a leaky count; the ideal robot makes 0.2 per second, an unknown 30 ms delay 3; 5 let the
+#: exact law chatter 0.5 s on an undeclared 50 ms: B, lookahead evader, 2.05 reversals/s against 1.34)
 NOISE_IDEAL = 0.003
-REV_LATCH = 5.0
+REV_LATCH = 2.5
 REV_TC = 1.0
 #: progress monitor (module doc, 5): over each window of MON_WINDOW [s] the predicted time to capture
 #: must fall by MON_PROGRESS of the window [-] (optimal play: by all of it), else the pursuit takes over
