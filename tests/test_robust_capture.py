@@ -468,3 +468,89 @@ def test_the_undeclared_default_bound_is_not_raised():
     pol = _dist_policy({"monitor": False})
     _closed_loop(pol, 0)
     assert pol.accel_seen > 6.0 and pol._amax == _rb.UNDECLARED["accel_max"]
+
+
+def _wheel_by_sub_steps(w, cmd, n, h, decay, lag_int, amax):
+    """The wheel model's sub-steps written out (the plant's order: the lag's exponential, then the clip)."""
+    ang = 0.0
+    for _ in range(n):
+        nw = cmd + (w - cmd) * decay
+        d = nw - w
+        if d > amax or d < -amax:
+            nw = w + (amax if d > 0.0 else -amax)
+            ang += 0.5 * (w + nw) * h
+        else:
+            ang += cmd * h + (w - cmd) * lag_int
+        w = nw
+    return w, ang
+
+
+@settings(max_examples=300, deadline=None)
+@given(st.sampled_from([0.0, 0.02, 0.05, 0.2]), st.sampled_from([0.0, 4.0, 6.0, 10.0]),
+       st.floats(0.001, 0.05), st.floats(-3.0, 3.0), st.floats(-3.0, 3.0), st.booleans())
+def test_the_wheel_models_closed_forms_are_its_sub_steps(tau, accel, dt, w, cmd, at_cmd):
+    # at the command, an exponential within the clip, a ramp without a lag: one expression each
+    n = int(dt / _rb.MODEL_SUBSTEP) + 1
+    h = dt / n
+    amax = accel * h if accel > 0.0 else math.inf
+    decay = math.exp(-h / tau) if tau > 0.0 else 0.0
+    lag_int = tau * (1.0 - decay)
+    cmd = w if at_cmd else cmd
+    got = _rb._wheel(w, cmd, n, h, decay, lag_int, amax)
+    want = _wheel_by_sub_steps(w, cmd, n, h, decay, lag_int, amax)
+    assert got[0] == pytest.approx(want[0], abs=1e-9)
+    # (the angle to a trapezoid of one sub-step: which side of the clip a step that lands on the command
+    # within rounding falls, the loop's running sums and the closed form may disagree)
+    assert got[1] == pytest.approx(want[1], abs=1e-9 + accel * h * h)
+
+
+def test_the_age_comparison_spread_over_its_cycle_is_the_whole_comparison_on_one_sample():
+    pol = _dist_policy({"monitor": False})
+    K = pol._id_k
+    n_ring = len(pol._id_mod)
+    assert n_ring == K + 1 + _rb.DELAY_ID_EVERY  # the cycle's later samples must not overwrite its ages
+    for j in range(n_ring):
+        pol._id_mod[j] = 0.001 * ((7 * j) % 11)
+    for k in range(K + 1):
+        pol._id_err[k] = 1e-6 * k
+    err0 = list(pol._id_err)
+    pol._id_span = 1.0
+    pol._id_n = 3 * 100  # a cycle's first sample, well past the minimum
+    h, o = 4, 0.004
+    w = _rb.DELAY_ID_EVERY * pol._period / _rb.DELAY_ID_TC
+    want = [err0[k] + ((o - pol._id_mod[(h - k) % n_ring]) ** 2 - err0[k]) * w for k in range(K + 1)]
+    pol._id_pow = 1.0  # the robot turns
+    done = []
+    for g in range(_rb.DELAY_ID_EVERY):
+        # the later samples' own increments and slots are not what the cycle compares
+        done.append(pol._compare(o if g == 0 else 9.0, h if g == 0 else 0, K))
+        pol._id_n += 1
+    assert list(pol._id_err) == pytest.approx(want)
+    assert done == [False] * (_rb.DELAY_ID_EVERY - 1) + [True]  # decided once, at the cycle's end
+    assert pol._id_best == min(range(K + 1), key=lambda k: want[k])
+    assert pol._id_tot == pytest.approx(sum(want))
+
+
+def test_the_front_back_choice_is_held_for_the_wheels_reversal_time():
+    pol = _dist_policy({"monitor": False})  # the undeclared 6 rad/s^2: 2 wmax / 6 = 1/3 s
+    assert pol._flip_hold == pytest.approx(2.0 * pol.wmax / _rb.UNDECLARED["accel_max"])
+    sides = []
+    for k in range(40):  # an evader on the x axis seen 1 cm either side of it every 10 ms, no noise known
+        pol._law(1.5, 0.01 if k % 2 else -0.01, 0.01)
+        sides.append(pol._side)
+    flips = [k for k in range(1, 40) if sides[k] != sides[k - 1]]
+    assert flips and all(b - a >= 33 for a, b in zip(flips, flips[1:]))  # at most one flip per 1/3 s
+    ideal = _dist_policy({"monitor": False, "accel_max": 0.0})  # wheels that reverse at once: no hold
+    for k in range(6):
+        ideal._law(1.5, 0.01 if k % 2 else -0.01, 0.01)
+        assert ideal._side == (1.0 if k % 2 else -1.0)
+
+
+def test_the_exact_law_waits_for_the_noise_measurement():
+    pol = _dist_policy({"monitor": False})  # nothing declared: played as ideal once shown so
+    seen = []
+    for k in range(2 * _rb.NOISE_MIN_N):  # ahead: on the reduced +y axis, in the exact law's zone, no noise
+        pol.step(0.0, 0.0, 0.0, 2.0 + 0.004 * k, 0.002, math.nan, math.nan, k * 10 * _MS)
+        seen.append((pol._r2_n, pol.in_apex))
+    assert all(not apex for n, apex in seen if n < _rb.NOISE_MIN_N)
+    assert any(apex for n, apex in seen if n >= _rb.NOISE_MIN_N) and pol._ideal_ok

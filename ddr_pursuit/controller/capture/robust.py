@@ -263,7 +263,10 @@ def _wheel(w: float, cmd: float, n: int, h: float, decay: float, lag_int: float,
     if decay == 0.0:
         # the ramp: m clipped sub-steps of +-amax (a trapezoid), then the command for the rest
         s = amax if d0 > 0.0 else -amax
-        m = int((d0 if d0 > 0.0 else -d0) / amax)
+        q = (d0 if d0 > 0.0 else -d0) / amax
+        m = int(q)
+        if m == q:
+            m -= 1  # the last sub-step lands on the command exactly: the loop does not clip it
         if m >= n:
             return w + s * n, h * n * (w + 0.5 * s * n)
         return cmd * 1.0, h * m * (w + 0.5 * s * m) + cmd * h * (n - m)
