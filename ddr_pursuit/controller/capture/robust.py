@@ -152,6 +152,15 @@ DELAY_ID_CONTRAST = 0.5
 DELAY_ID_POWER = 1e-7
 DELAY_ID_MIN_S = 0.3
 DELAY_ID_EVERY = 3
+#: the wheel response compared with the model's (module doc, 6): over RESP_WINDOW [s] the largest turn-rate
+#: change per grid step the observed heading shows against the model's; where the model's reached RESP_MIN
+#: of its bound and the robot's stays below RESP_SLOW of the model's, a declared acceleration bound is
+#: lowered to what was seen (at most 4x); where the robot's beats the model's by RESP_FAST and the model
+#: is lag-limited, a declared lag is shortened in the ratio of the two (at most 4x)
+RESP_WINDOW = 0.2
+RESP_MIN = 0.5
+RESP_SLOW = 0.75
+RESP_FAST = 1.5
 #: the monitor runs up to this Ve/Vp [-] (beyond it a pure pursuit loses where the law wins)
 MON_MAX_RATIO = 0.8
 #: ... over MON_NEAR_WINDOWS windows [-] within MON_NEAR l [-] of the robot
@@ -334,7 +343,7 @@ class RobustCapturePolicy(_Policy):
                  "_id_m", "_id_k", "_id_cnt", "_id_oacc", "_id_macc", "_id_mod", "_id_head", "_id_err", "_id_pow",
                  "_id_n", "_th_prev", "_id_min_n", "_alpha_real", "_amax", "_rate_prev",
                  "accel_seen", "_r_over_b", "_accel_told", "pose_t_ns", "ev_t_ns", "_pose_seen",
-                 "_pose_at", "_ev_seen", "_id_span", "_id_t", "_id_be", "_id_best", "_id_tot", "_side_t", "_flip_hold", "_id_o", "_id_h", "_id_w")
+                 "_pose_at", "_ev_seen", "_id_span", "_id_t", "_id_be", "_id_best", "_id_tot", "_side_t", "_flip_hold", "_mrate_prev", "_pk_obs", "_pk_mod", "_pk_t", "_tau", "_pk_obs1", "_pk_mod1", "_id_o", "_id_h", "_id_w")
 
     def __init__(self, table, params, time_to_capture=None, imperfections: RobotImperfections | None = None,
                  period: float = 0.01, monitor: bool = True) -> None:
@@ -387,6 +396,7 @@ class RobustCapturePolicy(_Policy):
         self._alpha_real = self._alpha_rot
         # (never below the pursuit's gain, which closes in on every row told nothing: a lag declared 4x too
         # long lowered it to 2.5 1/s, measured 1.95 x the tuned pure pursuit at b = 0.25)
+        self._tau = imp.tau
         self._k_tau = max(1.0 / (LAG_K * imp.tau), PP_GAIN) if imp.tau > 0.0 else math.inf
         self._set_noise(imp.noise)
         # the axis zone (module doc, 4): y_c per speed level, the exact law's US layer beyond it
@@ -466,7 +476,15 @@ class RobustCapturePolicy(_Policy):
         self._pose_at = 0                      # now [ns] of the step that first saw the pose
         self.delay_seen = _NAN
         self._rate_prev = _NAN
+        self._mrate_prev = _NAN
+        self._pk_obs = 0.0
+        self._pk_mod = 0.0
+        self._pk_t = 0.0
+        self._pk_obs1 = 0.0
+        self._pk_mod1 = 0.0
         self.accel_seen = 0.0
+        if hasattr(self, "_tau") and self._tau != self.imp.tau:
+            self._use_tau(self.imp.tau)
         if hasattr(self, "_amax") and self._amax != self.imp.accel_max:
             self._use_accel(self.imp.accel_max)
         self._r2_n = 0
@@ -511,8 +529,7 @@ class RobustCapturePolicy(_Policy):
         Sub-steps of at most ``MODEL_SUBSTEP`` [s]: lag and acceleration bound as the motor
         drivers apply them (exponential approach, then the rate clip; the angle of each exactly).
         """
-        imp = self.imp
-        tau = imp.tau
+        tau = self._tau
         n = int(dt / MODEL_SUBSTEP) + 1
         h = dt / n
         amax = self._amax * h if self._amax > 0.0 else math.inf
@@ -694,7 +711,11 @@ class RobustCapturePolicy(_Policy):
         if not prev - prev == 0.0:
             return
         d = rate - prev
-        seen = (d if d > 0.0 else -d) / step / self._r_over_b
+        if d < 0.0:
+            d = -d
+        if d > self._pk_obs:
+            self._pk_obs = d * 1.0  # the window's largest (module doc, 6; :meth:`_response`)
+        seen = d / step / self._r_over_b
         if seen > self.accel_seen:
             self.accel_seen = seen
         a = self._amax
@@ -703,6 +724,66 @@ class RobustCapturePolicy(_Policy):
         if a > 0.0 and seen > 1.5 * a and self._accel_told:
             up = 1.25 * a
             self._use_accel(up if up < seen else seen)
+
+    def _response(self, o: float, mo: float, step: float) -> None:
+        """The wheel response the observed heading shows against the model's (module doc, 6): ``o``, ``mo``
+        [rad] the observed and modelled heading increments over the last grid step, ``step`` [s] long.
+        Over each ``RESP_WINDOW`` the largest turn-rate change per step of each; a model that asked for
+        a change the robot visibly fails to follow has a declared acceleration bound too loose (lowered to
+        what was seen, at most 4x: told 4x the bound it braked too late, 1.28 x the tuned pure pursuit at
+        b = 0.25); a robot that visibly beats a lag-limited model has a declared lag too long (shortened in
+        the ratio of the two, at most 4x: told 4x the lag, 1.42 x). The raise of a bound the robot beats is :meth:`_seen_accel`."""
+        rate = mo / step
+        prev = self._mrate_prev
+        self._mrate_prev = rate
+        if not prev - prev == 0.0 or not self._rate_prev - self._rate_prev == 0.0:
+            return
+        d = rate - prev
+        dm = d if d > 0.0 else -d
+        if dm > self._pk_mod:
+            self._pk_mod = dm * 1.0
+        self._pk_t += step
+        if self._pk_t < RESP_WINDOW:
+            return
+        # each judged over this window and the last: the robot's answer to a change the model made late in
+        # one window comes in the next (the observation's age, up to DELAY_ID_MAX < RESP_WINDOW)
+        pk_m = self._pk_mod if self._pk_mod > self._pk_mod1 else self._pk_mod1 * 1.0
+        pk_o = self._pk_obs if self._pk_obs > self._pk_obs1 else self._pk_obs1 * 1.0
+        self._pk_mod1 = self._pk_mod
+        self._pk_obs1 = self._pk_obs
+        self._pk_t = 0.0
+        self._pk_mod = 0.0
+        self._pk_obs = 0.0
+        a = self._amax
+        full = a * self._r_over_b * step  # the model's largest change per step [rad/s] at its bound
+        clipped = a > 0.0 and pk_m >= RESP_MIN * full
+        if self._accel_told and clipped and pk_o < RESP_SLOW * pk_m:
+            seen = pk_o / step / self._r_over_b
+            down = 0.25 * a
+            self._use_accel(down if down > seen else seen * 1.0)
+            self._restart_age()
+        elif self._tau > 0.0 and pk_m > 0.0 and pk_o > RESP_FAST * pk_m and not clipped:
+            # a lag-limited change per step is about step / tau of the step: the lag the robot shows
+            tau = self._tau * pk_m / pk_o
+            self._use_tau(tau if tau > 0.25 * self._tau else 0.25 * self._tau)
+            self._restart_age()
+
+    def _restart_age(self) -> None:
+        """A new wheel model: the ages measured against the old one are void (measured: a bound declared 4x
+        too loose read as 0.11-0.14 s of age, kept after the bound was right); back to the declared age."""
+        for k in range(self._id_k + 1):
+            self._id_err[k] = 0.0
+        self._id_n = 0
+        self._pk_mod1 = 0.0  # and the response's last window
+        self._pk_obs1 = 0.0
+        self.delay_seen = _NAN
+        if self._delay != self.imp.delay:
+            self._use_delay(self.imp.delay)
+
+    def _use_tau(self, tau: float) -> None:
+        """Model the wheels with the lag ``tau`` [s] from now on (and the heading gain it limits)."""
+        self._tau = tau
+        self._k_tau = max(1.0 / (LAG_K * tau), PP_GAIN) if tau > 0.0 else math.inf
 
     def _use_delay(self, delay: float) -> None:
         """Predict across ``delay`` [s] from now on (and size what depends on it)."""
@@ -775,7 +856,9 @@ class RobustCapturePolicy(_Policy):
         tp = self._id_t
         self._id_t = t
         # the observed increment spans the poses' stamps (the steps' count, when unstamped)
-        self._seen_accel(o, (t - tp) * 1e-9 if tp >= 0 and t > tp else cnt * self._period)
+        step = (t - tp) * 1e-9 if tp >= 0 and t > tp else cnt * self._period
+        self._seen_accel(o, step)
+        self._response(o, self._id_macc, step)
         K = self._id_k
         h = self._id_head + 1
         if h >= len(self._id_mod):
