@@ -343,7 +343,7 @@ class RobustCapturePolicy(_Policy):
                  "_id_m", "_id_k", "_id_cnt", "_id_oacc", "_id_macc", "_id_mod", "_id_head", "_id_err", "_id_pow",
                  "_id_n", "_th_prev", "_id_min_n", "_alpha_real", "_amax", "_rate_prev",
                  "accel_seen", "_r_over_b", "_accel_told", "pose_t_ns", "ev_t_ns", "_pose_seen",
-                 "_pose_at", "_ev_seen", "_id_span", "_id_t", "_id_be", "_id_best", "_id_tot", "_side_t", "_flip_hold", "_mrate_prev", "_pk_obs", "_pk_mod", "_pk_t", "_tau", "_pk_obs1", "_pk_mod1", "_id_o", "_id_h", "_id_w")
+                 "_pose_at", "_ev_seen", "_id_span", "_id_t", "_id_be", "_id_best", "_id_tot", "_side_t", "_flip_hold", "_mrate_prev", "_pk", "_tau", "_id_o", "_id_h", "_id_w")
 
     def __init__(self, table, params, time_to_capture=None, imperfections: RobotImperfections | None = None,
                  period: float = 0.01, monitor: bool = True) -> None:
@@ -477,11 +477,15 @@ class RobustCapturePolicy(_Policy):
         self.delay_seen = _NAN
         self._rate_prev = _NAN
         self._mrate_prev = _NAN
-        self._pk_obs = 0.0
-        self._pk_mod = 0.0
-        self._pk_t = 0.0
-        self._pk_obs1 = 0.0
-        self._pk_mod1 = 0.0
+        # the response windows (module doc, 6) in an array, not float slots: a slot's float object would change
+        # the live-float count at the window's end (tests/test_robust_alloc.py): largest model / observed
+        # turn-rate change per step this window [rad/s], the same last window, time into it [s], the grid step
+        # to judge it with [s] (-1: none due)
+        if not hasattr(self, "_pk"):
+            self._pk = array("d", bytes(8 * 6))
+        for k in range(5):
+            self._pk[k] = 0.0
+        self._pk[5] = -1.0
         self.accel_seen = 0.0
         if hasattr(self, "_tau") and self._tau != self.imp.tau:
             self._use_tau(self.imp.tau)
@@ -654,6 +658,8 @@ class RobustCapturePolicy(_Policy):
         if new:
             self._pose_seen = t
             self._pose_at = now_ns
+        if self._pk[5] > 0.0:
+            self._judge_response()
         self._step(xp, yp, th, xe, ye, vx, vy, now_ns)
         if last is not None and now_ns > last:
             self._watch((now_ns - last) * 1e-9)
@@ -713,8 +719,8 @@ class RobustCapturePolicy(_Policy):
         d = rate - prev
         if d < 0.0:
             d = -d
-        if d > self._pk_obs:
-            self._pk_obs = d * 1.0  # the window's largest (module doc, 6; :meth:`_response`)
+        if d > self._pk[1]:
+            self._pk[1] = d  # the window's largest (module doc, 6; :meth:`_response`)
         seen = d / step / self._r_over_b
         if seen > self.accel_seen:
             self.accel_seen = seen
@@ -734,38 +740,44 @@ class RobustCapturePolicy(_Policy):
         b = 0.25); a robot that visibly beats a lag-limited model has a declared lag too long (shortened in
         the ratio of the two, at most 4x: told 4x the lag, 1.42 x). The raise of a bound the robot beats is :meth:`_seen_accel`."""
         rate = mo / step
-        prev = self._mrate_prev
+        d = rate - self._mrate_prev  # (few temporaries: tests/test_robust_alloc.py counts the high-water mark)
         self._mrate_prev = rate
-        if not prev - prev == 0.0 or not self._rate_prev - self._rate_prev == 0.0:
+        if not (d - d == 0.0 and self._rate_prev - self._rate_prev == 0.0):
             return
-        d = rate - prev
-        dm = d if d > 0.0 else -d
-        if dm > self._pk_mod:
-            self._pk_mod = dm * 1.0
-        self._pk_t += step
-        if self._pk_t < RESP_WINDOW:
-            return
+        if d < 0.0:
+            d = -d
+        if d > self._pk[0]:
+            self._pk[0] = d
+        self._pk[4] += step
+        if self._pk[4] >= RESP_WINDOW:
+            self._pk[5] = step  # judged at the next step's start, where few floats are alive (see step)
+
+    def _judge_response(self) -> None:
+        """The end of a :meth:`_response` window (``_pk_step`` [s]: its last grid step)."""
+        step = self._pk[5]
+        self._pk[5] = -1.0
         # each judged over this window and the last: the robot's answer to a change the model made late in
         # one window comes in the next (the observation's age, up to DELAY_ID_MAX < RESP_WINDOW)
-        pk_m = self._pk_mod if self._pk_mod > self._pk_mod1 else self._pk_mod1 * 1.0
-        pk_o = self._pk_obs if self._pk_obs > self._pk_obs1 else self._pk_obs1 * 1.0
-        self._pk_mod1 = self._pk_mod
-        self._pk_obs1 = self._pk_obs
-        self._pk_t = 0.0
-        self._pk_mod = 0.0
-        self._pk_obs = 0.0
+        pk_m = self._pk[0] if self._pk[0] > self._pk[2] else self._pk[2]
+        pk_o = self._pk[1] if self._pk[1] > self._pk[3] else self._pk[3]
+        self._pk[2] = self._pk[0]
+        self._pk[3] = self._pk[1]
+        self._pk[4] = 0.0
+        self._pk[0] = 0.0
+        self._pk[1] = 0.0
         a = self._amax
-        full = a * self._r_over_b * step  # the model's largest change per step [rad/s] at its bound
-        clipped = a > 0.0 and pk_m >= RESP_MIN * full
+        # the model reached RESP_MIN of its largest change per step [rad/s] at its bound
+        clipped = a > 0.0 and pk_m >= RESP_MIN * a * self._r_over_b * step
         if self._accel_told and clipped and pk_o < RESP_SLOW * pk_m:
-            seen = pk_o / step / self._r_over_b
-            down = 0.25 * a
-            self._use_accel(down if down > seen else seen * 1.0)
+            pk_o = pk_o / step / self._r_over_b  # the bound it showed [rad/s^2]
+            self._use_accel(0.25 * a if 0.25 * a > pk_o else pk_o)
             self._restart_age()
         elif self._tau > 0.0 and pk_m > 0.0 and pk_o > RESP_FAST * pk_m and not clipped:
             # a lag-limited change per step is about step / tau of the step: the lag the robot shows
-            tau = self._tau * pk_m / pk_o
-            self._use_tau(tau if tau > 0.25 * self._tau else 0.25 * self._tau)
+            pk_o = self._tau * pk_m / pk_o
+            if pk_o < 0.25 * self._tau:
+                pk_o = 0.25 * self._tau
+            self._use_tau(pk_o if pk_o >= MODEL_SUBSTEP else 0.0)  # shorter than a sub-step: no lag
             self._restart_age()
 
     def _restart_age(self) -> None:
@@ -774,8 +786,8 @@ class RobustCapturePolicy(_Policy):
         for k in range(self._id_k + 1):
             self._id_err[k] = 0.0
         self._id_n = 0
-        self._pk_mod1 = 0.0  # and the response's last window
-        self._pk_obs1 = 0.0
+        self._pk[2] = 0.0  # and the response's last window
+        self._pk[3] = 0.0
         self.delay_seen = _NAN
         if self._delay != self.imp.delay:
             self._use_delay(self.imp.delay)
@@ -896,9 +908,9 @@ class RobustCapturePolicy(_Policy):
             self._id_pow += (o * o - self._id_pow) * w
             self._id_o = o
             self._id_h = h
-            self._id_be = math.inf
+            self._id_be = math.inf * 1.0  # fresh floats (see _response)
             self._id_best = 0
-            self._id_tot = 0.0
+            self._id_tot = 0.0 * o
         w = self._id_w
         o = self._id_o
         err = self._id_err
