@@ -10,8 +10,7 @@ import pytest
 from rigs import SilHarness, StepClock, default_params
 from test_loop_alloc import PERIOD, _run
 
-from ddr_pursuit.controller.capture import CaptureGame, CapturePolicyTable
-from ddr_pursuit.controller.capture import robust
+from ddr_pursuit.controller.capture import CaptureGame, CapturePolicyTable, robust
 from ddr_pursuit.controller.capture.robust import RobustCapturePolicy
 from ddr_pursuit.controller.status import MODE_TRACK
 

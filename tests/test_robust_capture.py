@@ -554,3 +554,57 @@ def test_the_exact_law_waits_for_the_noise_measurement():
         seen.append((pol._r2_n, pol.in_apex))
     assert all(not apex for n, apex in seen if n < _rb.NOISE_MIN_N)
     assert any(apex for n, apex in seen if n >= _rb.NOISE_MIN_N) and pol._ideal_ok
+
+
+def _lagged_unicycle(pol, seconds=2.0, accel=math.inf, tau=0.0,
+                     evader=lambda t: (3.0 * math.cos(0.5 * t), 3.0 * math.sin(0.5 * t))):
+    """The policy on a unicycle (A: b = r = 1) at 100 Hz whose wheels follow the commands with the
+    acceleration bound ``accel`` [rad/s^2] and the lag ``tau`` [s] (1 ms sub-steps), observed at once."""
+    x = y = th = wl = wr = 0.0
+    for k in range(int(seconds * 100)):
+        xe, ye = evader(k * 0.01)
+        pol.step(x, y, th, xe, ye, math.nan, math.nan, k * 10 * _MS)
+        for _ in range(10):
+            out = []
+            for w, c in ((wl, pol.left), (wr, pol.right)):
+                nw = c + (w - c) * math.exp(-0.001 / tau) if tau > 0.0 else c
+                d = max(-accel * 0.001, min(accel * 0.001, nw - w))
+                out.append(w + d)
+            wl, wr = out
+            v = 0.5 * (wl + wr)
+            om = 0.5 * (wr - wl)
+            x += v * math.cos(th) * 0.001
+            y += v * math.sin(th) * 0.001
+            th += om * 0.001
+
+
+def test_a_declared_bound_the_robot_visibly_fails_to_reach_is_lowered_to_what_it_shows():
+    pol = _dist_policy({"monitor": False, "accel_max": 16.0})  # told 4x the robot's 4 rad/s^2
+    _lagged_unicycle(pol, accel=4.0)
+    assert 3.0 <= pol._amax <= 6.0 and pol._alpha_rot == pytest.approx(pol._amax / _rb.BRAKE)
+    pol = _dist_policy({"monitor": False, "accel_max": 4.0})  # told right: kept
+    _lagged_unicycle(pol, accel=4.0)
+    assert pol._amax == 4.0
+    pol = _dist_policy({"monitor": False})  # the undeclared default is not the robot file's: not judged
+    _lagged_unicycle(pol, accel=2.0)
+    assert pol._amax == _rb.UNDECLARED["accel_max"]
+
+
+def test_a_declared_lag_the_robot_visibly_beats_is_shortened_and_a_right_one_kept():
+    jump = lambda t: (2.0, 2.0 if int(t) % 2 else -2.0)  # noqa: E731  (left / right each second: steps)
+    pol = _dist_policy({"monitor": False, "accel_max": 0.0, "tau": 0.2})  # told 4x the robot's 50 ms
+    _lagged_unicycle(pol, tau=0.05, evader=jump)
+    assert 0.025 <= pol._tau <= 0.1 and pol._k_tau == max(1.0 / (_rb.LAG_K * pol._tau), _rb.PP_GAIN)
+    pol.reset()
+    assert pol._tau == 0.2  # a reset starts from the declaration again
+    pol = _dist_policy({"monitor": False, "accel_max": 0.0, "tau": 0.05})
+    _lagged_unicycle(pol, tau=0.05, evader=jump)
+    assert pol._tau == 0.05
+
+
+def test_a_new_wheel_model_voids_the_measured_age():
+    pol = _dist_policy({"monitor": False, "accel_max": 0.0})
+    _closed_loop(pol, 5)
+    assert pol._delay == pytest.approx(0.05, abs=0.011)
+    pol._restart_age()
+    assert pol._delay == 0.0 and math.isnan(pol.delay_seen) and pol._id_n == 0 and max(pol._id_err) == 0.0
