@@ -475,8 +475,10 @@ class RobustCapturePolicy(_Policy):
         self._pose_seen = self._ev_seen = -2   # the stamp of the last pose / evader taken as new
         self._pose_at = 0                      # now [ns] of the step that first saw the pose
         self.delay_seen = _NAN
-        self._rate_prev = _NAN
-        self._mrate_prev = _NAN
+        # the turn rates [rad/s] start at rest, the wheel model's and the robot's (a robot that jumps to its
+        # full rate inside the first step shows that jump; from NaN it showed none while the model ramped)
+        self._rate_prev = 0.0
+        self._mrate_prev = 0.0
         # the response windows (module doc, 6) in an array, not float slots: a slot's float object would change
         # the live-float count at the window's end (tests/test_robust_alloc.py): largest model / observed
         # turn-rate change per step this window [rad/s], the same last window, time into it [s], the grid step
@@ -768,7 +770,10 @@ class RobustCapturePolicy(_Policy):
         a = self._amax
         # the model reached RESP_MIN of its largest change per step [rad/s] at its bound
         clipped = a > 0.0 and pk_m >= RESP_MIN * a * self._r_over_b * step
-        if self._accel_told and clipped and pk_o < RESP_SLOW * pk_m:
+        # (a declared bound only: lowering the undeclared default to the 4 rad/s^2 seen lost B at Ve/Vp = 0.9
+        # with 50 ms, 0 of 11 against 8, and cost 4 % at 0.6-0.8; judging the ideal robot by it lost 5 of 11
+        # ideal runs at 0.9)
+        if self._accel_told and clipped and 0.1 * pk_m < pk_o < RESP_SLOW * pk_m:  # (no change says nothing)
             pk_o = pk_o / step / self._r_over_b  # the bound it showed [rad/s^2]
             self._use_accel(0.25 * a if 0.25 * a > pk_o else pk_o)
             self._restart_age()
