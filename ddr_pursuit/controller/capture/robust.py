@@ -28,7 +28,9 @@ wheel. With a late, noisy estimate or wheels that cannot jump from ``+wmax`` to
    ``1 / (4 tau)`` (critical damping of the lagged heading loop); ``alpha =
    accel_max r / (4 b)`` [rad/s^2] (half of the body's angular acceleration when one
    wheel is at its bound: braking in time); the front/back choice flips only when
-   the evader is ``3 noise`` [m] past the x-axis (hysteresis sized from the noise).
+   the evader is ``3 noise`` [m] past the x-axis (hysteresis sized from the noise), and not again
+   before the wheels could have reversed, ``2 wmax / accel_max`` [s] (before the noise is measured a
+   noisy evader on the x axis flipped it every 10-30 ms).
 
 4. **Near the y-axis, the game's end.** On the US beyond ``y_c`` (within the exact law's layer,
    :func:`controller.capture.layer.us_band_for`) and within ``APEX_ZONE`` [rad] of the axis below
@@ -56,10 +58,13 @@ wheel. With a late, noisy estimate or wheels that cannot jump from ``+wmax`` to
    that model (``delay_seen`` [s]; it includes any lag the model lacks): it replaces an undeclared
    delay, and a declared one that is off by more than half. Where the observation is stamped on
    arrival this is the only way to know it. A wheel acceleration bound the observed heading visibly
-   beats (``accel_seen`` [rad/s^2]) is raised towards what was seen, never lowered (a declared one; the
-   undeclared default stays). Missing keys get :data:`UNDECLARED`'s values, and an
-   undeclared robot is played as ideal (the exact law near the axis) until a stall, a measured
-   noise or a burst of wheel reversals says otherwise.
+   beats (``accel_seen`` [rad/s^2]) is raised towards what was seen (a declared one; the undeclared
+   default stays). The largest turn-rate change per step of the observed heading and of the wheel
+   model, over 0.2 s windows, say more: a declared bound the robot visibly fails to reach is lowered
+   to what it showed, a declared lag it visibly beats is shortened in their ratio, and the age
+   measured against the old model starts again. Missing keys get :data:`UNDECLARED`'s values, and an
+   undeclared robot is played as ideal (the exact law near the axis, once a few samples measured the
+   noise) until a stall, a measured noise or a burst of wheel reversals says otherwise.
 
 ``code`` is the nearest bang-bang command (forward / backward while the turn is
 below half the maximum rate, else cw / ccw), so summaries and telemetry keep their
