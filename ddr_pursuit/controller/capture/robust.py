@@ -1039,7 +1039,7 @@ class RobustCapturePolicy(_Policy):
         if self._handover:  # every tick: the exact law's layer and hysteresis state stay current
             self._exact.step(self._px, self._py, self._pth, ex, ey, vx0, vy0, now_ns)
         ttc = self._ttc(x, y) if self._ttc is not None else sqrt(x * x + y * y) / self.umax
-        if seen and self._observed_stall(now_ns):
+        if seen and self._observed_stall(now_ns, ttc):
             self.in_apex = False
             self.ttc = ttc
             return
@@ -1067,11 +1067,15 @@ class RobustCapturePolicy(_Policy):
         self._oy = y
         return x - x == 0.0 and y - y == 0.0
 
-    def _observed_stall(self, now_ns: int) -> bool:
-        """The monitor on the observed state (:meth:`_observe`); True (command set) while the pursuit drives."""
+    def _observed_stall(self, now_ns: int, ttc_now: float) -> bool:
+        """The monitor on the observed state (:meth:`_observe`); True (command set) while the pursuit drives.
+        ``ttc_now`` [s]: the value at the predicted state, the same when nothing is predicted (no delay)."""
         x = self._ox
         y = self._oy
-        ttc = self._ttc(x, y) if self._ttc is not None else sqrt(x * x + y * y) / self.umax
+        if x == self.x and y == self.y:
+            ttc = ttc_now  # (the table's look-up once: the step's cost)
+        else:
+            ttc = self._ttc(x, y) if self._ttc is not None else sqrt(x * x + y * y) / self.umax
         if self._stalled(x, y, ttc, now_ns):
             self._pursue(x, y)
             return True
