@@ -608,3 +608,12 @@ def test_a_new_wheel_model_voids_the_measured_age():
     assert pol._delay == pytest.approx(0.05, abs=0.011)
     pol._restart_age()
     assert pol._delay == 0.0 and math.isnan(pol.delay_seen) and pol._id_n == 0 and max(pol._id_err) == 0.0
+
+
+def test_an_undeclared_robot_that_cannot_follow_the_defaults_full_change_is_not_the_ideal_one():
+    pol = _dist_policy({"monitor": False})  # nothing declared: the 6 rad/s^2 default, played as ideal
+    _lagged_unicycle(pol, seconds=0.25, accel=2.0)  # (before the age measurement could say so: 0.3 s)
+    assert not pol._ideal_ok and pol._amax == _rb.UNDECLARED["accel_max"]  # judged, the default kept
+    pol = _dist_policy({"monitor": False})
+    _lagged_unicycle(pol, seconds=2.0)  # ideal wheels: faster than the default, still ideal
+    assert pol._ideal_ok

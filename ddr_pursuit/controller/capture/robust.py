@@ -166,6 +166,8 @@ RESP_WINDOW = 0.2
 RESP_MIN = 0.5
 RESP_SLOW = 0.75
 RESP_FAST = 1.5
+#: ... and an undeclared robot is not the ideal one when the model's change reached RESP_IDEAL of the default's
+RESP_IDEAL = 0.9
 #: the monitor runs up to this Ve/Vp [-] (beyond it a pure pursuit loses where the law wins)
 MON_MAX_RATIO = 0.8
 #: ... over MON_NEAR_WINDOWS windows [-] within MON_NEAR l [-] of the robot
@@ -778,6 +780,12 @@ class RobustCapturePolicy(_Policy):
         # (a declared bound only: lowering the undeclared default to the 4 rad/s^2 seen lost B at Ve/Vp = 0.9
         # with 50 ms, 0 of 11 against 8, and cost 4 % at 0.6-0.8; judging the ideal robot by it lost 5 of 11
         # ideal runs at 0.9)
+        if (not self._accel_told and self._ideal_ok and pk_m >= RESP_IDEAL * a * self._r_over_b * step
+                and 0.1 * pk_m < pk_o < RESP_SLOW * pk_m):
+            # an undeclared robot that cannot follow the default's full change is not the ideal one (the exact
+            # law overshot the axis 0.5 s on an undeclared 4 rad/s^2, B at Ve/Vp = 0.6; at half the change the
+            # exact law's singular arc on ideal wheels read as slow)
+            self._not_ideal()
         if self._accel_told and clipped and 0.1 * pk_m < pk_o < RESP_SLOW * pk_m:  # (no change says nothing)
             pk_o = pk_o / step / self._r_over_b  # the bound it showed [rad/s^2]
             self._use_accel(0.25 * a if 0.25 * a > pk_o else pk_o)
