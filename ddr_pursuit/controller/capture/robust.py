@@ -1038,9 +1038,11 @@ class RobustCapturePolicy(_Policy):
         ax = x if x > 0.0 else -x
         # the exact law knows the assumed Ve only: an evader seen faster gets the pursuit (measured:
         # 62 wheel reversals/s and a timeout, A at 0.6 with the evader 20 % faster, start (0.3, 1.3) l)
-        # (and only once the noise is measured: the bang-bang law on 5 cm of noise nobody declared reversed
-        # the wheels 3-9 times before it was, B)
-        exact = self._handover and self._lev == 0 and self._ideal_ok and self._r2_n >= NOISE_MIN_N
+        # (and near the axis only once the noise is measured: the bang-bang law on 5 cm of noise nobody
+        # declared reversed the wheels 3-9 times before it was, B; where it plays everywhere it plays from
+        # the start: 60 ms of the continuous law cost +5.7 % of the value at Ve/Vp 0.7, tests/test_capture_loop_self_play.py)
+        exact = self._handover and self._lev == 0 and self._ideal_ok and (
+            self._r2_n >= NOISE_MIN_N or self._exact_everywhere)
         zone = (exact and self._exact_everywhere) or (
             ax <= ay * (self._apex_k if ay <= self._y_c[self._lev] else self._us_k)
             and (exact or (self._zone_on[self._lev] == 1 and not (self._handover and self._ideal_ok))))
