@@ -454,50 +454,14 @@ class RobustCapturePolicy(_Policy):
             self._set_noise(self.imp.noise)
         self._r2 = 0.0
         self._ox = self._oy = _NAN
-        if hasattr(self, "_id_err"):
-            for k in range(self._id_k + 1):
-                self._id_err[k] = 0.0
-            for k in range(len(self._id_mod)):
-                self._id_mod[k] = 0.0
-            if self._delay != self.imp.delay:
-                self._use_delay(self.imp.delay)
-        self._id_cnt = 0
-        self._id_oacc = 0.0
-        self._id_macc = 0.0
-        self._id_head = 0
-        self._id_pow = 0.0
-        self._id_n = 0
-        self._id_be = math.inf
-        self._id_best = 0
-        self._id_tot = 0.0
-        self._id_o = 0.0
-        self._id_h = 0
-        self._id_w = 0.0
-        self._th_prev = _NAN
-        self._id_span = 0.0
-        self._id_t = -1  # the stamp [ns] of the pose that closed the last grid sample
+        self._reset_identification()
         # the observations' stamps [ns] (set by the loop before each step; -1: unknown, every step is new)
         self.pose_t_ns = -1
         self.ev_t_ns = -1
         self._pose_seen = self._ev_seen = -2   # the stamp of the last pose / evader taken as new
         self._pose_at = 0                      # now [ns] of the step that first saw the pose
         self.delay_seen = _NAN
-        # the turn rates [rad/s] start at rest, the wheel model's and the robot's (a robot that jumps to its
-        # full rate inside the first step shows that jump; from NaN it showed none while the model ramped)
-        self._rate_prev = 0.0
-        self._mrate_prev = 0.0
-        # the response windows (module doc, 6) in an array, not float slots: a slot's float object would change
-        # the live-float count at the window's end (tests/test_robust_alloc.py): largest model / observed
-        # turn-rate change per step this window [rad/s], the same last window, time into it [s], the grid step
-        # to judge it with [s] (-1: none due)
-        if not hasattr(self, "_pk"):
-            self._pk = array("d", bytes(8 * 6))
-        for k in range(5):
-            self._pk[k] = 0.0
-        self._pk[5] = -1.0
-        self.accel_seen = 0.0
-        if hasattr(self, "_tau") and self._tau != self.imp.tau:
-            self._use_tau(self.imp.tau)
+        self._reset_response()
         if hasattr(self, "_amax") and self._amax != self.imp.accel_max:
             self._use_accel(self.imp.accel_max)
         self._r2_n = 0
@@ -535,6 +499,50 @@ class RobustCapturePolicy(_Policy):
         self._pp_side = 1.0
         if hasattr(self, "_exact"):
             self._exact.reset()
+
+    def _reset_identification(self) -> None:
+        """The age measurement's state back to nothing seen (:meth:`reset`; the delay back to the declared)."""
+        if hasattr(self, "_id_err"):
+            for k in range(self._id_k + 1):
+                self._id_err[k] = 0.0
+            for k in range(len(self._id_mod)):
+                self._id_mod[k] = 0.0
+            if self._delay != self.imp.delay:
+                self._use_delay(self.imp.delay)
+        self._id_cnt = 0
+        self._id_oacc = 0.0
+        self._id_macc = 0.0
+        self._id_head = 0
+        self._id_pow = 0.0
+        self._id_n = 0
+        self._id_be = math.inf
+        self._id_best = 0
+        self._id_tot = 0.0
+        self._id_o = 0.0
+        self._id_h = 0
+        self._id_w = 0.0
+        self._th_prev = _NAN
+        self._id_span = 0.0
+        self._id_t = -1  # the stamp [ns] of the pose that closed the last grid sample
+
+    def _reset_response(self) -> None:
+        """The wheel response's state back to rest (:meth:`reset`; the lag back to the declared)."""
+        # the turn rates [rad/s] start at rest, the wheel model's and the robot's (a robot that jumps to its
+        # full rate inside the first step shows that jump; from NaN it showed none while the model ramped)
+        self._rate_prev = 0.0
+        self._mrate_prev = 0.0
+        # the response windows (module doc, 6) in an array, not float slots: a slot's float object would change
+        # the live-float count at the window's end (tests/test_robust_alloc.py): largest model / observed
+        # turn-rate change per step this window [rad/s], the same last window, time into it [s], the grid step
+        # to judge it with [s] (-1: none due)
+        if not hasattr(self, "_pk"):
+            self._pk = array("d", bytes(8 * 6))
+        for k in range(5):
+            self._pk[k] = 0.0
+        self._pk[5] = -1.0
+        self.accel_seen = 0.0
+        if hasattr(self, "_tau") and self._tau != self.imp.tau:
+            self._use_tau(self.imp.tau)
 
     def _advance_model(self, dt: float) -> None:
         """Wheel model over the period ``dt`` [s] just ended, the last command held; push its motion.
@@ -1036,13 +1044,11 @@ class RobustCapturePolicy(_Policy):
             return
         ay = y if y > 0.0 else -y
         ax = x if x > 0.0 else -x
-        # the exact law knows the assumed Ve only: an evader seen faster gets the pursuit (measured:
-        # 62 wheel reversals/s and a timeout, A at 0.6 with the evader 20 % faster, start (0.3, 1.3) l)
-        # (and near the axis only once the noise is measured: the bang-bang law on 5 cm of noise nobody
-        # declared reversed the wheels 3-9 times before it was, B; where it plays everywhere it plays from
-        # the start: 60 ms of the continuous law cost +5.7 % of the value at Ve/Vp 0.7, tests/test_capture_loop_self_play.py)
-        exact = self._handover and self._lev == 0 and self._ideal_ok and (
-            self._r2_n >= NOISE_MIN_N or self._exact_everywhere)
+        # the exact law knows the assumed Ve only: an evader seen faster gets the pursuit (measured: 62 reversals/s
+        # and a timeout, A at 0.6, the evader 20 % faster, start (0.3, 1.3) l)
+        # (near the axis once the noise is measured: 5 cm undeclared reversed the wheels 3-9 times before, B;
+        # everywhere from the start: 60 ms of the continuous law cost +5.7 % of the value at Ve/Vp 0.7)
+        exact = self._handover and self._lev == 0 and self._ideal_ok and (self._r2_n >= NOISE_MIN_N or self._exact_everywhere)
         zone = (exact and self._exact_everywhere) or (
             ax <= ay * (self._apex_k if ay <= self._y_c[self._lev] else self._us_k)
             and (exact or (self._zone_on[self._lev] == 1 and not (self._handover and self._ideal_ok))))
