@@ -28,7 +28,9 @@ wheel. With a late, noisy estimate or wheels that cannot jump from ``+wmax`` to
    ``1 / (4 tau)`` (critical damping of the lagged heading loop); ``alpha =
    accel_max r / (4 b)`` [rad/s^2] (half of the body's angular acceleration when one
    wheel is at its bound: braking in time); the front/back choice flips only when
-   the evader is ``3 noise`` [m] past the x-axis (hysteresis sized from the noise).
+   the evader is ``3 noise`` [m] past the x-axis (hysteresis sized from the noise), and not again
+   before the wheels could have reversed, ``2 wmax / accel_max`` [s] (before the noise is measured a
+   noisy evader on the x axis flipped it every 10-30 ms).
 
 4. **Near the y-axis, the game's end.** On the US beyond ``y_c`` (within the exact law's layer,
    :func:`controller.capture.layer.us_band_for`) and within ``APEX_ZONE`` [rad] of the axis below
@@ -56,10 +58,13 @@ wheel. With a late, noisy estimate or wheels that cannot jump from ``+wmax`` to
    that model (``delay_seen`` [s]; it includes any lag the model lacks): it replaces an undeclared
    delay, and a declared one that is off by more than half. Where the observation is stamped on
    arrival this is the only way to know it. A wheel acceleration bound the observed heading visibly
-   beats (``accel_seen`` [rad/s^2]) is raised towards what was seen, never lowered (a declared one; the
-   undeclared default stays). Missing keys get :data:`UNDECLARED`'s values, and an
-   undeclared robot is played as ideal (the exact law near the axis) until a stall, a measured
-   noise or a burst of wheel reversals says otherwise.
+   beats (``accel_seen`` [rad/s^2]) is raised towards what was seen (a declared one; the undeclared
+   default stays). The largest turn-rate change per step of the observed heading and of the wheel
+   model, over 0.2 s windows, say more: a declared bound the robot visibly fails to reach is lowered
+   to what it showed, a declared lag it visibly beats is shortened in their ratio, and the age
+   measured against the old model starts again. Missing keys get :data:`UNDECLARED`'s values, and an
+   undeclared robot is played as ideal (the exact law near the axis, once a few samples measured the
+   noise) until a stall, a measured noise or a burst of wheel reversals says otherwise.
 
 ``code`` is the nearest bang-bang command (forward / backward while the turn is
 below half the maximum rate, else cw / ccw), so summaries and telemetry keep their
@@ -128,13 +133,14 @@ UNDECLARED = {"delay": 0.0, "accel_max": 6.0, "tau": 0.0, "noise": 0.0}
 #: applied every NOISE_EVERY [s] once NOISE_MIN_N samples are in): the declaration is only its start
 NOISE_TC = 1.0
 NOISE_EVERY = 0.1
-NOISE_MIN_N = 20
+NOISE_MIN_N = 6
 NOISE_JUMP = 0.1
 #: an undeclared robot is played as ideal (the exact law near the axis) until it shows it is not: a
 #: stall, a measured noise above NOISE_IDEAL [m], or more than REV_LATCH wheel reversals within about
-#: REV_TC [s] (a leaky count; the ideal robot makes 0.2 per second, an unknown 30 ms delay 3)
+#: REV_TC [s] (a leaky count; the ideal robot makes 0.2 per second, an unknown 30 ms delay 3; 5 let the
+#: exact law chatter 0.5 s on an undeclared 50 ms: B, lookahead evader, 2.05 reversals/s against 1.34)
 NOISE_IDEAL = 0.003
-REV_LATCH = 5.0
+REV_LATCH = 2.5
 REV_TC = 1.0
 #: progress monitor (module doc, 5): over each window of MON_WINDOW [s] the predicted time to capture
 #: must fall by MON_PROGRESS of the window [-] (optimal play: by all of it), else the pursuit takes over
@@ -151,6 +157,17 @@ DELAY_ID_CONTRAST = 0.5
 DELAY_ID_POWER = 1e-7
 DELAY_ID_MIN_S = 0.3
 DELAY_ID_EVERY = 3
+#: the wheel response compared with the model's (module doc, 6): over RESP_WINDOW [s] the largest turn-rate
+#: change per grid step the observed heading shows against the model's; where the model's reached RESP_MIN
+#: of its bound and the robot's stays below RESP_SLOW of the model's, a declared acceleration bound is
+#: lowered to what was seen (at most 4x); where the robot's beats the model's by RESP_FAST and the model
+#: is lag-limited, a declared lag is shortened in the ratio of the two (at most 4x)
+RESP_WINDOW = 0.2
+RESP_MIN = 0.5
+RESP_SLOW = 0.75
+RESP_FAST = 1.5
+#: ... and an undeclared robot is not the ideal one when the model's change reached RESP_IDEAL of the default's
+RESP_IDEAL = 0.9
 #: the monitor runs up to this Ve/Vp [-] (beyond it a pure pursuit loses where the law wins)
 MON_MAX_RATIO = 0.8
 #: ... over MON_NEAR_WINDOWS windows [-] within MON_NEAR l [-] of the robot
@@ -248,7 +265,27 @@ def region1_halfwidths(params, rho_max: float, us_band: float = 0.0, n: int = 25
 def _wheel(w: float, cmd: float, n: int, h: float, decay: float, lag_int: float, amax: float):
     """One wheel over ``n`` sub-steps of ``h`` [s] towards ``cmd`` [rad/s] from ``w`` [rad/s]: the
     lag's exponential (``decay``, ``lag_int = tau (1 - decay)`` [s]) then the rate clip ``amax``
-    [rad/s per sub-step], as the plant's drives apply them. Returns (speed [rad/s], angle [rad])."""
+    [rad/s per sub-step], as the plant's drives apply them. Returns (speed [rad/s], angle [rad]).
+
+    Closed forms where the sub-steps have one (the step's cost, docs/benchmarks.md): a wheel at its
+    command stays there; an exponential whose first sub-step is within the clip stays within it (its
+    steps shrink), so ``n`` sub-steps are one of ``decay ** n``; without a lag the clip is a ramp."""
+    d0 = cmd - w
+    if -1e-12 < d0 < 1e-12:
+        return cmd * 1.0, cmd * h * n
+    if -amax <= d0 * (1.0 - decay) <= amax:
+        dn = decay ** n
+        return cmd + (w - cmd) * dn, cmd * h * n + (w - cmd) * lag_int * (1.0 - dn) / (1.0 - decay)
+    if decay == 0.0:
+        # the ramp: m clipped sub-steps of +-amax (a trapezoid), then the command for the rest
+        s = amax if d0 > 0.0 else -amax
+        q = (d0 if d0 > 0.0 else -d0) / amax
+        m = int(q)
+        if m == q:
+            m -= 1  # the last sub-step lands on the command exactly: the loop does not clip it
+        if m >= n:
+            return w + s * n, h * n * (w + 0.5 * s * n)
+        return cmd * 1.0, h * m * (w + 0.5 * s * m) + cmd * h * (n - m)
     ang = 0.0
     for _ in range(n):
         nw = cmd + (w - cmd) * decay
@@ -313,7 +350,7 @@ class RobustCapturePolicy(_Policy):
                  "_id_m", "_id_k", "_id_cnt", "_id_oacc", "_id_macc", "_id_mod", "_id_head", "_id_err", "_id_pow",
                  "_id_n", "_th_prev", "_id_min_n", "_alpha_real", "_amax", "_rate_prev",
                  "accel_seen", "_r_over_b", "_accel_told", "pose_t_ns", "ev_t_ns", "_pose_seen",
-                 "_pose_at", "_ev_seen", "_id_span", "_id_t")
+                 "_pose_at", "_ev_seen", "_id_span", "_id_t", "_id_be", "_id_best", "_id_tot", "_side_t", "_flip_hold", "_mrate_prev", "_pk", "_tau", "_id_o", "_id_h", "_id_w")
 
     def __init__(self, table, params, time_to_capture=None, imperfections: RobotImperfections | None = None,
                  period: float = 0.01, monitor: bool = True) -> None:
@@ -338,7 +375,8 @@ class RobustCapturePolicy(_Policy):
         self._id_m = m
         self._id_k = max(1, int(DELAY_ID_MAX / (m * self._period)))
         self._id_min_n = self._id_k + int(DELAY_ID_MIN_S / (m * self._period))
-        self._id_mod = array("d", bytes(8 * (self._id_k + 1)))
+        # (DELAY_ID_EVERY more than the ages: a cycle's comparison ends on its first sample, see _compare)
+        self._id_mod = array("d", bytes(8 * (self._id_k + 1 + DELAY_ID_EVERY)))
         self._id_err = array("d", bytes(8 * (self._id_k + 1)))
         rho_max = float(getattr(table, "half_width", 0.0)) or 3.0 * (params.l + params.b)
         band = float(getattr(table, "us_band", 0.0))
@@ -356,6 +394,7 @@ class RobustCapturePolicy(_Policy):
         self._cap = max(8, int(math.ceil(max(imp.delay, DELAY_ID_MAX) / 0.001)) + 4)
         self._ring = array("d", bytes(8 * 3 * self._cap))
         self._amax = imp.accel_max
+        self._flip_hold = 2.0 * params.vp_max / params.r / imp.accel_max if imp.accel_max > 0.0 else 0.0
         self._accel_told = "accel_max" not in imp.undeclared
         self._r_over_b = params.r / params.b
         self._alpha_rot = imp.accel_max * params.r / (BRAKE * params.b) if imp.accel_max > 0.0 else math.inf
@@ -364,6 +403,7 @@ class RobustCapturePolicy(_Policy):
         self._alpha_real = self._alpha_rot
         # (never below the pursuit's gain, which closes in on every row told nothing: a lag declared 4x too
         # long lowered it to 2.5 1/s, measured 1.95 x the tuned pure pursuit at b = 0.25)
+        self._tau = imp.tau
         self._k_tau = max(1.0 / (LAG_K * imp.tau), PP_GAIN) if imp.tau > 0.0 else math.inf
         self._set_noise(imp.noise)
         # the axis zone (module doc, 4): y_c per speed level, the exact law's US layer beyond it
@@ -414,33 +454,18 @@ class RobustCapturePolicy(_Policy):
             self._set_noise(self.imp.noise)
         self._r2 = 0.0
         self._ox = self._oy = _NAN
-        if hasattr(self, "_id_err"):
-            for k in range(self._id_k + 1):
-                self._id_err[k] = 0.0
-                self._id_mod[k] = 0.0
-            if self._delay != self.imp.delay:
-                self._use_delay(self.imp.delay)
-        self._id_cnt = 0
-        self._id_oacc = 0.0
-        self._id_macc = 0.0
-        self._id_head = 0
-        self._id_pow = 0.0
-        self._id_n = 0
-        self._th_prev = _NAN
-        self._id_span = 0.0
-        self._id_t = -1  # the stamp [ns] of the pose that closed the last grid sample
+        self._reset_identification()
         # the observations' stamps [ns] (set by the loop before each step; -1: unknown, every step is new)
         self.pose_t_ns = -1
         self.ev_t_ns = -1
         self._pose_seen = self._ev_seen = -2   # the stamp of the last pose / evader taken as new
         self._pose_at = 0                      # now [ns] of the step that first saw the pose
         self.delay_seen = _NAN
-        self._rate_prev = _NAN
-        self.accel_seen = 0.0
+        self._reset_response()
         if hasattr(self, "_amax") and self._amax != self.imp.accel_max:
             self._use_accel(self.imp.accel_max)
         self._r2_n = 0
-        self._noise_ns = 0
+        self._noise_ns = -(1 << 62)  # the first measurement as soon as NOISE_MIN_N samples are in
         self.noise_seen = _NAN
         self._rev = 0.0
         self._lsign = 0.0
@@ -456,6 +481,7 @@ class RobustCapturePolicy(_Policy):
         self._count = 0
         self._last_ns = None
         self._side = 0.0
+        self._side_t = 0.0  # [s] left of the hold after a front / back flip
         self._lev = 0
         self._ve_seen = 0.0
         self.x = _NAN
@@ -474,14 +500,57 @@ class RobustCapturePolicy(_Policy):
         if hasattr(self, "_exact"):
             self._exact.reset()
 
+    def _reset_identification(self) -> None:
+        """The age measurement's state back to nothing seen (:meth:`reset`; the delay back to the declared)."""
+        if hasattr(self, "_id_err"):
+            for k in range(self._id_k + 1):
+                self._id_err[k] = 0.0
+            for k in range(len(self._id_mod)):
+                self._id_mod[k] = 0.0
+            if self._delay != self.imp.delay:
+                self._use_delay(self.imp.delay)
+        self._id_cnt = 0
+        self._id_oacc = 0.0
+        self._id_macc = 0.0
+        self._id_head = 0
+        self._id_pow = 0.0
+        self._id_n = 0
+        self._id_be = math.inf
+        self._id_best = 0
+        self._id_tot = 0.0
+        self._id_o = 0.0
+        self._id_h = 0
+        self._id_w = 0.0
+        self._th_prev = _NAN
+        self._id_span = 0.0
+        self._id_t = -1  # the stamp [ns] of the pose that closed the last grid sample
+
+    def _reset_response(self) -> None:
+        """The wheel response's state back to rest (:meth:`reset`; the lag back to the declared)."""
+        # the turn rates [rad/s] start at rest, the wheel model's and the robot's (a robot that jumps to its
+        # full rate inside the first step shows that jump; from NaN it showed none while the model ramped)
+        self._rate_prev = 0.0
+        self._mrate_prev = 0.0
+        # the response windows (module doc, 6) in an array, not float slots: a slot's float object would change
+        # the live-float count at the window's end (tests/test_robust_alloc.py): largest model / observed
+        # turn-rate change per step this window [rad/s], the same last window, time into it [s], the grid step
+        # to judge it with [s] (-1: none due)
+        if not hasattr(self, "_pk"):
+            self._pk = array("d", bytes(8 * 6))
+        for k in range(5):
+            self._pk[k] = 0.0
+        self._pk[5] = -1.0
+        self.accel_seen = 0.0
+        if hasattr(self, "_tau") and self._tau != self.imp.tau:
+            self._use_tau(self.imp.tau)
+
     def _advance_model(self, dt: float) -> None:
         """Wheel model over the period ``dt`` [s] just ended, the last command held; push its motion.
 
         Sub-steps of at most ``MODEL_SUBSTEP`` [s]: lag and acceleration bound as the motor
         drivers apply them (exponential approach, then the rate clip; the angle of each exactly).
         """
-        imp = self.imp
-        tau = imp.tau
+        tau = self._tau
         n = int(dt / MODEL_SUBSTEP) + 1
         h = dt / n
         amax = self._amax * h if self._amax > 0.0 else math.inf
@@ -606,6 +675,8 @@ class RobustCapturePolicy(_Policy):
         if new:
             self._pose_seen = t
             self._pose_at = now_ns
+        if self._pk[5] > 0.0:
+            self._judge_response()
         self._step(xp, yp, th, xe, ye, vx, vy, now_ns)
         if last is not None and now_ns > last:
             self._watch((now_ns - last) * 1e-9)
@@ -642,8 +713,12 @@ class RobustCapturePolicy(_Policy):
         self._alpha_rot = self._alpha_real
 
     def _use_accel(self, a: float) -> None:
-        """Model and brake with the wheel acceleration bound ``a`` [rad/s^2] (0: none) from now on."""
+        """Model and brake with the wheel acceleration bound ``a`` [rad/s^2] (0: none) from now on; the
+        front / back choice is held for the time the wheels need to reverse, ``2 wmax / a`` [s] (a flip
+        back sooner reverses wheels that never got there: measured on the x axis with 5 cm of noise
+        nobody declared, a flip every 10-30 ms before the noise was measured)."""
         self._amax = a
+        self._flip_hold = 2.0 * self.wmax / a if a > 0.0 else 0.0
         self._alpha_rot = a * self._r_over_b / BRAKE if a > 0.0 else math.inf
         self._alpha_real = self._alpha_rot
 
@@ -659,7 +734,11 @@ class RobustCapturePolicy(_Policy):
         if not prev - prev == 0.0:
             return
         d = rate - prev
-        seen = (d if d > 0.0 else -d) / step / self._r_over_b
+        if d < 0.0:
+            d = -d
+        if d > self._pk[1]:
+            self._pk[1] = d  # the window's largest (module doc, 6; :meth:`_response`)
+        seen = d / step / self._r_over_b
         if seen > self.accel_seen:
             self.accel_seen = seen
         a = self._amax
@@ -668,6 +747,81 @@ class RobustCapturePolicy(_Policy):
         if a > 0.0 and seen > 1.5 * a and self._accel_told:
             up = 1.25 * a
             self._use_accel(up if up < seen else seen)
+
+    def _response(self, o: float, mo: float, step: float) -> None:
+        """The wheel response the observed heading shows against the model's (module doc, 6): ``o``, ``mo``
+        [rad] the observed and modelled heading increments over the last grid step, ``step`` [s] long.
+        Over each ``RESP_WINDOW`` the largest turn-rate change per step of each; a model that asked for
+        a change the robot visibly fails to follow has a declared acceleration bound too loose (lowered to
+        what was seen, at most 4x: told 4x the bound it braked too late, 1.28 x the tuned pure pursuit at
+        b = 0.25); a robot that visibly beats a lag-limited model has a declared lag too long (shortened in
+        the ratio of the two, at most 4x: told 4x the lag, 1.42 x). The raise of a bound the robot beats is :meth:`_seen_accel`."""
+        rate = mo / step
+        d = rate - self._mrate_prev  # (few temporaries: tests/test_robust_alloc.py counts the high-water mark)
+        self._mrate_prev = rate
+        if not (d - d == 0.0 and self._rate_prev - self._rate_prev == 0.0):
+            return
+        if d < 0.0:
+            d = -d
+        if d > self._pk[0]:
+            self._pk[0] = d
+        self._pk[4] += step
+        if self._pk[4] >= RESP_WINDOW:
+            self._pk[5] = step  # judged at the next step's start, where few floats are alive (see step)
+
+    def _judge_response(self) -> None:
+        """The end of a :meth:`_response` window (``_pk_step`` [s]: its last grid step)."""
+        step = self._pk[5]
+        self._pk[5] = -1.0
+        # each judged over this window and the last: the robot's answer to a change the model made late in
+        # one window comes in the next (the observation's age, up to DELAY_ID_MAX < RESP_WINDOW)
+        pk_m = self._pk[0] if self._pk[0] > self._pk[2] else self._pk[2]
+        pk_o = self._pk[1] if self._pk[1] > self._pk[3] else self._pk[3]
+        self._pk[2] = self._pk[0]
+        self._pk[3] = self._pk[1]
+        self._pk[4] = 0.0
+        self._pk[0] = 0.0
+        self._pk[1] = 0.0
+        a = self._amax
+        # the model reached RESP_MIN of its largest change per step [rad/s] at its bound
+        clipped = a > 0.0 and pk_m >= RESP_MIN * a * self._r_over_b * step
+        # (a declared bound only: lowering the undeclared default to the 4 rad/s^2 seen lost B at Ve/Vp = 0.9
+        # with 50 ms, 0 of 11 against 8, and cost 4 % at 0.6-0.8; judging the ideal robot by it lost 5 of 11
+        # ideal runs at 0.9)
+        if (not self._accel_told and self._ideal_ok and pk_m >= RESP_IDEAL * a * self._r_over_b * step
+                and 0.1 * pk_m < pk_o < RESP_SLOW * pk_m):
+            # an undeclared robot that cannot follow the default's full change is not the ideal one (the exact
+            # law overshot the axis 0.5 s on an undeclared 4 rad/s^2, B at Ve/Vp = 0.6; at half the change the
+            # exact law's singular arc on ideal wheels read as slow)
+            self._not_ideal()
+        if self._accel_told and clipped and 0.1 * pk_m < pk_o < RESP_SLOW * pk_m:  # (no change says nothing)
+            pk_o = pk_o / step / self._r_over_b  # the bound it showed [rad/s^2]
+            self._use_accel(0.25 * a if 0.25 * a > pk_o else pk_o)
+            self._restart_age()
+        elif self._tau > 0.0 and pk_m > 0.0 and pk_o > RESP_FAST * pk_m and not clipped:
+            # a lag-limited change per step is about step / tau of the step: the lag the robot shows
+            pk_o = self._tau * pk_m / pk_o
+            if pk_o < 0.25 * self._tau:
+                pk_o = 0.25 * self._tau
+            self._use_tau(pk_o if pk_o >= MODEL_SUBSTEP else 0.0)  # shorter than a sub-step: no lag
+            self._restart_age()
+
+    def _restart_age(self) -> None:
+        """A new wheel model: the ages measured against the old one are void (measured: a bound declared 4x
+        too loose read as 0.11-0.14 s of age, kept after the bound was right); back to the declared age."""
+        for k in range(self._id_k + 1):
+            self._id_err[k] = 0.0
+        self._id_n = 0
+        self._pk[2] = 0.0  # and the response's last window
+        self._pk[3] = 0.0
+        self.delay_seen = _NAN
+        if self._delay != self.imp.delay:
+            self._use_delay(self.imp.delay)
+
+    def _use_tau(self, tau: float) -> None:
+        """Model the wheels with the lag ``tau`` [s] from now on (and the heading gain it limits)."""
+        self._tau = tau
+        self._k_tau = max(1.0 / (LAG_K * tau), PP_GAIN) if tau > 0.0 else math.inf
 
     def _use_delay(self, delay: float) -> None:
         """Predict across ``delay`` [s] from now on (and size what depends on it)."""
@@ -740,10 +894,12 @@ class RobustCapturePolicy(_Policy):
         tp = self._id_t
         self._id_t = t
         # the observed increment spans the poses' stamps (the steps' count, when unstamped)
-        self._seen_accel(o, (t - tp) * 1e-9 if tp >= 0 and t > tp else cnt * self._period)
+        step = (t - tp) * 1e-9 if tp >= 0 and t > tp else cnt * self._period
+        self._seen_accel(o, step)
+        self._response(o, self._id_macc, step)
         K = self._id_k
         h = self._id_head + 1
-        if h > K:
+        if h >= len(self._id_mod):
             h = 0
         mod = self._id_mod
         mod[h] = self._id_macc
@@ -752,27 +908,9 @@ class RobustCapturePolicy(_Policy):
         self._id_macc = 0.0
         self._id_cnt = 0
         self._id_n += 1
-        if self._id_n % DELAY_ID_EVERY:
-            return  # the comparison on every DELAY_ID_EVERY-th sample only: the step's cost (docs/benchmarks.md)
-        w = DELAY_ID_EVERY * self._id_span * self._period / DELAY_ID_TC
-        self._id_pow += (o * o - self._id_pow) * w
-        err = self._id_err
-        best = 0
-        be = math.inf
-        tot = 0.0
-        j = h
-        for k in range(K + 1):
-            r = o - mod[j]
-            e = err[k]
-            e += (r * r - e) * w
-            err[k] = e
-            tot += e
-            if e < be:
-                be = e
-                best = k
-            j = j - 1 if j > 0 else K
-        if self._id_n < self._id_min_n or self._id_pow < DELAY_ID_POWER or be > DELAY_ID_CONTRAST * tot / (K + 1):
+        if not self._compare(o, h, K):
             return
+        best = self._id_best
         seen = best * self._id_span * self._period
         self.delay_seen = seen
         if best > 1 and self._ideal_ok:
@@ -782,6 +920,53 @@ class RobustCapturePolicy(_Policy):
                        or seen < told / 1.5 - 0.5 * self._period) else told
         if use != self._delay:
             self._use_delay(use)
+
+    def _compare(self, o: float, h: int, K: int) -> bool:
+        """One share of the age comparison (:meth:`_identify`): the observed increment ``o`` [rad] of a
+        cycle's first grid sample (slot ``h``) against the model's ``k`` samples earlier, for every
+        ``DELAY_ID_EVERY``-th ``k`` up to ``K``; the cycle's next samples take the other ``k`` on the
+        same sample (the ring holds ``DELAY_ID_EVERY`` more): the step's cost spread, not its spikes.
+        True at the cycle's end when the best age (``_id_best``) is clearly the best."""
+        g = self._id_n % DELAY_ID_EVERY
+        if g == 0:
+            w = DELAY_ID_EVERY * self._id_span * self._period / DELAY_ID_TC
+            self._id_w = w
+            self._id_pow += (o * o - self._id_pow) * w
+            self._id_o = o
+            self._id_h = h
+            self._id_be = math.inf * 1.0  # fresh floats (see _response)
+            self._id_best = 0
+            self._id_tot = 0.0 * o
+        w = self._id_w
+        o = self._id_o
+        err = self._id_err
+        mod = self._id_mod
+        n_ring = len(mod)
+        best = self._id_best
+        be = self._id_be
+        tot = self._id_tot
+        j = self._id_h - g
+        if j < 0:
+            j += n_ring
+        for k in range(g, K + 1, DELAY_ID_EVERY):
+            r = o - mod[j]
+            e = err[k]
+            e += (r * r - e) * w
+            err[k] = e
+            tot += e
+            if e < be:
+                be = e * 1.0
+                best = k
+            j -= DELAY_ID_EVERY
+            if j < 0:
+                j += n_ring
+        self._id_best = best
+        self._id_be = be
+        self._id_tot = tot
+        if g != DELAY_ID_EVERY - 1:
+            return False
+        return not (self._id_n < self._id_min_n or self._id_pow < DELAY_ID_POWER
+                    or be > DELAY_ID_CONTRAST * tot / (K + 1))
 
     def _measure_noise(self) -> None:
         """The evader position noise [m] from the filter's mean squared residual: for the steady-state
@@ -859,16 +1044,18 @@ class RobustCapturePolicy(_Policy):
             return
         ay = y if y > 0.0 else -y
         ax = x if x > 0.0 else -x
-        # the exact law knows the assumed Ve only: an evader seen faster gets the pursuit (measured:
-        # 62 wheel reversals/s and a timeout, A at 0.6 with the evader 20 % faster, start (0.3, 1.3) l)
-        exact = self._handover and self._lev == 0 and self._ideal_ok
+        # the exact law knows the assumed Ve only: an evader seen faster gets the pursuit (measured: 62 reversals/s
+        # and a timeout, A at 0.6, the evader 20 % faster, start (0.3, 1.3) l)
+        # (near the axis once the noise is measured: 5 cm undeclared reversed the wheels 3-9 times before, B;
+        # everywhere from the start: 60 ms of the continuous law cost +5.7 % of the value at Ve/Vp 0.7)
+        exact = self._handover and self._lev == 0 and self._ideal_ok and (self._r2_n >= NOISE_MIN_N or self._exact_everywhere)
         zone = (exact and self._exact_everywhere) or (
             ax <= ay * (self._apex_k if ay <= self._y_c[self._lev] else self._us_k)
             and (exact or (self._zone_on[self._lev] == 1 and not (self._handover and self._ideal_ok))))
         if self._handover:  # every tick: the exact law's layer and hysteresis state stay current
             self._exact.step(self._px, self._py, self._pth, ex, ey, vx0, vy0, now_ns)
         ttc = self._ttc(x, y) if self._ttc is not None else sqrt(x * x + y * y) / self.umax
-        if seen and self._observed_stall(now_ns):
+        if seen and self._observed_stall(now_ns, ttc):
             self.in_apex = False
             self.ttc = ttc
             return
@@ -896,11 +1083,15 @@ class RobustCapturePolicy(_Policy):
         self._oy = y
         return x - x == 0.0 and y - y == 0.0
 
-    def _observed_stall(self, now_ns: int) -> bool:
-        """The monitor on the observed state (:meth:`_observe`); True (command set) while the pursuit drives."""
+    def _observed_stall(self, now_ns: int, ttc_now: float) -> bool:
+        """The monitor on the observed state (:meth:`_observe`); True (command set) while the pursuit drives.
+        ``ttc_now`` [s]: the value at the predicted state, the same when nothing is predicted (no delay)."""
         x = self._ox
         y = self._oy
-        ttc = self._ttc(x, y) if self._ttc is not None else sqrt(x * x + y * y) / self.umax
+        if x == self.x and y == self.y:
+            ttc = ttc_now  # (the table's look-up once: the step's cost)
+        else:
+            ttc = self._ttc(x, y) if self._ttc is not None else sqrt(x * x + y * y) / self.umax
         if self._stalled(x, y, ttc, now_ns):
             self._pursue(x, y)
             return True
@@ -999,14 +1190,18 @@ class RobustCapturePolicy(_Policy):
         branches a run has met, and a branch first taken late does not show as an allocation.
         """
         side = self._side
-        if side == 0.0 or y * side < -self._hyst:
+        if side == 0.0 or (y * side < -self._hyst and self._side_t <= 0.0):
             # the nearer end of the y-axis (the table's rotation sense); on the DS (the x-axis) the
             # table's seeded coin, the thesis's mixed strategy (6.6.3): CW turns the front to x > 0
             if y == 0.0:
-                side = 1.0 if (self._control(x, y) == CW) == (x > 0.0) else -1.0
+                new = 1.0 if (self._control(x, y) == CW) == (x > 0.0) else -1.0
             else:
-                side = 1.0 if y > 0.0 else -1.0
+                new = 1.0 if y > 0.0 else -1.0
+            if side != 0.0 and new != side:
+                self._side_t = self._flip_hold * 1.0
+            side = new
             self._side = side
+        self._side_t -= dt
         e = atan2(abs(x), y * side)  # bearing from that end [rad], >= 0
         rho = sqrt(x * x + y * y)
         i = int(rho * self._inv_hw)
