@@ -263,9 +263,10 @@ def test_a_robot_files_noise_sets_the_track_modes_estimator_gains():
     from ddr_pursuit.runtime.games import build_controller
     from ddr_pursuit.runtime.robotfile import loads
     from ddr_pursuit.runtime.session_run import _at_rate
-    sc = loads('[robot]\nsensing_noise = 0.05\n[game]\nmode = "track"\nevader_speed = 0.3\nrate = 50\n').scenario()
+    # (1 cm: the track game's real-wheel check refuses 5 cm on this start, 8 % of L in its first 0.14 s)
+    sc = loads('[robot]\nsensing_noise = 0.01\n[game]\nmode = "track"\nevader_speed = 0.3\nrate = 50\n').scenario()
     c = build_controller(sc, options=_at_rate(sc, 50.0))
-    a, b = kalata_gains(0.05, 0.02)
+    a, b = kalata_gains(0.01, 0.02)
     assert (c.estimator.alpha, c.estimator.beta) == pytest.approx((a, b)) and a < 0.5
     assert c.policies[MODE_TRACK] is not None
     quiet = loads('[game]\nmode = "track"\nevader_speed = 0.3\n').scenario()
