@@ -569,15 +569,14 @@ def main(argv: list[str] | None = None) -> int:
         if any(ev in d for d in summary.get(s, {}).values() for ev in OTHER_EVADERS):
             print(f"\n## set {s}: robust law against the rest of the library (captured)\n")
             print(other_table(summary, s))
-    if args.no_track:
-        track_work = []
-    print("\n## tracking modes: chapter 3 (constant distance, graceful band) and chapter 4 (band game)\n")
-    with bar(len(track_work), "tracking runs") as b:
-        track_rows = []
-        for t in track_work:
-            track_rows.append(track_one(t))
-            b.update()
-    print(track_table(track_rows))
+    track_rows: list = []
+    if not args.no_track and track_work:  # (--no-track: no section, and no table of nothing)
+        print("\n## tracking modes: chapter 3 (constant distance, graceful band) and chapter 4 (band game)\n")
+        with bar(len(track_work), "tracking runs") as b:
+            for t in track_work:
+                track_rows.append(track_one(t))
+                b.update()
+        print(track_table(track_rows))
     if args.plot:
         plot(summary, args.plot)
         print(f"\nplot: {args.plot}")
