@@ -121,3 +121,34 @@ def test_sigterm_on_the_speed_step_stops_the_vehicle_at_once_and_reaps_the_simul
     assert t.proc is None and t.sil_summary and "error" not in t.sil_summary
     assert t.bridge.setpoint.limits is not None  # the bridge's own clipping is given back
     assert signal.getsignal(signal.SIGTERM) is signal.SIG_DFL
+
+
+def test_a_backward_step_is_held_as_long_as_a_forward_one():
+    lim = SimpleNamespace(speed_max=3.0, accel_max=1.0, decel_max=1.0, turn_rate_max=1.0)
+    fwd, back = sm._plan(_bridge(-5.0, 0.0, lim)), sm._plan(_bridge(5.0, 0.0, lim))
+    assert back[1][0] == -fwd[1][0] and [p[2] for p in back] == [p[2] for p in fwd]
+    assert back[1][2] == pytest.approx(1.125 + 2.0)
+
+
+def test_a_row_that_measured_no_ramp_never_passes_as_not_limited():
+    from ddr_pursuit.runtime.bringup.checks import SKIP
+    m = sm.analyse(_trace(1.0, 1.0, 10.0, [(0.0, 0.0, 1.5), (0.0, 3.0, 3.0), (0.0, 0.0, 2.0)]))
+    assert math.isnan(m["accel"]) and m["accel_min"] == 0.0 and m["decel_min"] == 0.0
+    row = sm._verdict(None, load("examples/ardupilot-rover.toml"), m)
+    assert row.verdict == SKIP and "not measured" in row.measured and "not limited" not in row.measured
+    assert "leave max_wheel_accel out" not in row.hint
+
+
+def test_the_simulated_rover_steps_backward_from_a_target_ahead_and_measures_its_accel(tmp_path):
+    from ddr_pursuit.runtime.bringup.checks import PASS
+    from ddr_pursuit.runtime.bringup.mavlink_steps import run_mavlink
+    out: dict = {}
+    said: list = []
+    f = tmp_path / "ahead.toml"  # the target 3 m straight ahead: the speed step goes backward
+    f.write_text(open("examples/ardupilot-rover.toml").read() + "\n[target]\nstart_ahead = 3.0\nstart_left = 0.0\n")
+    checks = {c.name: c for c in run_mavlink(load(str(f)), sil=True, steps=True, sim_args=["--stock-limits"],
+                                             out=out, say=said.append)}
+    assert any(x.startswith("step response: speed -") for x in said)
+    m = out["vehicle_response"]
+    assert checks["step_response"].verdict == PASS, checks["step_response"]
+    assert abs(m["accel"] - 1.0) <= 0.25, m

@@ -68,7 +68,9 @@ def _plan(b) -> list:
     d = (lim.decel_max if lim and lim.decel_max else None) or a
     r_lim = lim.turn_rate_max if lim and lim.turn_rate_max else None
     w = min(1.5 * r_lim if r_lim else robot.vp_max / robot.b, 2.0 * math.pi)
-    return [(0.0, 0.0, 1.5), (v, 0.0, v / a + 2.0), (0.0, 0.0, v / d + 2.0), (0.0, w, 3.0), (0.0, 0.0, 2.0)]
+    # each step held for its ramp plus 2 s to settle: the ramp's length is |v| / a (a backward step is as long)
+    return [(0.0, 0.0, 1.5), (v, 0.0, abs(v) / a + 2.0), (0.0, 0.0, abs(v) / d + 2.0), (0.0, w, 3.0),
+            (0.0, 0.0, 2.0)]
 
 
 def _drive(t, plan, say) -> list:
@@ -180,8 +182,7 @@ def run_steps(t, rf, free: bool, say=lambda text: None) -> tuple[Check, dict | N
 
 def _verdict(lim, rf, m: dict) -> Check:
     params = lim.values if lim is not None else {}
-    shown = [f"{k} {m[k]:.2f} m/s^2" if m[k] == m[k] else f"{k} >= {m[k + '_min']:.2g} m/s^2 (not limited)"
-             for k in ("accel", "decel")] + [
+    shown = [_shown(m, k) for k in ("accel", "decel")] + [
              f"turn {math.degrees(m['turn_rate']):.0f} deg/s" + (" (limited)" if m["turn_limited"] else "")]
     measured = ", ".join(shown)
     expected = "the vehicle follows; " + ", ".join(f"{k} {v:g}" for k, v in params.items()
@@ -190,7 +191,26 @@ def _verdict(lim, rf, m: dict) -> Check:
         return Check("step_response", measured, expected, FAIL,
                      "the vehicle did not move or its pose stopped: GUIDED accepts setpoints only when armed, with "
                      "an origin; check the streams row")
-    return Check("step_response", measured, expected, PASS, " | ".join(robot_file_lines(m, rf)))
+    paste = " | ".join(robot_file_lines(m, rf))
+    if not _speed_measured(m):  # no ramp at all: "not limited" would be a guess, not a measurement
+        return Check("step_response", measured, expected, SKIP,
+                     "the speed step gave no usable ramp, so the acceleration was not measured (the step too short, "
+                     "the vehicle stopped early or its pose too coarse): rerun; " + paste)
+    return Check("step_response", measured, expected, PASS, paste)
+
+
+def _shown(m: dict, k: str) -> str:
+    """``accel`` / ``decel`` of the measurement ``m`` as the row shows it [m/s^2]."""
+    if m[k] == m[k]:
+        return f"{k} {m[k]:.2f} m/s^2"
+    if m[k + "_min"] > 0.0:
+        return f"{k} >= {m[k + '_min']:.2g} m/s^2 (not limited)"
+    return f"{k} not measured"
+
+
+def _speed_measured(m: dict) -> bool:
+    """Whether the speed step gave a limit or a lower bound on it (a ramp faster than the pose shows)."""
+    return any(m[k] == m[k] or m[k + "_min"] > 0.0 for k in ("accel", "decel"))
 
 
 def robot_file_lines(m: dict, rf) -> list[str]:
@@ -201,9 +221,11 @@ def robot_file_lines(m: dict, rf) -> list[str]:
     if a < math.inf:
         out.append(f"max_wheel_accel = {a / r:.3g}    # [rad/s^2] the vehicle's {a:.2f} m/s^2 / wheel_radius "
                    "(identified by bringup)")
-    else:
+    elif _speed_measured(m):
         lo = max(m["accel_min"], m["decel_min"])
         out.append(f"# no acceleration limit seen (faster than {lo:.2g} m/s^2): leave max_wheel_accel out")
+    else:
+        out.append("# acceleration not measured: no max_wheel_accel line (rerun the step-response test)")
     if m["turn_limited"]:
         w = abs(m["turn_rate"])
         out.append(f"# the vehicle turns at most {math.degrees(w):.0f} deg/s (ATC_STR_RAT_MAX), the law up to "
