@@ -123,3 +123,39 @@ def test_sigterm_in_the_middle_of_a_step_leaves_a_stop_on_the_wire():
         st_i = [i for i, m in enumerate(frames) if m.arbitration_id == p.arb_id(node, p.SET_AXIS_STATE)][-1]
         assert p.FLOAT2_FMT.unpack_from(frames[vel_i].data, 0)[0] == 0.0
         assert st_i > vel_i and p.U32_FMT.unpack_from(frames[st_i].data, 0)[0] == p.AXIS_IDLE
+
+
+@pytest.mark.parametrize("drive", sorted(FILES))
+def test_an_ideal_drive_passes_with_no_limit_seen_and_nothing_to_declare(tmp_path, drive):
+    """A file without max_wheel_accel / motor_lag turns the SIL's ideal wheels: every step is covered within
+    one sample, which is a bound (no limit up to |step| / dt), not a hardware fault."""
+    rf = _undeclared(tmp_path, drive)
+    checks, est = _bench(rf, None)
+    row = checks["wheel_response"]
+    assert row.verdict == PASS, row
+    assert est["episodes"] > 0 and est["max_wheel_accel"] != est["max_wheel_accel"]
+    assert est["max_wheel_accel_min"] > 0 and "no acceleration limit or lag seen up to" in row.hint
+    lines = step_response.robot_file_lines(est)
+    assert not any(x.startswith(("max_wheel_accel =", "motor_lag =")) for x in lines)
+
+
+def test_the_bringup_of_the_generated_example_passes_in_the_sil(tmp_path, capsys):
+    from ddr_pursuit.runtime.cli import main
+    (tmp_path / "t.toml").write_text(_example("odrive", capsys))
+    rc = _rc(main, ["bringup", "--config", str(tmp_path / "t.toml"), "--sil"])
+    out = capsys.readouterr().out
+    assert rc == 0, out
+    assert "no step gave a usable response" not in out
+
+
+def _example(drive: str, capsys) -> str:
+    from ddr_pursuit.runtime.cli import main
+    assert _rc(main, ["config", "example", "--drive", drive]) == 0
+    return capsys.readouterr().out
+
+
+def _rc(main, argv) -> int:
+    try:
+        return main(argv) or 0
+    except SystemExit as e:
+        return int(e.code or 0)

@@ -155,26 +155,26 @@ class WheelAxisId:
         if self.state == _EPISODE:
             done = self._episode(t, c, m)
         else:
-            self._hold(t, c, m)
+            done = self._hold(t, c, m)  # a step covered at its first sample finishes here too
         self._t_prev, self._m_prev = t, m
         return done
 
     # -- settled holds and the step that opens an episode -----------------------------------------
-    def _hold(self, t: float, c: float, m: float) -> None:
+    def _hold(self, t: float, c: float, m: float) -> int:
         ch = self.c_hold
         if ch == ch and abs(c - ch) >= self.step_min and self.state == _HOLD:
-            self._open(t, c, m)
-            return
+            return self._open(t, c, m)
         if not ch == ch or abs(c - ch) > 0.25 * self.step_min:
             self.state, self.c_hold, self.t_hold, self.wf, self.sigma = _HOLD, c, t, m, 0.0
-            return
+            return 0
         if t - self.t_hold >= 0.5 * self.settle_s and self._m_prev == self._m_prev:
             # noise from successive differences once the wheel should have settled [rad/s]
             dm = (m - self._m_prev) * 0.7071067811865476
             self.sigma = math.sqrt(0.9 * self.sigma * self.sigma + 0.1 * dm * dm)
         self.wf += 0.2 * (m - self.wf)
+        return 0
 
-    def _open(self, t: float, c: float, m: float) -> None:
+    def _open(self, t: float, c: float, m: float) -> int:
         S = c - self.wf
         rej = self.rejected
         if t - self.t_hold < self.settle_s or abs(self.wf - self.c_hold) > 0.1 * abs(c - self.c_hold):
@@ -187,9 +187,9 @@ class WheelAxisId:
             tc = self.tc
             for i in range(len(tc)):
                 tc[i] = math.nan
-            self._episode(t, c, m)
-            return
+            return self._episode(t, c, m)
         self.state, self.c_hold, self.t_hold, self.wf, self.sigma = _HOLD, c, t, m, 0.0
+        return 0
 
     # -- the open episode -------------------------------------------------------------------------
     def _episode(self, t: float, c: float, m: float) -> int:
@@ -201,13 +201,14 @@ class WheelAxisId:
         p = (m - self.w0) / S
         tc, n = self.tc, len(LEVELS)
         pp, tp = self._p_prev, self._t_prev
+        first = self._next
         while self._next < n and p >= LEVELS[self._next]:
             lv = LEVELS[self._next]
             tc[self._next] = tp + (lv - pp) / (p - pp) * (t - tp) if p > pp else t
             self._next += 1
         self._p_prev = p
         if self._next == n:
-            ok = self._analyse()
+            ok = self._within_one_sample(t - tp) if first == 0 else self._analyse()
             self._close(t, c, m)
             return ok
         if t - self.t0 > self.timeout_s:
@@ -217,6 +218,13 @@ class WheelAxisId:
 
     def _close(self, t: float, c: float, m: float) -> None:
         self.state, self.c_hold, self.t_hold, self.wf, self.sigma = _HOLD, c, t, m, 0.0
+
+    def _within_one_sample(self, dt: float) -> int:
+        """A step covered from 0 to 90 % between two samples ``dt`` [s] apart: no shape to read, only bounds
+        (the pure-lag kind: ``a`` at least ``|S| / dt``, ``tau`` under one sample, no dead time) -> 1."""
+        res = self.results
+        res[0], res[1], res[2], res[3], res[4] = 2, math.nan, 0.0, math.nan, abs(self.S) / dt
+        return 1
 
     def _analyse(self) -> int:
         """The finished episode's shape -> :attr:`results` = [kind, d, tau, a, bound]; 1 if usable.

@@ -110,7 +110,13 @@ def _verdict(rf, est: dict) -> Check:
         return Check("wheel_response", measured, "both wheels follow every step", FAIL,
                      f"{rej['timeout']} step(s) not followed within the test: a wheel stuck, braked or far slower "
                      "than asked (drive's velocity / current limit, its own ramp)")
-    if est["max_wheel_accel"] != est["max_wheel_accel"] and est["motor_lag"] != est["motor_lag"]:
+    unresolved = est["max_wheel_accel"] != est["max_wheel_accel"] and est["motor_lag"] != est["motor_lag"]
+    if unresolved and est["episodes"] and est["max_wheel_accel_min"] > 0.0:
+        # every step followed faster than the encoders resolve (an ideal drive, the SIL's): nothing to declare
+        return Check("wheel_response", measured, "identified, or faster than the test resolves", PASS,
+                     f"no acceleration limit or lag seen up to {est['max_wheel_accel_min']:.3g} rad/s^2: leave "
+                     "max_wheel_accel and motor_lag out")
+    if unresolved:
         return Check("wheel_response", measured, "identified", FAIL,
                      "no step gave a usable response: noisy encoders or a drive ramp that changes with the step")
     wrong = []
