@@ -301,6 +301,7 @@ def options(args):
 
     scenario_given = not isinstance(args.scenario, _Unset)
     can_given = not isinstance(args.can, _Unset)
+    target_given = not isinstance(args.target, _Unset)
     args, fields = _resolve(args)
     if scenario_given:
         fields.pop("scenario", None)  # --scenario plays a named scenario, on this robot's wheels
@@ -312,6 +313,7 @@ def options(args):
     if target.source != "sim" and (args.transport or ("mavlink" if args.mavlink else "can")) not in ("can", "plant"):
         raise UsageError(f"--target {target.source}: only with the can or plant transport (the others bring "
                          f"their own target)")
+    _refuse_own_target(target_given, args)
 
     transport = args.transport or ("mavlink" if args.mavlink else "can")
     if transport == "mavlink" and not args.mavlink:
@@ -361,6 +363,18 @@ def options(args):
                       rate_hz=getattr(args, "rate", None), lockstep=args.lockstep,
                       sil=args.sil or transport == "plant", seed=args.seed, evader=args.evader, can=can, mavlink=mav,
                       **extra, **fields)
+
+
+def _refuse_own_target(given: bool, args) -> None:
+    """``--target sim`` said on the command line of a transport that brings its own target: refused (it would be
+    ignored without a word, the robot chasing the transport's target instead)."""
+    transport = args.transport or ("mavlink" if args.mavlink else "can")
+    if not given or args.target != "sim" or transport in ("can", "plant"):
+        return
+    own = ("the MAVLink transport reads its target from system mavlink.evader_sysid / --evader-sysid (with --sil "
+           "the simulated autopilot publishes the scenario's target there)" if transport == "mavlink" else
+           "the ROS 2 transport reads its target from ros2.target_topic / --ros2-target-topic")
+    raise UsageError(f"--target sim: only with the can or plant transport: {own}; leave --target out")
 
 
 def _target_default():
