@@ -2,6 +2,7 @@
 the all-pass case from stock 1 Hz streams, and a missing EKF origin / a mode other than GUIDED failing
 exactly their check."""
 import json
+from typing import Any
 
 import pytest
 
@@ -113,8 +114,7 @@ def _stock_limits(monkeypatch) -> None:
     """The command's simulated Rover with a stock Rover's limits (what SITL reports: ATC_ACCEL_MAX 1 ...)."""
     from ddr_pursuit.runtime.bringup import mavlink_steps
     real = mavlink_steps.run_mavlink
-    monkeypatch.setattr(mavlink_steps, "run_mavlink",
-                        lambda rf, **kw: real(rf, **dict(kw, sim_args=["--stock-limits"])))
+    monkeypatch.setattr(mavlink_steps, "run_mavlink", _with_sim_args(real, ["--stock-limits"]))
 
 
 def test_the_plain_table_prints_the_limits_warnings_when_piped(capsys, monkeypatch):
@@ -139,3 +139,34 @@ def test_the_json_carries_the_same_warnings_as_a_list(capsys, monkeypatch):
     assert main(["bringup", "--config", ROVER, "--sil", "--json"]) == 0
     lim = {c["name"]: c for c in json.loads(capsys.readouterr().out)["checks"]}["limits"]
     assert lim["warnings"] and lim["hint"] == " | ".join(lim["warnings"])
+
+
+def _disarmed(monkeypatch) -> None:
+    """The command's simulated Rover started disarmed (as a real one is at power-up)."""
+    from ddr_pursuit.runtime.bringup import mavlink_steps
+    real = mavlink_steps.run_mavlink
+    monkeypatch.setattr(mavlink_steps, "run_mavlink", _with_sim_args(real, ["--stock-limits", "--disarmed"]))
+
+
+def _with_sim_args(real, sim_args: list):
+    def run(rf, **kw: Any):
+        kw["sim_args"] = sim_args
+        return real(rf, **kw)
+    return run
+
+
+def test_a_disarmed_vehicle_fails_armed_and_the_hint_names_mavlink_arm(capsys, monkeypatch):
+    _disarmed(monkeypatch)
+    assert main(["bringup", "--config", ROVER, "--sil", "--json"]) == 1
+    checks = {c["name"]: c for c in json.loads(capsys.readouterr().out)["checks"]}
+    assert checks["armed"]["verdict"] == FAIL and "--mavlink-arm" in checks["armed"]["hint"]
+    assert "never arms" not in checks["armed"]["hint"]
+    assert checks["step_response"]["verdict"] == SKIP
+
+
+def test_mavlink_arm_arms_the_vehicle_and_the_step_response_runs(capsys, monkeypatch):
+    _disarmed(monkeypatch)
+    assert main(["bringup", "--config", ROVER, "--sil", "--json", "--mavlink-arm", "--mavlink-arm-timeout", "20"]) == 0
+    checks = {c["name"]: c for c in json.loads(capsys.readouterr().out)["checks"]}
+    assert checks["armed"]["verdict"] == PASS and checks["armed"]["measured"] == "armed"
+    assert checks["step_response"]["verdict"] == PASS, checks["step_response"]

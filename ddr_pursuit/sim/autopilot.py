@@ -2,8 +2,9 @@
 
 Behaviour copied from ArduPilot Rover (``GCS_MAVLink_Rover.cpp``, ``mode_guided.cpp``):
 
-* HEARTBEAT 1 Hz as MAV_TYPE_GROUND_ROVER / MAV_AUTOPILOT_ARDUPILOTMEGA, armed, in
-  GUIDED (custom_mode 15) unless started in another mode;
+* HEARTBEAT 1 Hz as MAV_TYPE_GROUND_ROVER / MAV_AUTOPILOT_ARDUPILOTMEGA, armed (unless started
+  ``--disarmed``; COMPONENT_ARM_DISARM arms and disarms it, DO_SET_MODE sets the custom mode), in
+  GUIDED (custom_mode 15) unless started in another mode; setpoints are taken only armed;
 * accepts SET_POSITION_TARGET_LOCAL_NED for its system id in MAV_FRAME_BODY_NED /
   LOCAL_NED with ``type_mask`` 0x05E7 (vx + yaw rate) or 0x05FF (yaw rate only, pivot);
   only in GUIDED; stops (zero speed and turn rate) 3 s after the last setpoint;
@@ -165,7 +166,7 @@ class SimAutopilot:
 
     def __init__(self, url: str, scenario, *, sysid: int = 1, evader_sysid: int = 2, key: bytes | None = None,
                  seed: int = 0, rate_hz: float = 100.0, stream_hz: float = STOCK_STREAM_HZ,
-                 mode: int = mavlink.ROVER_MODE_GUIDED, origin=DEFAULT_ORIGIN,
+                 mode: int = mavlink.ROVER_MODE_GUIDED, armed: bool = True, origin=DEFAULT_ORIGIN,
                  wait_first_command: bool = True, wp_speed: float = WP_SPEED,
                  secure_channel: bool = False, loop_hz: float | None = None, limits: dict | None = None) -> None:
         """Configure-time: the link, the stock-Rover settings and the evader (a flat list of the
@@ -193,6 +194,7 @@ class SimAutopilot:
         self.sysid = sysid
         self.evader_sysid = evader_sysid
         self.mode = int(mode)
+        self.armed = bool(armed)  # MAV_CMD_COMPONENT_ARM_DISARM changes it (no pre-arm checks to fail here)
         self.origin = origin
         self.dt = 1.0 / float(rate_hz)
         self.stream_hz = float(stream_hz)
@@ -292,7 +294,7 @@ class SimAutopilot:
             return
         if mid != mavlink.MAVLINK_MSG_ID_SET_POSITION_TARGET_LOCAL_NED:
             return
-        if self.mode != mavlink.ROVER_MODE_GUIDED or m.target_system not in (0, self.sysid):
+        if self.mode != mavlink.ROVER_MODE_GUIDED or not self.armed or m.target_system not in (0, self.sysid):
             self.ignored += 1
             return
         if self.origin is None:
@@ -336,6 +338,8 @@ class SimAutopilot:
                 result = mavlink.MAV_RESULT_ACCEPTED
             else:
                 result = mavlink.MAV_RESULT_FAILED
+        elif m.command in (mavlink.MAV_CMD_COMPONENT_ARM_DISARM, mavlink.MAV_CMD_DO_SET_MODE) and sysid == self.sysid:
+            result = self._arm_or_mode(m)
         elif m.command == mavlink.MAV_CMD_REQUEST_MESSAGE and int(m.param1) == mavlink.MAVLINK_MSG_ID_GPS_GLOBAL_ORIGIN:
             result = mavlink.MAV_RESULT_FAILED
             if self.origin is not None and sysid == self.sysid:
@@ -344,6 +348,19 @@ class SimAutopilot:
         self.commands[m.command] = self.commands.get(m.command, 0) + 1
         self._send(mav, mavlink.MAVLink_command_ack_message(m.command, result, 0, 0, m.get_srcSystem(),
                                                             m.get_srcComponent()))
+
+    def _arm_or_mode(self, m) -> int:
+        """ARM_DISARM (param1 1 arm, 0 disarm) / DO_SET_MODE (param2 the custom mode): the MAV_RESULT."""
+        if m.command == mavlink.MAV_CMD_COMPONENT_ARM_DISARM:
+            self.armed = m.param1 == 1.0
+            if not self.armed:
+                self.vx = self.yaw_rate = 0.0
+                self.heading = None
+            return mavlink.MAV_RESULT_ACCEPTED
+        if not int(m.param1) & mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED:
+            return mavlink.MAV_RESULT_UNSUPPORTED
+        self.mode = int(m.param2)
+        return mavlink.MAV_RESULT_ACCEPTED
 
     def _param_read(self, m) -> None:
         """PARAM_REQUEST_READ by name: one PARAM_VALUE; an unknown name is not answered (as ArduPilot)."""
@@ -381,7 +398,7 @@ class SimAutopilot:
         if not self._timed_out and self.tick * dt - self.last_cmd_t > GUIDED_TIMEOUT_S:
             self._timed_out = True
             self.timeouts += 1
-        if self._timed_out or self.mode != mavlink.ROVER_MODE_GUIDED:
+        if self._timed_out or self.mode != mavlink.ROVER_MODE_GUIDED or not self.armed:
             v = omega = 0.0
         elif self.heading is not None:  # heading hold: a P steering loop, turn rate limited by the wheels
             err = math.remainder(self.heading - self._yaw_ned(), 2.0 * math.pi)
@@ -464,7 +481,7 @@ class SimAutopilot:
         t_ms = int(k * self.dt * 1000.0)
         per_s = int(round(1.0 / self.dt))
         if k % per_s == 0:
-            base = mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED | mavlink.MAV_MODE_FLAG_SAFETY_ARMED
+            base = mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED | (mavlink.MAV_MODE_FLAG_SAFETY_ARMED if self.armed else 0)
             self._send(self.mav, mavlink.MAVLink_heartbeat_message(
                 mavlink.MAV_TYPE_GROUND_ROVER, mavlink.MAV_AUTOPILOT_ARDUPILOTMEGA, base, self.mode,
                 mavlink.MAV_STATE_ACTIVE, 3))
@@ -627,6 +644,7 @@ def main(argv: list[str] | None = None) -> int:
                     help="default stream rate [Hz] (stock Rover: 1; SET_MESSAGE_INTERVAL raises it)")
     ap.add_argument("--no-origin", action="store_true", help="start without an EKF origin")
     ap.add_argument("--mode", type=int, default=mavlink.ROVER_MODE_GUIDED, help="Rover custom mode (15 GUIDED)")
+    ap.add_argument("--disarmed", action="store_true", help="start disarmed (MAV_CMD_COMPONENT_ARM_DISARM arms it)")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--evader", default=None, help="evader strategy (overrides the scenario's)")
     ap.add_argument("--stock-limits", action="store_true",
@@ -645,7 +663,7 @@ def main(argv: list[str] | None = None) -> int:
     signal.signal(signal.SIGTERM, _interrupt)  # terminate -> still print the summary
     key = _read_key(a.signing_key_file) if a.signing_key_file else None
     ap_ = SimAutopilot(a.connect, sc, sysid=a.sysid, evader_sysid=a.evader_sysid, key=key, seed=a.seed,
-                       rate_hz=a.rate, stream_hz=a.stream_rate, mode=a.mode,
+                       rate_hz=a.rate, stream_hz=a.stream_rate, mode=a.mode, armed=not a.disarmed,
                        origin=None if a.no_origin else DEFAULT_ORIGIN, loop_hz=a.loop_rate,
                        limits=(dict(STOCK_LIMITS, **({"SCHED_LOOP_RATE": a.loop_rate} if a.loop_rate else {}))
                                if a.stock_limits else None))

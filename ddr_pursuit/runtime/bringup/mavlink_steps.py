@@ -19,7 +19,7 @@ from ddr_pursuit.bridge.mavlink.dialect import mavlink
 from ddr_pursuit.bridge.mavlink.heartbeat import is_guided
 from ddr_pursuit.bridge.mavlink.inputs import NEVER
 from ddr_pursuit.controller.session import TransportError
-from ddr_pursuit.runtime.mavlink import MavlinkTransport, refuse_autopilot
+from ddr_pursuit.runtime.mavlink import MavlinkTransport, arm_guided, refuse_autopilot
 from ddr_pursuit.runtime.options import MavlinkOptions
 
 from . import step_response_mavlink
@@ -66,13 +66,15 @@ def _transport(rf, sil: bool, sim_args) -> MavlinkTransport:
 
 
 def run_mavlink(rf, *, sil: bool, say=lambda text: None, sim_args=(), settle_s: float = 8.0, steps=None,
-                out=None) -> list:
+                out=None, arm_s: float | None = None) -> list:
     """The MAVLink check list of robot file ``rf``; one :class:`Check` per :data:`CHECK_NAMES`.
 
     ``settle_s`` [s]: how long to wait for the requested stream rates and the origin after connecting.
     ``sim_args``: extra options of the simulated autopilot (tests). ``steps``: run the step-response test
     (None: :func:`.step_response_mavlink.confirm` asks); ``out`` (a dict) receives what it measured
-    (``vehicle_response``) and the robot-file lines (``paste``). Stops on every ending.
+    (``vehicle_response``) and the robot-file lines (``paste``). ``arm_s`` [s]: switch to GUIDED and arm
+    (``--mavlink-arm``, as a run does) for at most this long after settling; None: leave both to the operator.
+    Stops on every ending.
     """
     steps = step_response_mavlink.confirm(sil) if steps is None else steps  # before anything moves
     say("connecting to the autopilot")
@@ -87,7 +89,8 @@ def run_mavlink(rf, *, sil: bool, say=lambda text: None, sim_args=(), settle_s: 
             raise TransportError(why or "the MAVLink bridge did not start")
         say("waiting for the stream rates and the EKF origin")
         _settle(t, settle_s)
-        return _verdicts(t, rf, why, say, steps=steps, extra=out)
+        armed = _arm(t, arm_s, say)
+        return _verdicts(t, rf, why, say, steps=steps, extra=out, arm_failed=armed)
     finally:
         t.stop(0)
         t.close()
@@ -109,7 +112,16 @@ def _settle(t, seconds: float) -> None:
         time.sleep(0.01)
 
 
-def _verdicts(t, rf, connect_error, say=lambda text: None, steps: bool = False, extra=None) -> list:
+def _arm(t, arm_s: float | None, say) -> str | None:
+    """``--mavlink-arm``: GUIDED and armed within ``arm_s`` [s] (the run's :func:`arm_guided`); why not, or None."""
+    if arm_s is None or t.bridge.inputs.hb_ns == NEVER:
+        return None
+    say("switching to GUIDED and arming (--mavlink-arm)")
+    return arm_guided(t.bridge, arm_s, t.clock, alive=lambda: t.fault(0) is None)
+
+
+def _verdicts(t, rf, connect_error, say=lambda text: None, steps: bool = False, extra=None,
+              arm_failed: str | None = None) -> list:
     b = t.bridge
     inp = b.inputs
     sysid = rf["mavlink.target_sysid"]
@@ -131,8 +143,7 @@ def _verdicts(t, rf, connect_error, say=lambda text: None, steps: bool = False, 
                      "" if guided else "switch the vehicle to GUIDED (RC mode switch or GCS): the run halts otherwise"))
     armed = bool(inp.base_mode & mavlink.MAV_MODE_FLAG_SAFETY_ARMED)
     out.append(Check("armed", "armed" if armed else "disarmed", "armed", PASS if armed else FAIL,
-                     "" if armed else "the run never arms the vehicle: clear its pre-arm checks (GCS messages), "
-                                      "then arm it from the RC or the GCS"))
+                     "" if armed else _arm_hint(arm_failed)))
     origin = inp.lat0 is not None
     out.append(Check("ekf_origin", f"lat {inp.lat0 / 1e7:.6f}, lon {inp.lon0 / 1e7:.6f}" if origin else "none",
                      "an EKF origin", PASS if origin else FAIL,
@@ -151,6 +162,15 @@ def _verdicts(t, rf, connect_error, say=lambda text: None, steps: bool = False, 
         extra["paste"] = step_response_mavlink.robot_file_lines(measured, rf)
     out.append(_stop(t))
     return out
+
+
+def _arm_hint(arm_failed: str | None) -> str:
+    """What to do about a disarmed vehicle (``arm_failed``: why ``--mavlink-arm`` did not arm it, if asked)."""
+    if arm_failed:
+        return (f"--mavlink-arm: {arm_failed}; clear the pre-arm check it names (GCS messages), or arm it from the "
+                "RC or the GCS")
+    return ("arm it from the RC or the GCS, or pass --mavlink-arm (bringup and run switch it to GUIDED and arm it); "
+            "a pre-arm check that fails (GCS messages) stops both")
 
 
 def limit_warnings(lim, vp: float, b: float, rate_hz: float, r: float = 1.0,

@@ -23,10 +23,11 @@ _SETTINGS = Settings()
 
 
 def run_bringup(rf, *, sil: bool, fault: str = "none", settings: Settings = _SETTINGS, observer=None,
-                say=lambda text: None, on_tick=None, dt_s: float = 0.01, sim_args=()) -> dict:
+                say=lambda text: None, on_tick=None, dt_s: float = 0.01, sim_args=(), arm_s: float | None = None) -> dict:
     """Bring up robot file ``rf``; returns ``{"checks": [...], "bus": ..., "drive": ..., "sil": ..., "fault": ...}``.
 
-    ``sim_args``: extra options of the simulated autopilot (MAVLink tests).
+    ``sim_args``: extra options of the simulated autopilot (MAVLink tests). ``arm_s`` [s]: MAVLink only, switch
+    to GUIDED and arm for at most this long (``--mavlink-arm``).
     ``observer`` defaults to the emulated wheels with ``sil``, else nobody (wheel-side checks SKIP).
     Raises ParameterError for a transport without a check list or a bad bus; Terminated / KeyboardInterrupt
     after the stop is on the wire.
@@ -36,7 +37,7 @@ def run_bringup(rf, *, sil: bool, fault: str = "none", settings: Settings = _SET
         raise ParameterError(f"output.transport = {transport!r}: the bring-up checks CAN drives and MAVLink "
                              "autopilots (a ROS 2 base is brought up with its own controller's tools)")
     if transport == "mavlink":
-        return _mavlink(rf, sil, fault, say, sim_args, None if settings.step_response else False)
+        return _mavlink(rf, sil, fault, say, sim_args, None if settings.step_response else False, arm_s)
     observer = observer or (SimObserver() if sil else NoObserver())
     with signals_raise():
         rig = CanRig(rf, sil=sil, fault=fault, dt_s=dt_s, on_tick=on_tick)
@@ -49,13 +50,13 @@ def run_bringup(rf, *, sil: bool, fault: str = "none", settings: Settings = _SET
             "checks": checks, "wheel_response": est, "paste": robot_file_lines(est) if est else None}
 
 
-def _mavlink(rf, sil: bool, fault: str, say, sim_args, steps) -> dict:
+def _mavlink(rf, sil: bool, fault: str, say, sim_args, steps, arm_s: float | None = None) -> dict:
     from .mavlink_steps import run_mavlink
     if fault != "none":
         raise ParameterError(f"sil fault={fault!r}: the faults are the CAN drives' (a MAVLink bring-up takes none)")
     extra: dict = {}
     with signals_raise():
-        checks = run_mavlink(rf, sil=sil, say=say, sim_args=sim_args, steps=steps, out=extra)
+        checks = run_mavlink(rf, sil=sil, say=say, sim_args=sim_args, steps=steps, out=extra, arm_s=arm_s)
     url = "udpin:127.0.0.1 (simulated Rover)" if sil else rf["mavlink.url"]
     return {"source": rf.source, "drive": "mavlink", "bus": url, "sil": sil, "fault": fault, "checks": checks,
             "vehicle_response": extra.get("vehicle_response"), "paste": extra.get("paste")}

@@ -9,8 +9,10 @@ Examples::
 Spins each wheel slowly in turn, reads the encoders back (tracking, latency, the other
 wheel still), asks whoever watches the wheels which way and how far they turned
 (direction, gear ratio: a motor-side encoder cannot tell), stops feeding setpoints and
-watches the drives stop by themselves, then stops and disarms. docs/bringup.md says what
-each check does and what to change when it fails.
+watches the drives stop by themselves, then stops and disarms. A MAVLink robot file checks
+the autopilot instead (``--sil``: the simulated Rover; ``--mavlink-arm``: GUIDED and armed by
+us, as ``run --mavlink-arm``). docs/bringup.md says what each check does and what to change
+when it fails.
 
 Exit status: 0 every check passed (or was skipped), 1 a check failed, 2 bad input
 (file, option, bus; one line on stderr), 128 + N when signal N ended it (the stop is on the
@@ -23,7 +25,8 @@ import sys
 
 from ddr_pursuit.runtime.cli import UsageError, bounded, json_safe
 
-HELP = "bench check with the wheels in the air: polarity, gear ratio, latency, drive-side stop (PASS/FAIL table)"
+HELP = ("bench check (PASS/FAIL table): CAN drives with the wheels in the air (polarity, gear ratio, latency, "
+        "drive-side stop); a MAVLink autopilot (heartbeat, mode, armed, origin, streams, limits, step response)")
 
 
 def add_arguments(parser) -> None:
@@ -42,6 +45,10 @@ def add_arguments(parser) -> None:
     parser.add_argument("--no-step-response", action="store_true",
                         help="leave out the step-response test (CAN: steps of up to 60 %% of the top wheel speed; "
                         "MAVLink: a speed step and a pivot)")
+    parser.add_argument("--mavlink-arm", action="store_true",
+                        help="MAVLink: switch the vehicle to GUIDED and arm it, as run --mavlink-arm does")
+    parser.add_argument("--mavlink-arm-timeout", type=bounded(0, 600, "s", lo_open=True), default=30.0, metavar="S",
+                        help="--mavlink-arm: give up after this long [s] (default 30)")
     parser.add_argument("--no-ask", action="store_true",
                         help="real drives: do not ask the operator (the direction and gear checks SKIP)")
 
@@ -79,7 +86,7 @@ def main(args) -> int:
                         step_response=not args.no_step_response)
     try:
         res = run_bringup(rf, sil=args.sil, fault=args.sil_fault, settings=settings, observer=_observer(args),
-                          say=_say(args))
+                          say=_say(args), arm_s=args.mavlink_arm_timeout if args.mavlink_arm else None)
     except Terminated as e:
         sys.stderr.write(f"ddr-pursuit bringup: signal {e.signum}: zero and disarm sent, stopped\n")
         return exit_status(e.signum)
