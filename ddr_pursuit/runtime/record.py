@@ -86,8 +86,11 @@ class Recorder:
         return self.n >= len(self.rows)
 
     def add(self, t: float, xp: float, yp: float, thp: float, xe: float, ye: float, wl: float, wr: float,
-            ttc: float = math.nan) -> bool:
-        """Record one row at ``t`` [s]; False when the run should end (decided, or the rows are full)."""
+            ttc: float = math.nan, fresh: bool = True) -> bool:
+        """Record one row at ``t`` [s]; False when the run should end (decided, or the rows are full).
+
+        ``fresh`` False: the controller's target (or pose) is stale or missing this tick, so the row is kept
+        but decides nothing (a capture of a target last seen outside the circle is not one)."""
         if self.full or self.outcome is not None:
             return False
         d = math.hypot(xe - xp, ye - yp)
@@ -95,7 +98,7 @@ class Recorder:
         if self.ttc is not None:
             self.ttc[self.n] = ttc
         self.n += 1
-        outcome = self.game.decided(self.scenario, d)
+        outcome = self.game.decided(self.scenario, d) if fresh else None
         if outcome is not None:
             self.outcome = outcome
             if outcome == "captured":

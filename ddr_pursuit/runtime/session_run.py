@@ -80,7 +80,8 @@ class _Observer:
             truth = st.pursuer + st.evader
         rec = self.rec
         xp, yp, thp, xe, ye = truth
-        go_on = rec.add(t, xp, yp, thp, xe, ye, left, right, st.time_to_capture)
+        go_on = rec.add(t, xp, yp, thp, xe, ye, left, right, st.time_to_capture,
+                        fresh=st.reason not in ("stale", "no_input"))  # decided only on a fresh observation
         if rec.capture_time is not None and not self._captured:
             self._captured = True
             self.tap.capture(rec.capture_time, float(rec.rows[rec.n - 1, 8]))
