@@ -49,3 +49,18 @@ def test_a_target_lost_just_outside_the_circle_is_not_captured(monkeypatch):
 
 def test_the_same_run_seen_throughout_is_captured():
     assert _run().summary["outcome"] == "captured"
+
+
+def test_the_run_and_its_replay_say_the_same_outcome_and_the_stale_ticks(monkeypatch, tmp_path):
+    from ddr_pursuit.runtime.commands.replay import summarize
+    from ddr_pursuit.runtime.record_read import read_record
+    from ddr_pursuit.runtime.report import text
+    _unseen_after(monkeypatch, LOST_AT)
+    path = str(tmp_path / "lost.mcap")
+    s = run_session(RunOptions(transport="plant", lockstep=True, scenario="capture-default", seconds=12.0,
+                               record=path)).summary
+    r = summarize(read_record(path))
+    n = s["controller"]["stale_ticks"]
+    assert r["outcome"] == s["outcome"] == "timeout"
+    assert r["stops"]["by_reason"]["stale"] == n > 100
+    assert f"stopped ticks {n} (" in text(s) and f"(stale {n})" in text(s)

@@ -139,7 +139,8 @@ def test_a_record_cut_after_its_chunks_is_recovered_and_says_so(recorded, tmp_pa
     assert cap.err.count("\n") == 1 and "did not end cleanly" in cap.err
     assert cli(["replay", str(cut), "--json"]) == 0
     r = json.loads(capsys.readouterr().out)
-    assert r["record_state"] == "recovered, incomplete" and r["outcome"] == "not captured"  # its end event is in
+    # its end event is in: the run's own word
+    assert r["record_state"] == "recovered, incomplete" and r["outcome"] == s["outcome"] == "tracked"
     assert cli(["replay", path, "--json"]) == 0
     assert json.loads(capsys.readouterr().out)["record_state"] == "complete"
 
@@ -285,7 +286,7 @@ def test_a_record_of_the_format_before_with_nulls_still_replays(tmp_path, capsys
         w.finish()
     assert cli(["replay", str(path), "--json"]) == 0
     s = json.loads(capsys.readouterr().out)
-    assert s["ticks"] == 2 and s["outcome"] == "not captured" and s["distance_m"] == {"min": None, "final": None}
+    assert s["ticks"] == 2 and s["outcome"] == "timeout" and s["distance_m"] == {"min": None, "final": None}
     assert s["stops"]["by_reason"] == {"no_input": 2} and s["record_state"] == "complete"
 
 

@@ -21,7 +21,19 @@ def _head(s: dict, where: str) -> list[str]:
     return [f"{s['scenario']} over {where}, {s['clock']} clock, {s['rate_hz']:g} Hz: {s['outcome']}"
             + (f" (thesis: {s['expected']})" if s.get("expected") and own else "") + f" [{s['end']}]",
             f"  time {_f(s['time'], ' s')}, capture {_f(s['capture_time'], ' s')}{predicted}, distance min "
-            f"{_f(s['min_distance'], ' m')} final {_f(s['final_distance'], ' m')}, switches {s['switches']}"]
+            f"{_f(s['min_distance'], ' m')} final {_f(s['final_distance'], ' m')}, switches {s['switches']}"] + _stale(s)
+
+
+def _stale(s: dict) -> list[str]:
+    """The ticks the robot was held still because its target or pose was older than the timeout (as replay counts
+    them), said whenever there were any: a lost target is not a quiet timeout."""
+    c = s.get("controller") or {}
+    n, ticks = c.get("stale_ticks") or 0, c.get("ticks") or s.get("ticks") or 0
+    if not n:
+        return []
+    share = f" ({100.0 * n / ticks:.0f} % of {ticks})" if ticks else ""
+    return [f"  stopped ticks {n}{share} (stale {n}): the target or the pose was older than the timeout, the robot "
+            "held still"]
 
 
 def _can(s: dict) -> list[str]:

@@ -70,7 +70,10 @@ def _max_abs(ticks: list, group: str, side: str) -> float | None:
     return max(vals) if vals else None
 
 
-def _outcome(events: list, end: dict, complete: bool = True) -> str:
+def _outcome(events: list, end: dict, complete: bool = True, scenario: dict | None = None,
+             d_final: float | None = None) -> str:
+    """The run's own outcome word (:meth:`ddr_pursuit.runtime.games.GameSpec.verdict`) from the record: its
+    capture events, its end and the scenario ``/ddr/config`` holds (``d_final`` [m] the last distance)."""
     if any(e["event"] == "capture" for e in events):
         return "captured"
     if not end and not complete:
@@ -80,7 +83,19 @@ def _outcome(events: list, end: dict, complete: bool = True) -> str:
         return "interrupted"
     if why.startswith(("halted", "not ready", "exception")):
         return "halted"
-    return "not captured" if why else "unknown"
+    return _verdict(scenario if isinstance(scenario, dict) else {}, why, d_final) if why else "unknown"
+
+
+def _verdict(sc: dict, why: str, d_final: float | None) -> str:
+    """The game's word for a run that ended ``why`` without a capture event: as the run printed it."""
+    game = sc.get("game", "capture")
+    if game == "capture":  # decided without a capture is not possible; at the time limit: the thesis's verdict
+        return "escaped" if sc.get("expected") == "escaped" else "timeout"
+    if why == "decided":
+        return "lost"
+    if game == "band" and d_final is not None and sc.get("goal_L") is not None and sc.get("eps") is not None:
+        return "tracked" if abs(d_final - sc["goal_L"]) <= sc["eps"] else "lost"
+    return "tracked"
 
 
 def _refusals(rec) -> dict:
@@ -122,7 +137,9 @@ def summarize(rec) -> dict:
         "rate_hz": rec.config.get("rate_hz"), "duration_s": round(t1 - t0, 6), "ticks": len(ticks),
         "record_state": "complete" if rec.recovered is None else "recovered, incomplete",
         "recovered": rec.recovered,
-        "outcome": _outcome(rec.events, end, rec.recovered is None), "end": end.get("end"),
+        "outcome": _outcome(rec.events, end, rec.recovered is None,
+                            (rec.config.get("options") or {}).get("scenario"), d[-1] if d else None),
+        "end": end.get("end"),
         "exit_status": end.get("exit_status"), "dropped": end.get("dropped", 0),
         "captures": [_r(e.get("t")) for e in rec.events if e["event"] == "capture"],
         "events": [[_r(e.get("t")), e["event"], e.get("detail", "")] for e in rec.events
