@@ -90,6 +90,23 @@ def missing_at_connect(inputs) -> str:
     return f"no target position from system {inputs.evader_system}"
 
 
+def connect_failure(inputs, o) -> str:
+    """The connect timeout's message: what was missing after ``o.connect_timeout_s`` [s], and for a silent link
+    where to look (the URL and its port: the usual cause is a router or autopilot sending elsewhere)."""
+    why = f"{missing_at_connect(inputs)} within {o.connect_timeout_s:g} s"
+    if inputs.hb_ns >= 0:
+        return why
+    return (f"{why} on {o.url}: is that the port the autopilot or mavlink-router sends to (mavlink.url, --mavlink; "
+            f"udpin:0.0.0.0:PORT listens, udpout:HOST:PORT sends first), and system {o.target_sysid} its id "
+            f"(mavlink.target_sysid)?")
+
+
+def accel_words(accel_max: float | None) -> str:
+    """The wheel acceleration bound ``accel_max`` [rad/s^2] the vehicle's limits give, for the log: "unknown" when
+    the vehicle reported none (ATC_ACCEL_MAX unread or 0)."""
+    return "unknown" if accel_max is None else f"{accel_max:.3g} rad/s^2"
+
+
 def not_drivable(inputs, require_guided: bool) -> str | None:
     """Why the vehicle of ``inputs`` (its last heartbeat) will not follow setpoints, or None."""
     from ddr_pursuit.bridge.mavlink.heartbeat import is_guided, mode_name
@@ -206,7 +223,7 @@ class MavlinkTransport(Transport):
             self.proc = self._start_sil()
         if not connect_wait(self.bridge, o.connect_timeout_s, self.clock, alive=lambda: self.fault(0) is None,
                             origin=o.origin):
-            why = self.fault(0) or f"{missing_at_connect(self.bridge.inputs)} within {o.connect_timeout_s:g} s"
+            why = self.fault(0) or connect_failure(self.bridge.inputs, o)
             raise TransportError(why)
         refused = refuse_autopilot(self.bridge.inputs.autopilot)
         if refused:
@@ -410,8 +427,8 @@ def fit_law_to_vehicle(transport: MavlinkTransport, controller, scenario, games,
     for line in out["why"]:
         _log.warning("vehicle limits: %s", line)
     _log.info("vehicle limits: the law plans with Vp %.3g m/s, track_width %.3f m; wheel acceleration %s "
-              "(the vehicle's: %s rad/s^2)", m.vp, 2 * m.b, "undeclared" if declared is None else
-              f"{declared:g} rad/s^2 from the robot file", "none" if m.accel_max is None else f"{m.accel_max:.3g}")
+              "(the vehicle's: %s)", m.vp, 2 * m.b, "undeclared" if declared is None else
+              f"{declared:g} rad/s^2 from the robot file", accel_words(m.accel_max))
     return out
 
 
