@@ -36,8 +36,8 @@ LPN, ATT, GPI = 32, 30, 33
 class Rig:
     """A bridge (controller activated) and a simulated Rover, stepped together."""
 
-    def __init__(self, stream_rate_hz=100.0, bridge_kw=None, **sim_kw):
-        self.sc = get("fig3.8")
+    def __init__(self, stream_rate_hz=100.0, bridge_kw=None, scenario="fig3.8", **sim_kw):
+        self.sc = get(scenario)
         self.link = MavlinkLink("udpin:127.0.0.1:0", source_system=1)
         self.sim = SimAutopilot(f"udpout:127.0.0.1:{self.link.local_port}", self.sc, **sim_kw)
         self.controller = build_controller(self.sc)
@@ -81,7 +81,9 @@ def rig():
 
 
 def test_stock_rate_rover_gets_its_streams_raised_and_then_drives(rig):
-    r = rig().run(0.5)
+    # a capture start: the robot must drive the whole run (the chapter-3 start fig3.8, 3 % of speed margin,
+    # is lost over this rig's one-tick round trip within 0.3-1.3 s, which ends the simulated game and the motion)
+    r = rig(scenario="capture-default").run(0.5)
     assert r.sim.intervals[(1, LPN)] == 1 and r.sim.intervals[(1, ATT)] == 1   # 100 Hz now: every tick
     assert r.sim.intervals[(2, GPI)] == 1                                    # the evader's too
     assert r.sim.commands[mavlink.MAV_CMD_SET_MESSAGE_INTERVAL] == 3         # one request each, all ACCEPTED
