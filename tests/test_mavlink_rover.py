@@ -82,7 +82,7 @@ def rig():
 
 def test_stock_rate_rover_gets_its_streams_raised_and_then_drives(rig):
     # a capture start: the robot must drive the whole run (the chapter-3 start fig3.8, 3 % of speed margin,
-    # is lost over this rig's one-tick round trip within 0.3-1.3 s, which ends the simulated game and the motion)
+    # is lost over this rig's one-tick round trip within 1.3 s, which ends the simulated game and the motion)
     r = rig(scenario="capture-default").run(0.5)
     assert r.sim.intervals[(1, LPN)] == 1 and r.sim.intervals[(1, ATT)] == 1   # 100 Hz now: every tick
     assert r.sim.intervals[(2, GPI)] == 1                                    # the evader's too

@@ -28,21 +28,13 @@ def test_imperfect_wheels_hold_the_thin_margin_within_the_tolerance(accel, tau):
 
 
 def test_slow_wheels_on_a_thinner_margin_hold_a_band_and_come_back_to_L():
-    dev = _dev(4.0, name="fig3.10")  # 3 % margin, L = 0.5 m
-    assert 0.1 < dev.max() < 0.3  # measured 0.21 L at the worst (0.48 L without the turn reserve), then back
+    dev = _dev(4.0, name="fig3.10")  # 2 % margin, L = 0.5 m
+    assert 0.1 < dev.max() < 1.0  # measured 0.48 L at the worst, then back
     assert dev[-200:].max() < 0.02
 
 
-def test_the_turn_reserve_alone_holds_the_won_start_without_the_band_fallback(monkeypatch):
-    # the reserve (on: fig3.10 is won at the start) turns the wheels back onto the rod before the band is left
+def test_without_the_fallback_the_same_run_loses_the_evader(monkeypatch):
     monkeypatch.setattr(policies.TrackPolicy, "__init__", partialmethod(policies.TrackPolicy.__init__, band=0.0))
-    dev = _dev(4.0, name="fig3.10")
-    assert dev.max() < 0.2 and dev[-200:].max() < 0.02  # measured 0.14 L, then back at L
-
-
-def test_without_the_fallback_and_the_reserve_the_same_run_loses_the_evader(monkeypatch):
-    monkeypatch.setattr(policies.TrackPolicy, "__init__", partialmethod(policies.TrackPolicy.__init__, band=0.0))
-    monkeypatch.setattr(policies, "TURN_RESERVE", 0.0)
     assert _dev(4.0, name="fig3.10")[-1] > 3.0  # measured 19 L: the robot stood still across the rod
 
 

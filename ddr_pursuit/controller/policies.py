@@ -21,7 +21,6 @@ from math import atan2, cos, sin, sqrt, tan
 from .band import PHASES
 from .capture.layer import singular_turn, us_band_for
 from .errors import ParameterError
-from .track import START_WINDOW, TURN_RESERVE
 from .wheels import BACKWARD, CCW, CONTROL_NAMES, CONTROL_SIGNS, CW, FORWARD
 
 __all__ = ["CapturePolicy", "TrackPolicy", "BandPolicy", "CODE_NONE", "CODE_CAPTURED", "CODE_LABELS",
@@ -33,7 +32,6 @@ CODE_NONE = -1
 CODE_CAPTURED = 100
 
 _NAN = math.nan
-START_WINDOW_NS = int(START_WINDOW * 1e9)
 
 #: mode -> names of the codes ``0..n-1`` its policy publishes (band: the phases of
 #: :class:`controller.band.BandStrategy`, in the order of ``controller.band.PHASES``).
@@ -328,22 +326,10 @@ class TrackPolicy(_Policy):
         cannot follow the law's demands the rod error grows until the law asks for full speed
         with no turn left (3.28) across the rod, and the robot stands still while the evader
         leaves (measured: fig3.8 lost after 1.8 s with 4 rad/s^2). 0 disables.
-
-    The turn reserve (:data:`controller.track.TURN_RESERVE`, see
-    :func:`controller.track.tracking_unicycle`) is decided at the start, once per reset: on where
-    the start is won (``M <= 0``, Theorem 3.8), off where the evader wins. Slow wheels lose a won
-    start by standing still across the rod (measured: fig3.10 told nothing, 0.48 L off at
-    4 rad/s^2, 0.43 L at 10 rad/s^2; with the reserve 0.21 and 0.055 L); the reserve turns them
-    back onto the rod, where the margin is. From a lost start it would hold what the thesis says is
-    lost (fig3.9, fig3.11 held within 5 %), so there the thesis's law plays and loses. ``M`` is
-    averaged over the first :data:`controller.track.START_WINDOW` [s] (the reserve follows the mean
-    meanwhile, then keeps it): one noisy target position moves ``M`` by as much as fig3.9's whole
-    margin (+0.014 m/s against a 2 cm noise), and a won start on slow wheels passes ``M > 0`` for a
-    moment in its first 0.2 s.
     """
 
     __slots__ = ("_wheel_speeds", "_M", "_unicycle", "_L", "_vp", "_b", "_align", "dist_gain", "band",
-                 "_hold", "_chase", "_reserve", "_m_sum", "_m_n", "_start_ns")
+                 "_hold", "_chase")
 
     def __init__(self, game, params, dist_gain: float = 2.0, band: float = 0.1) -> None:
         super().__init__(params.vp_max, params.r)
@@ -368,23 +354,10 @@ class TrackPolicy(_Policy):
         # the game's own law, or (a game with the rod only) one step never takes: the unicycle branch runs
         self._wheel_speeds: Callable[..., tuple[float, float]] = wheel_speeds or _no_wheel_law
 
-    def reset(self) -> None:
-        """Forget the last decision, the band fallback and the start's turn reserve (the next step decides it)."""
-        super().reset()
-        self._chase = False
-        self._reserve = 0.0
-        self._m_sum = 0.0
-        self._m_n = 0
-        self._start_ns = -1  # the start's window not begun
-
     def step(self, xp, yp, th, xe, ye, vx, vy, now_ns) -> None:
         dx = xp - xe
         dy = yp - ye
         phi = atan2(dy, dx)  # rod from evader to pursuer, thesis eq. 3.9
-        M = self._M
-        m = M(th, phi) if M is not None else _NAN
-        if self._m_n >= 0:  # still in the start's window
-            self._decide(m, now_ns)
         f = self._unicycle
         if f is not None:
             b = self._b
@@ -400,24 +373,14 @@ class TrackPolicy(_Policy):
             if self._chase:
                 u3, u4 = self._hold(th, phi, vx, vy, L, self._vp, b, self._align, self._L, band)
             else:
-                u3, u4 = f(th, phi, vx, vy, L, self._vp, b, self._align, self._L, self.dist_gain, self._reserve)
+                u3, u4 = f(th, phi, vx, vy, L, self._vp, b, self._align, self._L, self.dist_gain)
             u1 = u3 - u4 * b  # unicycle -> rims (controller.wheels.unicycle_to_rims, inlined)
             u2 = u3 + u4 * b
         else:
             u1, u2 = self._wheel_speeds(th, phi, vx, vy)
         self._set_rims(u1, u2)
-        self.code = 1 if m <= 0.0 else 0
-
-    def _decide(self, m: float, now_ns: int) -> None:
-        """The start's turn reserve from the mean of ``M`` [m/s] over its first ``START_WINDOW`` [s]
-        (``now_ns`` [ns]): on while the mean is <= 0, kept when the window ends (NaN, no M: off)."""
-        if self._start_ns < 0:
-            self._start_ns = now_ns
-        self._m_sum += m
-        self._m_n += 1
-        self._reserve = TURN_RESERVE if self._m_sum <= 0.0 else 0.0
-        if now_ns - self._start_ns >= START_WINDOW_NS:
-            self._m_n = -1  # decided for this run
+        M = self._M
+        self.code = (1 if M(th, phi) <= 0.0 else 0) if M is not None else 0
 
 
 class BandPolicy(_Policy):

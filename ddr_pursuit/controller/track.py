@@ -34,7 +34,7 @@ __all__ = [
     "COS_EPS", "DEFAULT_ALIGN_GAIN", "wrap_angle", "align_error", "s_sign", "psi",
     "g_value", "g_max", "optimal_heading", "u3_star", "phi_dot", "phi_dot_general",
     "omega_budget", "tracking_unicycle", "TrackingGame", "real_wheel_refusal", "real_wheel_play", "play_duration",
-    "CHECK_SHARE", "REAL_WHEEL_TOL", "TURN_RESERVE", "START_WINDOW",
+    "CHECK_SHARE", "REAL_WHEEL_TOL", "TURN_RESERVE",
 ]
 
 #: |cos delta| below this counts as det A = 0 (3.14): the rod is perpendicular to the wheels.
@@ -45,8 +45,6 @@ DEFAULT_ALIGN_GAIN = 5.0
 HOLD_FIRST = 0.06
 #: share of the wheel bound the band game keeps for turning onto the rod once the wheels cannot follow it
 TURN_RESERVE = 0.5
-#: how long [s] the chapter-3 policy averages the speed margin M at the start to decide whether it keeps the reserve
-START_WINDOW = 0.1
 _PI = math.pi
 _TWO_PI = 2.0 * math.pi
 
