@@ -511,6 +511,17 @@ class SimAutopilot:
         return True
 
     # -- link out -------------------------------------------------------------------------
+    def _heartbeats(self) -> None:
+        """The vehicle's and the evader's HEARTBEAT, and the EKF origin once there is one."""
+        base = mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED | (mavlink.MAV_MODE_FLAG_SAFETY_ARMED if self.armed else 0)
+        self._send(self.mav, mavlink.MAVLink_heartbeat_message(
+            mavlink.MAV_TYPE_GROUND_ROVER, mavlink.MAV_AUTOPILOT_ARDUPILOTMEGA, base, self.mode,
+            mavlink.MAV_STATE_ACTIVE, 3))
+        self._send(self.evmav, mavlink.MAVLink_heartbeat_message(
+            mavlink.MAV_TYPE_GCS, mavlink.MAV_AUTOPILOT_INVALID, 0, 0, mavlink.MAV_STATE_ACTIVE, 3))
+        if self.origin is not None:
+            self._send_origin()
+
     def _send(self, mav, msg) -> None:
         try:
             mav.send(msg)
@@ -518,20 +529,14 @@ class SimAutopilot:
             return
         self.msgs_out += 1
 
-    def publish(self) -> None:
-        """Heartbeat/origin at 1 Hz, positions at the stream rate (called every physics step)."""
+    def publish(self, heartbeat: bool = False) -> None:
+        """Heartbeat/origin at 1 Hz of simulated time (and whenever ``heartbeat``: the idle publishes of a
+        lockstep run, where simulated time stands still), positions at the stream rate (every physics step)."""
         k = self.tick
         t_ms = int(k * self.dt * 1000.0)
         per_s = int(round(1.0 / self.dt))
-        if k % per_s == 0:
-            base = mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED | (mavlink.MAV_MODE_FLAG_SAFETY_ARMED if self.armed else 0)
-            self._send(self.mav, mavlink.MAVLink_heartbeat_message(
-                mavlink.MAV_TYPE_GROUND_ROVER, mavlink.MAV_AUTOPILOT_ARDUPILOTMEGA, base, self.mode,
-                mavlink.MAV_STATE_ACTIVE, 3))
-            self._send(self.evmav, mavlink.MAVLink_heartbeat_message(
-                mavlink.MAV_TYPE_GCS, mavlink.MAV_AUTOPILOT_INVALID, 0, 0, mavlink.MAV_STATE_ACTIVE, 3))
-            if self.origin is not None:
-                self._send_origin()
+        if heartbeat or k % per_s == 0:
+            self._heartbeats()
         body = self.body
         wl, wr = self.plant.wheel_command
         r, b = self.prm.r, self.prm.b
@@ -621,6 +626,7 @@ class SimAutopilot:
         import select
 
         self.lockstep = True
+        self._idle_hb_ns = 0
         end = clock() + int(seconds * 1e9)
         next_idle = 0
         running = True
@@ -630,7 +636,10 @@ class SimAutopilot:
                 now = clock()
                 if (self.accepted + self.ignored == 0 or not running or self.ended) and now >= next_idle:
                     self.tick += 1  # as after a step: the clock moves on, then the state goes out
-                    self.publish()
+                    # (a heartbeat on each idle publish: simulated time stands still, its 1 Hz would never come)
+                    self.publish(heartbeat=now >= self._idle_hb_ns)
+                    if now >= self._idle_hb_ns:
+                        self._idle_hb_ns = now + 1_000_000_000  # at 1 Hz of wall time
                     next_idle = now + int(idle_s * 1e9)
                 try:
                     select.select([self.conn.port], [], [], 0.005)
