@@ -57,8 +57,10 @@ def test_a_sil_run_tells_the_law_the_injected_age_measured_through_timesync(run_
     assert s50["timesync"]["width_s"] <= 0.01 + 1e-9
     assert s0["age_told"]["delay_s"] == pytest.approx(0.0, abs=half)
     assert s50["age_told"]["delay_s"] == pytest.approx(0.05, abs=half)
-    assert law0.imp.delay == s0["age_told"]["delay_s"] and "delay" not in law0.imp.undeclared
-    assert law50.imp.delay == s50["age_told"]["delay_s"] and "delay" not in law50.imp.undeclared
+    # (the summary's figure is rounded: 0.045 there is 0.045000000000000005 in the law)
+    assert law0.imp.delay == pytest.approx(s0["age_told"]["delay_s"], abs=1e-9) and "delay" not in law0.imp.undeclared
+    assert law50.imp.delay == pytest.approx(s50["age_told"]["delay_s"], abs=1e-9)
+    assert "delay" not in law50.imp.undeclared
 
 
 @pytest.mark.timeout(120)
