@@ -86,7 +86,10 @@ ROWS = {
 STAMPED = frozenset(("delay 50 ms stamped",))
 #: what the robust law is told, by pursuer name: the row's values times this factor, every key (a 0 is
 #: declared too); 0: nothing declared, the robot file silent (the law's own defaults apply)
-DECLARED = {"robust": 1.0, "robust-none": 0.0, "robust-x0.25": 0.25, "robust-x4": 4.0}
+DECLARED = {"robust": 1.0, "robust-none": 0.0, "robust-x0.25": 0.25, "robust-x4": 4.0,
+            "robust-delay": 1.0, "robust-accel": 1.0}
+#: diagnostic pursuers told only some keys (the rest undeclared): which missing knowledge costs
+ONLY = {"robust-delay": ("delay",), "robust-accel": ("accel_max",)}
 GAINS = (3.0, 5.0, 8.0, 12.0, 20.0, 30.0, 50.0)
 TIME_EVADERS = ("capture-optimal", "best-response")
 #: the issue-21 evaders (sim.evaders): timed against pure pursuit tuned for each of them too
@@ -160,7 +163,8 @@ def play(params: tuple, start: tuple, imperfection: tuple, pursuer: str = "robus
     if pursuer in DECLARED:
         f = DECLARED[pursuer]
         told = {k: min(v * f, hi) for k, v, hi in (("delay", delay, 0.5), ("noise", noise, 1.0),
-                                                   ("accel_max", accel, math.inf), ("tau", tau, 1.0)) if f}
+                                                   ("accel_max", accel, math.inf), ("tau", tau, 1.0))
+                if f and k in ONLY.get(pursuer, (k,))}
         measured = connect_age(delay, noise, 1000 + seed) if stamped else None
         if measured is not None:  # honest stamps: the measured age replaces whatever was declared
             told["delay"] = measured

@@ -155,7 +155,11 @@ DELAY_ID_MAX = 0.15
 DELAY_ID_TC = 0.5
 DELAY_ID_CONTRAST = 0.5
 DELAY_ID_POWER = 1e-7
-DELAY_ID_MIN_S = 0.3
+#: ... and once DELAY_ID_MIN_S [s] of samples follow the history's DELAY_ID_MAX (measured, b = 0.25 with an
+#: undeclared 50 ms and 4 rad/s^2 at Ve/Vp 0.6/0.7/0.8: 0.3 s believed the age at 0.49 s, 1.62 / 1.62 / 1.61 x
+#: the value; 0.05 s at 0.2-0.3 s, 1.45 / 1.46 / 1.47; the first 0.3 s at a zero age overshot the axis. 0 was
+#: 1.40 but lowered a declared 4x-too-loose bound twice, below what the robot showed)
+DELAY_ID_MIN_S = 0.05
 DELAY_ID_EVERY = 3
 #: the wheel response compared with the model's (module doc, 6): over RESP_WINDOW [s] the largest turn-rate
 #: change per grid step the observed heading shows against the model's; where the model's reached RESP_MIN
