@@ -398,9 +398,23 @@ def test_the_evader_noise_is_measured_from_the_residuals():
     assert 0.035 < pol.noise_seen < 0.07 and not pol._ideal_ok
     assert pol._fa < 0.5 and pol._gate > 0.2  # the filter and its gate follow the measurement
     pol = _dist_policy({"monitor": False})
+    pol._st_on = False  # (a pose that never turns is no ideal robot: the first-turn test's, not this one's)
     for k in range(300):
         pol.step(0.0, 0.0, 0.0, 3.0 + 0.004 * k, 1.0, math.nan, math.nan, k * 10 * _MS)
     assert pol.noise_seen < 1e-3 and pol._ideal_ok and pol._fa == 1.0
+
+
+def test_a_first_turn_the_observed_heading_does_not_show_says_the_robot_is_not_ideal():
+    pol = _dist_policy({"monitor": False})
+    _lagged_unicycle(pol, seconds=0.3)  # ideal wheels, the pose observed at once: the heading follows
+    assert pol._ideal_ok and not pol._st_on  # judged, and found ideal
+    pol = _dist_policy({"monitor": False})
+    ideal = []
+    for k in range(30):  # the law turns; the observed heading stays (an age, a drive the model lacks)
+        pol.step(0.0, 0.0, 0.0, 1.0, 3.0, math.nan, math.nan, k * 10 * _MS)
+        ideal.append((pol._ideal_ok, pol._st_on))
+    assert not pol._ideal_ok and (True, True) in ideal and not pol._st_on
+    assert math.isnan(pol.delay_seen)  # before any age was measured
 
 
 def test_wheel_reversals_say_the_robot_is_not_ideal():

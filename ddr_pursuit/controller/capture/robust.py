@@ -62,7 +62,8 @@ wheel. With a late, noisy estimate or wheels that cannot jump from ``+wmax`` to
    default stays). The largest turn-rate change per step of the observed heading and of the wheel
    model, over 0.2 s windows, say more: a declared bound the robot visibly fails to reach is lowered
    to what it showed, a declared lag it visibly beats is shortened in their ratio, and the age
-   measured against the old model starts again. Missing keys get :data:`UNDECLARED`'s values, and an
+   measured against the old model starts again. Before any age is measured, the first turn from rest
+   judges: a heading that shows under a quarter of the model's first turn is no ideal robot's. Missing keys get :data:`UNDECLARED`'s values, and an
    undeclared robot is played as ideal (the exact law near the axis, once a few samples measured the
    noise) until a stall, a measured noise or a burst of wheel reversals says otherwise.
 
@@ -161,6 +162,13 @@ DELAY_ID_POWER = 1e-7
 #: 1.40 but lowered a declared 4x-too-loose bound twice, below what the robot showed)
 DELAY_ID_MIN_S = 0.05
 DELAY_ID_EVERY = 3
+#: the first turn from rest (module doc, 6): once the wheel model turned START_TURN [rad], an observed turn
+#: below START_SHARE [-] of it says the robot is not the ideal one (an unseen age or a slower drive: 50 ms
+#: shows none of the model's first 0.05 rad; one period of pose latency shows about half). Measured, b = 0.25,
+#: undeclared 50 ms + 4 rad/s^2 at Ve/Vp 0.6/0.7/0.8: 1.45 / 1.46 / 1.47 -> 1.34 / 1.38 / 1.40 x the value
+#: (the exact law's full-rate rotation ran 0.2 s on the late heading and overshot the axis); ideal rows unchanged
+START_TURN = 0.05
+START_SHARE = 0.25
 #: the wheel response compared with the model's (module doc, 6): over RESP_WINDOW [s] the largest turn-rate
 #: change per grid step the observed heading shows against the model's; where the model's reached RESP_MIN
 #: of its bound and the robot's stays below RESP_SLOW of the model's, a declared acceleration bound is
@@ -351,7 +359,7 @@ class RobustCapturePolicy(_Policy):
                  "monitor", "fallback", "fallbacks", "_mon_ns", "_mon_ttc", "_fb_until", "_fb_hold", "_fb_left_ns",
                  "_pp_side", "_period", "_l", "_ve_delay", "_r2", "_r2_n", "_noise", "_noise_ns", "_rev", "_lsign",
                  "_rsign", "_ideal_ok", "noise_seen", "_mon_near2", "_ox", "_oy", "_delay", "delay_seen",
-                 "_id_m", "_id_k", "_id_cnt", "_id_oacc", "_id_macc", "_id_mod", "_id_head", "_id_err", "_id_pow",
+                 "_id_m", "_id_k", "_st_m", "_st_o", "_st_on", "_id_cnt", "_id_oacc", "_id_macc", "_id_mod", "_id_head", "_id_err", "_id_pow",
                  "_id_n", "_th_prev", "_id_min_n", "_alpha_real", "_amax", "_rate_prev",
                  "accel_seen", "_r_over_b", "_accel_told", "pose_t_ns", "ev_t_ns", "_pose_seen",
                  "_pose_at", "_ev_seen", "_id_span", "_id_t", "_id_be", "_id_best", "_id_tot", "_side_t", "_flip_hold", "_mrate_prev", "_pk", "_tau", "_id_o", "_id_h", "_id_w")
@@ -528,6 +536,9 @@ class RobustCapturePolicy(_Policy):
         self._th_prev = _NAN
         self._id_span = 0.0
         self._id_t = -1  # the stamp [ns] of the pose that closed the last grid sample
+        self._st_m = 0.0
+        self._st_o = 0.0
+        self._st_on = START_TURN > 0.0
 
     def _reset_response(self) -> None:
         """The wheel response's state back to rest (:meth:`reset`; the lag back to the declared)."""
@@ -901,6 +912,8 @@ class RobustCapturePolicy(_Policy):
         step = (t - tp) * 1e-9 if tp >= 0 and t > tp else cnt * self._period
         self._seen_accel(o, step)
         self._response(o, self._id_macc, step)
+        if self._st_on:
+            self._start_lag(o, self._id_macc)
         K = self._id_k
         h = self._id_head + 1
         if h >= len(self._id_mod):
@@ -924,6 +937,20 @@ class RobustCapturePolicy(_Policy):
                        or seen < told / 1.5 - 0.5 * self._period) else told
         if use != self._delay:
             self._use_delay(use)
+
+    def _start_lag(self, o: float, mo: float) -> None:
+        """The first turn from rest (module doc, 6): ``o``, ``mo`` [rad] the observed and modelled heading
+        increments of a grid step, summed until the model turned START_TURN [rad]; an observed turn below
+        START_SHARE of it is an age or a bound the ideal robot has not: no exact law from then on (its
+        full-rate rotation, told nothing, overshot the axis before the age was measured)."""
+        self._st_m += mo
+        self._st_o += o
+        m = self._st_m if self._st_m > 0.0 else -self._st_m
+        if m < START_TURN:
+            return
+        self._st_on = False
+        if (self._st_o if self._st_o > 0.0 else -self._st_o) < START_SHARE * m and self._ideal_ok:
+            self._not_ideal()
 
     def _compare(self, o: float, h: int, K: int) -> bool:
         """One share of the age comparison (:meth:`_identify`): the observed increment ``o`` [rad] of a
