@@ -414,7 +414,7 @@ def test_a_first_turn_the_observed_heading_does_not_show_says_the_robot_is_not_i
         pol.step(0.0, 0.0, 0.0, 1.0, 3.0, math.nan, math.nan, k * 10 * _MS)
         ideal.append((pol._ideal_ok, pol._st_on))
     assert not pol._ideal_ok and (True, True) in ideal and not pol._st_on
-    assert math.isnan(pol.delay_seen)  # before any age was measured
+    assert math.isnan(pol.delay_seen) and pol._delay == _rb.START_AGE  # before any age was measured
 
 
 def test_wheel_reversals_say_the_robot_is_not_ideal():

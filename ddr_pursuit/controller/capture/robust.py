@@ -63,7 +63,8 @@ wheel. With a late, noisy estimate or wheels that cannot jump from ``+wmax`` to
    model, over 0.2 s windows, say more: a declared bound the robot visibly fails to reach is lowered
    to what it showed, a declared lag it visibly beats is shortened in their ratio, and the age
    measured against the old model starts again. Before any age is measured, the first turn from rest
-   judges: a heading that shows under a quarter of the model's first turn is no ideal robot's. Missing keys get :data:`UNDECLARED`'s values, and an
+   judges: a heading that shows under a quarter of the model's first turn is no ideal robot's, and
+   its age is taken as ``START_AGE`` [s] until one is measured. Missing keys get :data:`UNDECLARED`'s values, and an
    undeclared robot is played as ideal (the exact law near the axis, once a few samples measured the
    noise) until a stall, a measured noise or a burst of wheel reversals says otherwise.
 
@@ -169,6 +170,12 @@ DELAY_ID_EVERY = 3
 #: (the exact law's full-rate rotation ran 0.2 s on the late heading and overshot the axis); ideal rows unchanged
 START_TURN = 0.05
 START_SHARE = 0.25
+#: ... and until an age is measured, an undeclared one is START_AGE [s] from then on, not 0 (a heading that
+#: showed under a quarter of the turn is at least half the turn's 0.07 s late; 0.08 s is what 50 ms reads
+#: against the default 6 rad/s^2 model on a 4 rad/s^2 drive, 0.07-0.10 s). Measured on the row above:
+#: 0 / 0.03 / 0.05 / 0.08 s -> 1.34 / 1.30 / 1.30 / 1.30 at 0.6, 1.38 / 1.35 / 1.34 / 1.32 at 0.7,
+#: 1.40 / 1.37 / 1.35 / 1.33 at 0.8; at 0.9 8 / 8 / 8 / 9 of 11 captured
+START_AGE = 0.08
 #: the wheel response compared with the model's (module doc, 6): over RESP_WINDOW [s] the largest turn-rate
 #: change per grid step the observed heading shows against the model's; where the model's reached RESP_MIN
 #: of its bound and the robot's stays below RESP_SLOW of the model's, a declared acceleration bound is
@@ -942,7 +949,8 @@ class RobustCapturePolicy(_Policy):
         """The first turn from rest (module doc, 6): ``o``, ``mo`` [rad] the observed and modelled heading
         increments of a grid step, summed until the model turned START_TURN [rad]; an observed turn below
         START_SHARE of it is an age or a bound the ideal robot has not: no exact law from then on (its
-        full-rate rotation, told nothing, overshot the axis before the age was measured)."""
+        full-rate rotation, told nothing, overshot the axis before the age was measured), and an undeclared age
+        not yet measured is START_AGE [s] (at zero the continuous law overshot it too)."""
         self._st_m += mo
         self._st_o += o
         m = self._st_m if self._st_m > 0.0 else -self._st_m
@@ -951,6 +959,8 @@ class RobustCapturePolicy(_Policy):
         self._st_on = False
         if (self._st_o if self._st_o > 0.0 else -self._st_o) < START_SHARE * m and self._ideal_ok:
             self._not_ideal()
+            if "delay" in self.imp.undeclared and self._delay == 0.0 and not self.delay_seen == self.delay_seen:
+                self._use_delay(START_AGE)
 
     def _compare(self, o: float, h: int, K: int) -> bool:
         """One share of the age comparison (:meth:`_identify`): the observed increment ``o`` [rad] of a
