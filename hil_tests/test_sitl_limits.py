@@ -13,7 +13,7 @@ import pytest
 
 from ddr_pursuit.runtime.bringup.mavlink_steps import GCS_FAILSAFE
 from hil_tests.sitl import mavlink
-from hil_tests.test_sitl_rover import Fleeing, _speed, finish, start_run, true_capture
+from hil_tests.test_sitl_rover import Fleeing, _speed, finish, robot_file, start_run, true_capture
 
 pytestmark = [pytest.mark.sitl, pytest.mark.timeout(300)]
 
@@ -22,27 +22,9 @@ TURN_MAX = math.radians(120.0)              # stock ATC_STR_RAT_MAX [rad/s]
 
 
 def fast_turning_file(tmp_path, port: int, seconds: float = 45.0, vp: float = VP, b: float = B) -> str:
-    text = f"""[robot]
-wheel_radius = {R}
-track_width = {2 * b:.4f}
-max_motor_speed = {vp / R:g}
-
-[game]
-mode = "capture"
-evader_speed = 0.5
-capture_radius = {L}
-seconds = {seconds}
-
-[output]
-transport = "mavlink"
-
-[mavlink]
-url = "udpin:127.0.0.1:{port}"
-connect_timeout = 20.0
-"""
-    path = tmp_path / "rover-fast-turning.toml"
-    path.write_text(text)
-    return str(path)
+    """The robot file of a chassis turning faster than the vehicle lets it (its own track, not Vp / turn cap)."""
+    assert R == 0.1  # robot_file's wheel radius
+    return robot_file(tmp_path, port, seconds, vp=vp, b=b, name="rover-fast-turning.toml")
 
 
 @pytest.mark.parametrize("rate", [None, 100.0])

@@ -26,14 +26,16 @@ VP, VE, L = 1.5, 0.5, 1.0          # the robot file's speed [m/s], the target's 
 TURN_MAX = math.radians(120.0)     # stock ATC_STR_RAT_MAX [rad/s]
 
 
-def robot_file(tmp_path, port: int, seconds: float = 25.0) -> str:
-    """A Rover robot file whose wheel model is the vehicle's: Vp = 1.5 m/s, b = Vp / ATC_STR_RAT_MAX."""
-    b = VP / TURN_MAX
+def robot_file(tmp_path, port: int, seconds: float = 25.0, vp: float = VP, b: float | None = None,
+               name: str = "rover.toml") -> str:
+    """A Rover robot file: speed ``vp`` [m/s], half track ``b`` [m] (default Vp / ATC_STR_RAT_MAX: the
+    vehicle's own wheel model), wheel radius 0.1 m, a capture of a target at VE."""
+    b = vp / TURN_MAX if b is None else b
     text = f"""[robot]
 wheel_radius = 0.1
 track_width = {2 * b:.4f}
 gear_ratio = 1.0
-max_motor_speed = {VP / 0.1:g}
+max_motor_speed = {vp / 0.1:g}
 
 [game]
 mode = "capture"
@@ -48,7 +50,7 @@ transport = "mavlink"
 url = "udpin:127.0.0.1:{port}"
 connect_timeout = 20.0
 """
-    path = tmp_path / "rover.toml"
+    path = tmp_path / name
     path.write_text(text)
     return str(path)
 
