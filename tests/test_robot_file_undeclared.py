@@ -2,7 +2,7 @@
 
 The capture law (controller.capture.robust) measures or assumes conservatively what nobody declared,
 and plays a declared 0 as ideal; the track game refuses, at configure time, a start whose speed margin
-the declared imperfections eat (controller.track.real_wheel_refusal). Both must be reached from the
+the declared imperfections eat (controller.track_check.real_wheel_refusal). Both must be reached from the
 robot file as they are from the law's own options.
 """
 import json
@@ -156,7 +156,7 @@ def test_the_key_descriptions_say_what_the_track_check_does_with_a_left_out_key(
 def test_a_robot_files_track_run_is_judged_at_the_checks_tolerance():
     """The real-wheel check holds a start to +-10 % of L; the run's verdict uses the same tolerance (the
     thesis's scenarios keep 5 %), so an accepted start is not reported lost at 6 % (named edge case)."""
-    from ddr_pursuit.controller.track import REAL_WHEEL_TOL
+    from ddr_pursuit.controller.track_check import REAL_WHEEL_TOL
     from ddr_pursuit.runtime.robotfile import loads
     sc = loads('[game]\nmode = "track"\nevader_speed = 0.3\n').scenario()
     assert sc.track_tol == REAL_WHEEL_TOL == 0.1

@@ -8,7 +8,8 @@ import pytest
 
 from ddr_pursuit.controller.errors import ParameterError
 from ddr_pursuit.controller.estimator import AlphaBetaEstimator
-from ddr_pursuit.controller.track import TrackingGame, real_wheel_play, real_wheel_refusal
+from ddr_pursuit.controller.track import TrackingGame
+from ddr_pursuit.controller.track_check import real_wheel_play, real_wheel_refusal
 from ddr_pursuit.sim import runner, scenarios
 
 
@@ -80,7 +81,7 @@ def test_noise_beyond_half_the_tolerance_is_refused_whatever_the_margin():
 
 
 def test_the_check_plays_every_seed_and_stops_at_the_first_loss():
-    from ddr_pursuit.controller import track
+    from ddr_pursuit.controller import track_check as track
     _, g, th, phi = _start("fig3.8")
     calls = []
     real = track.real_wheel_play

@@ -7,7 +7,8 @@ import math
 
 import pytest
 
-from ddr_pursuit.controller.track import TrackingGame, real_wheel_refusal
+from ddr_pursuit.controller.track import TrackingGame
+from ddr_pursuit.controller.track_check import real_wheel_refusal
 from ddr_pursuit.sim import runner, scenarios
 
 

@@ -358,7 +358,8 @@ def track_one(task: tuple) -> dict:
         est = {"estimator_alpha": a, "estimator_beta": b}
         kw["pursuer_options"] = {"estimator": est}
     if sc.game == "track":
-        from ddr_pursuit.controller.track import TrackingGame, real_wheel_refusal
+        from ddr_pursuit.controller.track import TrackingGame
+        from ddr_pursuit.controller.track_check import real_wheel_refusal
         xp, yp, th = sc.pursuer_pose
         phi = math.atan2(yp - sc.evader_xy[1], xp - sc.evader_xy[0])
         t0 = time.perf_counter()

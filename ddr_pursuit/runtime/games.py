@@ -261,7 +261,7 @@ class TrackSpec(GameSpec):
         # cannot hold
         robot = {k: v for k, v in ((options or {}).get("robot") or {}).items() if v is not None}
         if robot:
-            from ddr_pursuit.controller.track import real_wheel_refusal
+            from ddr_pursuit.controller.track_check import real_wheel_refusal
             _, phi = _bearing(scenario)
             # the check plays the run's own estimator: the same gains
             gains = {k: v for k, v in est.items() if k in ("estimator_alpha", "estimator_beta")}

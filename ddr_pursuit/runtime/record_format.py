@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import json
 import math
-from dataclasses import fields, is_dataclass
 
 from ddr_pursuit.bridge.target.reasons import REASONS
 from ddr_pursuit.controller.policies import code_name
@@ -19,6 +18,7 @@ from ddr_pursuit.controller.status import MODE_NAMES, REASON_NAMES
 
 from .record_game import SCHEMA as _GAME
 from .record_inputs import CAN_DETAIL, CAN_REFUSED, LINK_DETAIL, LINK_REFUSED
+from .record_values import finite, jsonable, prune  # (re-exported: the writers and readers import them from here)
 
 __all__ = ["TICK_FIELDS", "EVENTS", "TOPICS", "PROFILE", "SCHEMAS", "finite", "jsonable", "prune", "tick_message",
            "tick_json", "package_version"]
@@ -112,34 +112,6 @@ SCHEMAS = {
     # the game actually played, once the drives arm (:mod:`ddr_pursuit.runtime.record_game`)
     "game": _GAME,
 }
-
-
-def prune(obj):
-    """``obj`` with every None member of its (nested) objects left out: how a record writes "no valid value"."""
-    if isinstance(obj, dict):
-        return {k: prune(v) for k, v in obj.items() if v is not None}
-    return obj
-
-
-def finite(v: float):
-    return v if v == v and v not in (math.inf, -math.inf) else None
-
-
-def jsonable(obj, depth: int = 0):
-    """Options / scenario objects as plain JSON values (dataclasses by field, NaN as null, the rest as str)."""
-    if depth > 8:
-        return str(obj)
-    if is_dataclass(obj) and not isinstance(obj, type):
-        return {f.name: jsonable(getattr(obj, f.name), depth + 1) for f in fields(obj)}
-    if isinstance(obj, dict):
-        return {str(k): jsonable(v, depth + 1) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [jsonable(v, depth + 1) for v in obj]
-    if isinstance(obj, float):
-        return finite(obj)
-    if obj is None or isinstance(obj, (bool, int, str)):
-        return obj
-    return str(obj)
 
 
 def tick_message(row: list) -> dict:

@@ -83,7 +83,7 @@ def _robot(controller) -> dict | None:
 def game_message(controller, fit: dict | None, t: float) -> dict:
     """The ``/ddr/game`` message of ``controller`` (configured) at arm time ``t`` [s], with the transport's
     ``fit`` dict (None: none). Reads public fields only; the numbers not there are left out."""
-    from .record_format import jsonable, prune
+    from .record_values import jsonable, prune
     p = getattr(controller, "params", None)
     out: dict = {"t": _f(t), "mode": getattr(controller, "mode_name", None)}
     for k in _PARAMS:

@@ -99,7 +99,7 @@ class RobotFile:
         if mode == "track":
             # a real robot is judged at the tolerance the configure-time check holds it to (the thesis's
             # scenarios keep their 5 %): a start the check accepted is never called lost by a tighter one
-            from ddr_pursuit.controller.track import REAL_WHEEL_TOL
+            from ddr_pursuit.controller.track_check import REAL_WHEEL_TOL
             sc = sc.with_(track_tol=REAL_WHEEL_TOL)
             return sc.with_(pursuer_options=self._track_options(told)) if told else sc
         if mode != "capture":
@@ -264,7 +264,7 @@ class RobotFile:
 
     def _check_track_wheels(self, sc) -> None:
         """The track game refuses, at configure time, a start whose speed margin the declared imperfections
-        eat (controller.track.real_wheel_refusal): the run's own controller build, so the same reason."""
+        eat (controller.track_check.real_wheel_refusal): the run's own controller build, so the same reason."""
         told = (sc.pursuer_options or {}).get("robot")
         if sc.game != "track" or not told:
             return

@@ -90,7 +90,7 @@ SECTIONS: dict[str, str] = {
 }
 
 #: robot-file key -> the name the capture law (controller.capture.robust) and the track game's real-wheel
-#: refusal (controller.track.real_wheel_refusal) give it. Left out of a file such a key is undeclared, which
+#: refusal (controller.track_check.real_wheel_refusal) give it. Left out of a file such a key is undeclared, which
 #: is not a declared 0: the template shows it commented out
 IMPERFECTIONS = {"robot.sensing_delay": "delay", "robot.sensing_noise": "noise",
                  "robot.max_wheel_accel": "accel_max", "robot.motor_lag": "tau"}

@@ -128,12 +128,12 @@ def _track_options(args, sc) -> dict:
 
 
 def _track_tolerance(args, sc):
-    """The scenario judged at the real-wheel tolerance (``controller.track.REAL_WHEEL_TOL`` of L, the one
+    """The scenario judged at the real-wheel tolerance (``controller.track_check.REAL_WHEEL_TOL`` of L, the one
     the configure-time check judges) once a real wheel or sensor is simulated: a start the check accepted
     is never called lost by the ideal figures' tighter ``track_tol``; the ideal game keeps its own."""
     if sc.game != "track" or not (args.delay or args.tau or args.accel_max or args.noise):
         return sc
-    from ddr_pursuit.controller.track import REAL_WHEEL_TOL
+    from ddr_pursuit.controller.track_check import REAL_WHEEL_TOL
     return sc.with_(track_tol=max(sc.track_tol, REAL_WHEEL_TOL))
 
 
