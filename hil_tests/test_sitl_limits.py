@@ -70,12 +70,14 @@ def test_the_gcs_failsafe_on_our_heartbeat_stops_the_rover_sooner_after_a_sigkil
     path = fast_turning_file(tmp_path, sitl.udp_port, seconds=90.0, vp=1.5, b=1.5 / TURN_MAX)
     n_texts = len(sitl.texts)
     try:
-        for k, v in dict(GCS_FAILSAFE, **{gcs: 1}).items():
-            sitl.set_param(k, float(v))
-        # the failsafe holds the vehicle while no program of ours runs: --mavlink-arm puts it back into GUIDED
         p = start_run(path, "--mavlink-arm")
         try:
             sitl.wait(lambda: sitl.speed(4) >= 1.2, 80.0, "the rover at speed")
+            # the failsafe armed only now, at speed: a loaded test machine that stalls our run for 1.5 s before
+            # the kill would otherwise trip it early (seen once with two CI runs side by side) and hold the rover
+            for k, v in dict(GCS_FAILSAFE, **{gcs: 1}).items():
+                sitl.set_param(k, float(v))
+            sitl.wait(lambda: sitl.speed(4) >= 1.2, 20.0, "the rover at speed with the failsafe set")
             t_sig, v_sig = sitl.boot_s, sitl.speed(4)
             tr = sitl.truth[-1]
             p.send_signal(signal.SIGKILL)
