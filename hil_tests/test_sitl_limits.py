@@ -13,7 +13,15 @@ import pytest
 
 from ddr_pursuit.runtime.bringup.mavlink_steps import GCS_FAILSAFE
 from hil_tests.sitl import mavlink
-from hil_tests.test_sitl_rover import Fleeing, _speed, finish, robot_file, start_run, true_capture
+from hil_tests.test_sitl_rover import (
+    Fleeing,
+    finish,
+    first_still,
+    robot_file,
+    start_run,
+    stop_figures,
+    true_capture,
+)
 
 pytestmark = [pytest.mark.sitl, pytest.mark.timeout(300)]
 
@@ -87,8 +95,7 @@ def test_the_gcs_failsafe_on_our_heartbeat_stops_the_rover_sooner_after_a_sigkil
                 p.kill()
                 p.wait()
         sitl.wait(lambda: sitl.boot_s > t_sig + 5.0, 20.0, "5 s of vehicle time after the kill")
-        after = sitl.truth_since(t_sig)
-        still = next((x for i, x in enumerate(after[4:], 4) if _speed(after[i - 4:i + 1]) < 0.05), None)
+        still = first_still(sitl, t_sig)
         fs_text = next(((t, text) for t, text in sitl.texts[n_texts:] if t > t_sig and "Failsafe" in text), None)
         mode = sitl.mode
     finally:  # the session's SITL is shared: its ground station's heartbeat clears the failsafe, then it is off
@@ -102,8 +109,7 @@ def test_the_gcs_failsafe_on_our_heartbeat_stops_the_rover_sooner_after_a_sigkil
         for k in ("FS_GCS_ENABLE", "FS_TIMEOUT", "FS_ACTION"):
             sitl.set_param(k, before[k])
     assert still is not None and fs_text is not None, sitl.texts[-6:]
-    stop_s = still.t - t_sig
-    dist = math.hypot(still.north - tr.north, still.east - tr.east)
+    stop_s, dist = stop_figures(still, t_sig, tr)
     print(f"SIGKILL at {v_sig:.2f} m/s with the GCS failsafe: {fs_text[1]!r} after {fs_text[0] - t_sig:.2f} s, "
           f"stopped after {stop_s:.2f} s and {dist:.2f} m (vehicle time), mode {mode}")
     assert fs_text[0] - t_sig <= 2.8                      # FS_GCS_TIMEOUT + FS_TIMEOUT (2 s), at the 10 Hz check

@@ -26,6 +26,18 @@ VP, VE, L = 1.5, 0.5, 1.0          # the robot file's speed [m/s], the target's 
 TURN_MAX = math.radians(120.0)     # stock ATC_STR_RAT_MAX [rad/s]
 
 
+def first_still(sitl, t_sig: float):
+    """The first ground-truth sample after vehicle time ``t_sig`` [s] where the rover's speed over five samples
+    is below 0.05 m/s (it has stopped), or None."""
+    after = sitl.truth_since(t_sig)
+    return next((x for i, x in enumerate(after[4:], 4) if _speed(after[i - 4:i + 1]) < 0.05), None)
+
+
+def stop_figures(still, t_sig: float, tr) -> tuple[float, float]:
+    """Time [s] and distance [m] from the signal (vehicle time ``t_sig``, ground truth ``tr``) to ``still``."""
+    return still.t - t_sig, math.hypot(still.north - tr.north, still.east - tr.east)
+
+
 def robot_file(tmp_path, port: int, seconds: float = 25.0, vp: float = VP, b: float | None = None,
                name: str = "rover.toml") -> str:
     """A Rover robot file: speed ``vp`` [m/s], half track ``b`` [m] (default Vp / ATC_STR_RAT_MAX: the
@@ -213,12 +225,10 @@ def test_sigterm_at_speed_stops_the_rover_at_its_deceleration_limit(sitl, tmp_pa
             p.kill()
             p.wait()
     sitl.wait(lambda: sitl.boot_s > t_sig + 4.0, 20.0, "4 s of vehicle time after the signal")
-    after = sitl.truth_since(t_sig)
-    still = next((x for i, x in enumerate(after[4:], 4) if _speed(after[i - 4:i + 1]) < 0.05), None)
+    still = first_still(sitl, t_sig)
     assert rc == 128 + signal.SIGTERM, (rc, err[-2000:])
     assert still is not None
-    stop_s = still.t - t_sig
-    dist = math.hypot(still.north - tr.north, still.east - tr.east)
+    stop_s, dist = stop_figures(still, t_sig, tr)
     print(f"SIGTERM at {v_sig:.2f} m/s: stopped after {stop_s:.2f} s and {dist:.2f} m (vehicle time)")
     # decelerating at ATC_DECEL_MAX (= ATC_ACCEL_MAX = 1 m/s^2) takes v / 1 s; plus the speed loop's settling
     assert stop_s <= v_sig / 1.0 + 1.0
@@ -242,12 +252,10 @@ def test_after_sigkill_only_the_vehicles_own_guided_timeout_stops_it(sitl, tmp_p
             p.kill()
             p.wait()
     sitl.wait(lambda: sitl.boot_s > t_sig + 7.0, 20.0, "7 s of vehicle time after the kill")
-    after = sitl.truth_since(t_sig)
-    still = next((x for i, x in enumerate(after[4:], 4) if _speed(after[i - 4:i + 1]) < 0.05), None)
+    still = first_still(sitl, t_sig)
     timeout_text = next((t for t, text in sitl.texts[n_texts:] if "target not received" in text), None)
     assert still is not None and timeout_text is not None
-    stop_s = still.t - t_sig
-    dist = math.hypot(still.north - tr.north, still.east - tr.east)
+    stop_s, dist = stop_figures(still, t_sig, tr)
     print(f"SIGKILL at {v_sig:.2f} m/s: Guided timeout after {timeout_text - t_sig:.2f} s, stopped after "
           f"{stop_s:.2f} s and {dist:.2f} m (vehicle time)")
     assert 2.5 <= timeout_text - t_sig <= 3.5                       # the 3 s timeout, nothing earlier
