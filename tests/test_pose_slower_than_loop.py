@@ -17,6 +17,7 @@ import math
 
 import pytest
 
+from ddr_pursuit.controller.capture.robust import NOISE_IDEAL
 from ddr_pursuit.controller.loop import PursuitController
 from ddr_pursuit.controller.params import CaptureParams
 
@@ -75,22 +76,27 @@ def faster():
 
 def test_repeated_poses_are_not_measured_as_noise_or_acceleration(matched, faster):
     """The evader noise and the wheel acceleration the policy measures are the same whether the loop runs
-    at the pose rate or 2.5 times faster (before the fix at 100 Hz: 2.5 mm and about 300 rad/s^2)."""
+    at the pose rate or 2.5 times faster (before the fix at 100 Hz: 2.5 mm and about 300 rad/s^2). The
+    evader curves away, so a straight-line filter sees about 0.1 mm at either rate: the bound is a tenth of
+    what the law takes for an ideal sensor (NOISE_IDEAL, 3 mm), eight times below the 2.5 mm misreading."""
     _, m = matched
     _, f = faster
-    assert m.noise_seen < 1e-4 and m.accel_seen < 2.0 * RATE_ACC * P.b / P.r
-    assert f.noise_seen < 1e-4, f.noise_seen
+    assert m.noise_seen < NOISE_IDEAL / 10.0 and m.accel_seen < 2.0 * RATE_ACC * P.b / P.r
+    assert f.noise_seen < NOISE_IDEAL / 10.0, f.noise_seen
+    assert f.noise_seen == pytest.approx(m.noise_seen, rel=0.2), (f.noise_seen, m.noise_seen)
     assert f.accel_seen < 2.0 * RATE_ACC * P.b / P.r, f.accel_seen
 
 
 def test_a_faster_loop_captures_and_is_not_misled_by_the_repeated_poses(matched, faster):
-    """Capture at both rates. The 100 Hz loop measures no age where there is none to measure (each pose is
-    predicted over its own stamp's age), the 40 Hz one the pose period it really lags. Measured on the final
-    issue-21 law: 4.50 s at 40 Hz, 5.43 s at 100 Hz, where the progress monitor hands over to the pursuit once
-    (5.75 and 5.53 s before the law's start-of-run changes, when this test asked for 100 Hz <= 40 Hz + 25 ms):
-    the bound is the 100 Hz loop's own figure before those changes, not the 40 Hz one (docs/benchmarks.md)."""
+    """Capture at both rates, the 100 Hz loop no later than the 40 Hz one (+ one 100 Hz tick), and the same
+    age measured at both: the one pose period the heading lags the commands. Before the fix the age
+    comparison counted its samples in loop steps, not poses: at 2.5 steps a pose it compared ages up to 0.36 s
+    (not 0.15 s) and believed one after 0.5 s (not 0.2 s), read Rover's turn-rate slew as 0.36 s of age,
+    zigzagged and handed over to the pursuit once: 5.43 s against 4.50 s at 40 Hz (docs/benchmarks.md)."""
     t40, m = matched
     t100, f = faster
     assert math.isfinite(t40) and math.isfinite(t100), (t40, t100)
-    assert t100 <= 5.53 + 0.025, (t40, t100)
-    assert f.delay_seen == 0.0 and m.delay_seen == pytest.approx(0.025, abs=0.0051), (f.delay_seen, m.delay_seen)
+    assert t100 <= t40 + 0.01, (t40, t100)
+    assert f.fallbacks == 0 and m.fallbacks == 0, (f.fallbacks, m.fallbacks)
+    assert m.delay_seen == pytest.approx(0.025, abs=0.0051), m.delay_seen
+    assert f.delay_seen == pytest.approx(m.delay_seen, abs=0.0051), (f.delay_seen, m.delay_seen)
