@@ -119,6 +119,11 @@ APEX_MARGIN = 0.01
 EXACT_EVERYWHERE_RATIO = 0.5
 #: half-width of the axis zone below y_c [rad] (region I's apex; module doc, 4)
 APEX_ZONE = 0.2
+#: ... where the exact law's in-place rotation there (one period each time an evader running across the
+#: heading line leaves the forward wedge: a wheel reversed and back) is left to the continuous law aimed at
+#: the evader, on an arc (measured, B told nothing, juke evader: 2.48 -> 1.16 reversals/s ideal, 2.13 ->
+#: 1.17 with 50 ms, mean 0.701 -> 0.699 / 0.782 -> 0.756 x the value)
+APEX_ARC = True
 #: gain of the pursuit near the axis for a real robot ``ZONE_K / dt`` [1/s], not the lag's limit; the
 #: braking curve stays (without it: +6 % at b = 0.25, Ve/Vp = 0.8, 4 rad/s^2; -11 % at 0.9) (measured, 6 starts: 0.3 / 0.4 / 0.5 / 1.0 -> b = 0.25 at Ve/Vp = 0.9 with a
 #: 50 ms lag 1.35 / 1.24 / 1.21 / lost, at 0.8 1.14 / 1.15 / 1.17 / 2 of 6; pure pursuit 1.24 / 1.15)
@@ -1204,6 +1209,15 @@ class RobustCapturePolicy(_Policy):
         else:
             self.code = CW if w < 0.0 else CCW
 
+    def _apex_rotation(self, x: float, y: float) -> bool:
+        """True where the exact law rotates in place inside region I's apex wedge below ``y_c`` (reduced
+        ``(x, y)`` [m]) and :data:`APEX_ARC` gives that correction to the continuous law."""
+        code = self._exact.code
+        if not APEX_ARC or (code != CW and code != CCW):
+            return False
+        ay = y if y > 0.0 else -y
+        return ay <= self._y_c[self._lev] and (x if x > 0.0 else -x) <= ay * self._apex_k
+
     def _exact_zone(self, x: float, y: float) -> bool:
         """Take the command of the exact law (:class:`controller.policies.CapturePolicy`, stepped this
         tick on the predicted pose and evader with the loop's velocity estimate, smoother than the
@@ -1214,6 +1228,8 @@ class RobustCapturePolicy(_Policy):
         pol = self._exact
         if pol.code == CODE_CAPTURED:
             return False  # (the exact law's stop on the circle: this law's margin decides that)
+        if self._apex_rotation(x, y):
+            return False  # the continuous law aimed at the evader corrects it on an arc (APEX_ARC)
         if not self.in_apex:
             self.in_apex = True
             self.handovers += 1
