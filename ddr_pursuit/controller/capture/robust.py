@@ -181,6 +181,13 @@ START_SHARE = 0.25
 #: 0 / 0.03 / 0.05 / 0.08 s -> 1.34 / 1.30 / 1.30 / 1.30 at 0.6, 1.38 / 1.35 / 1.34 / 1.32 at 0.7,
 #: 1.40 / 1.37 / 1.35 / 1.33 at 0.8; at 0.9 8 / 8 / 8 / 9 of 11 captured
 START_AGE = 0.08
+#: ... and already once the model turned START_DEAD [rad] (3 periods of a start on the default 6 rad/s^2 bound),
+#: a heading that shows under START_DEAD_SHARE [-] of it is as late: a dead time no ideal robot has. (Ideal wheels
+#: beat the default model, so the share test passed 50 ms nobody declared and the exact law overshot the axis
+#: three times before the reversals showed it: measured, B told nothing, minimax evader, 50 ms: 0.925 -> 0.886 x
+#: the value; 20 / 30 ms and the ideal, lag and 4 rad/s^2 rows turn visibly by then)
+START_DEAD = 0.01
+START_DEAD_SHARE = 0.1
 #: the wheel response compared with the model's (module doc, 6): over RESP_WINDOW [s] the largest turn-rate
 #: change per grid step the observed heading shows against the model's; where the model's reached RESP_MIN
 #: of its bound and the robot's stays below RESP_SLOW of the model's, a declared acceleration bound is
@@ -959,10 +966,20 @@ class RobustCapturePolicy(_Policy):
         self._st_m += mo
         self._st_o += o
         m = self._st_m if self._st_m > 0.0 else -self._st_m
+        if m >= START_DEAD and (self._st_m - mo if self._st_m - mo > 0.0 else mo - self._st_m) < START_DEAD:
+            self._dead_start(m)  # the model's turn just passed START_DEAD
         if m < START_TURN:
             return
         self._st_on = False
         if (self._st_o if self._st_o > 0.0 else -self._st_o) < START_SHARE * m and self._ideal_ok:
+            self._not_ideal()
+            if "delay" in self.imp.undeclared and self._delay == 0.0 and not self.delay_seen == self.delay_seen:
+                self._use_delay(START_AGE)
+
+    def _dead_start(self, m: float) -> None:
+        """The first turn's dead time (:data:`START_DEAD`): ``m`` [rad] the model's turn so far; an observed
+        turn under START_DEAD_SHARE of it is an observation that old, as :meth:`_start_lag` judges."""
+        if (self._st_o if self._st_o > 0.0 else -self._st_o) < START_DEAD_SHARE * m and self._ideal_ok:
             self._not_ideal()
             if "delay" in self.imp.undeclared and self._delay == 0.0 and not self.delay_seen == self.delay_seen:
                 self._use_delay(START_AGE)
