@@ -122,7 +122,8 @@ APEX_ZONE = 0.2
 #: ... where the exact law's in-place rotation there (one period each time an evader running across the
 #: heading line leaves the forward wedge: a wheel reversed and back) is left to the continuous law aimed at
 #: the evader, on an arc (measured, B told nothing, juke evader: 2.48 -> 1.16 reversals/s ideal, 2.13 ->
-#: 1.17 with 50 ms, mean 0.701 -> 0.699 / 0.782 -> 0.756 x the value)
+#: 1.17 with 50 ms, mean 0.701 -> 0.699 / 0.782 -> 0.756 x the value); not where the exact law plays
+#: everywhere (the ideal robot above Ve/Vp 0.5: +0.1 % of the value there, B0.7)
 APEX_ARC = True
 #: gain of the pursuit near the axis for a real robot ``ZONE_K / dt`` [1/s], not the lag's limit; the
 #: braking curve stays (without it: +6 % at b = 0.25, Ve/Vp = 0.8, 4 rad/s^2; -11 % at 0.9) (measured, 6 starts: 0.3 / 0.4 / 0.5 / 1.0 -> b = 0.25 at Ve/Vp = 0.9 with a
@@ -1230,8 +1231,8 @@ class RobustCapturePolicy(_Policy):
         """True where the exact law rotates in place inside region I's apex wedge below ``y_c`` (reduced
         ``(x, y)`` [m]) and :data:`APEX_ARC` gives that correction to the continuous law."""
         code = self._exact.code
-        if not APEX_ARC or (code != CW and code != CCW):
-            return False
+        if not APEX_ARC or self._exact_everywhere or (code != CW and code != CCW):
+            return False  # (where the exact law plays everywhere its rotations are the ideal robot's optimum)
         ay = y if y > 0.0 else -y
         return ay <= self._y_c[self._lev] and (x if x > 0.0 else -x) <= ay * self._apex_k
 
