@@ -39,7 +39,9 @@ wheel. With a late, noisy estimate or wheels that cannot jump from ``+wmax`` to
    stalled at ``y_c``). There the ideal robot plays the exact law
    (:class:`controller.policies.CapturePolicy`, its singular arc and forward wedge) on the
    predicted state; a real robot (any delay, noise, lag or acceleration bound) pursues the
-   evader directly, gain ``ZONE_K / dt`` [1/s] (not lowered for the lag). Region I's half-width in the radial bin that
+   evader directly, gain ``ZONE_K / dt`` [1/s] (not lowered for the lag); inside the apex an in-place
+   rotation of the exact law is left to that pursuit's arc (``APEX_ARC``: an evader running across the
+   heading line reversed a wheel there at each correction). Region I's half-width in the radial bin that
    holds the capture circle is the circle's (a 0 there turned the robot away 2 mm before capture).
 
 5. **A progress monitor for what nobody declared.** Every law above leans on the declared robot;
@@ -64,7 +66,8 @@ wheel. With a late, noisy estimate or wheels that cannot jump from ``+wmax`` to
    to what it showed, a declared lag it visibly beats is shortened in their ratio, and the age
    measured against the old model starts again. Before any age is measured, the first turn from rest
    judges: a heading that shows under a quarter of the model's first turn is no ideal robot's, and
-   its age is taken as ``START_AGE`` [s] until one is measured. Missing keys get :data:`UNDECLARED`'s values, and an
+   its age is taken as ``START_AGE`` [s] until one is measured (so is one that shows no turn at all once
+   the model turned ``START_DEAD`` [rad]: a dead time). Missing keys get :data:`UNDECLARED`'s values, and an
    undeclared robot is played as ideal (the exact law near the axis, once a few samples measured the
    noise) until a stall, a measured noise or a burst of wheel reversals says otherwise.
 
