@@ -189,7 +189,9 @@ START_AGE = 0.08
 #: a heading that shows under START_DEAD_SHARE [-] of it is as late: a dead time no ideal robot has. (Ideal wheels
 #: beat the default model, so the share test passed 50 ms nobody declared and the exact law overshot the axis
 #: three times before the reversals showed it: measured, B told nothing, minimax evader, 50 ms: 0.925 -> 0.886 x
-#: the value; 20 / 30 ms and the ideal, lag and 4 rad/s^2 rows turn visibly by then)
+#: the value. Measured, best-response, 11 starts: it says so on 7 of 11 B runs with 50 ms, 4 of 11 B runs on a
+#: 4 rad/s^2 drive (no ideal robot either: 0.977 -> 0.974 x the tuned pure pursuit, capture-optimal), 1 of 11 A
+#: runs with 30 ms; on none with the ideal robot, 20 ms, a 50 ms lag or 5 cm of noise)
 START_DEAD = 0.01
 START_DEAD_SHARE = 0.1
 #: the wheel response compared with the model's (module doc, 6): over RESP_WINDOW [s] the largest turn-rate
