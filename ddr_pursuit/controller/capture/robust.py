@@ -185,7 +185,7 @@ START_SHARE = 0.25
 #: 0 / 0.03 / 0.05 / 0.08 s -> 1.34 / 1.30 / 1.30 / 1.30 at 0.6, 1.38 / 1.35 / 1.34 / 1.32 at 0.7,
 #: 1.40 / 1.37 / 1.35 / 1.33 at 0.8; at 0.9 8 / 8 / 8 / 9 of 11 captured
 START_AGE = 0.08
-#: ... and already once the model turned START_DEAD [rad] (3 periods of a start on the default 6 rad/s^2 bound),
+#: ... and already once the model turned START_DEAD [rad] (3 periods of a start on the default bound at b = 0.25 m, 6 at 1 m),
 #: a heading that shows under START_DEAD_SHARE [-] of it is as late: a dead time no ideal robot has. (Ideal wheels
 #: beat the default model, so the share test passed 50 ms nobody declared and the exact law overshot the axis
 #: three times before the reversals showed it: measured, B told nothing, minimax evader, 50 ms: 0.925 -> 0.886 x
