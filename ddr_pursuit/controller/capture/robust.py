@@ -39,7 +39,9 @@ wheel. With a late, noisy estimate or wheels that cannot jump from ``+wmax`` to
    stalled at ``y_c``). There the ideal robot plays the exact law
    (:class:`controller.policies.CapturePolicy`, its singular arc and forward wedge) on the
    predicted state; a real robot (any delay, noise, lag or acceleration bound) pursues the
-   evader directly, gain ``ZONE_K / dt`` [1/s] (not lowered for the lag). Region I's half-width in the radial bin that
+   evader directly, gain ``ZONE_K / dt`` [1/s] (not lowered for the lag); inside the apex an in-place
+   rotation of the exact law is left to that pursuit's arc (``APEX_ARC``: an evader running across the
+   heading line reversed a wheel there at each correction). Region I's half-width in the radial bin that
    holds the capture circle is the circle's (a 0 there turned the robot away 2 mm before capture).
 
 5. **A progress monitor for what nobody declared.** Every law above leans on the declared robot;
@@ -64,7 +66,8 @@ wheel. With a late, noisy estimate or wheels that cannot jump from ``+wmax`` to
    to what it showed, a declared lag it visibly beats is shortened in their ratio, and the age
    measured against the old model starts again. Before any age is measured, the first turn from rest
    judges: a heading that shows under a quarter of the model's first turn is no ideal robot's, and
-   its age is taken as ``START_AGE`` [s] until one is measured. Missing keys get :data:`UNDECLARED`'s values, and an
+   its age is taken as ``START_AGE`` [s] until one is measured (so is one that shows no turn at all once
+   the model turned ``START_DEAD`` [rad]: a dead time). Missing keys get :data:`UNDECLARED`'s values, and an
    undeclared robot is played as ideal (the exact law near the axis, once a few samples measured the
    noise) until a stall, a measured noise or a burst of wheel reversals says otherwise.
 
@@ -119,6 +122,12 @@ APEX_MARGIN = 0.01
 EXACT_EVERYWHERE_RATIO = 0.5
 #: half-width of the axis zone below y_c [rad] (region I's apex; module doc, 4)
 APEX_ZONE = 0.2
+#: ... where the exact law's in-place rotation there (one period each time an evader running across the
+#: heading line leaves the forward wedge: a wheel reversed and back) is left to the continuous law aimed at
+#: the evader, on an arc (measured, B told nothing, juke evader: 2.48 -> 1.16 reversals/s ideal, 2.13 ->
+#: 1.17 with 50 ms, mean 0.701 -> 0.699 / 0.782 -> 0.756 x the value); not where the exact law plays
+#: everywhere (the ideal robot above Ve/Vp 0.5: +0.1 % of the value there, B0.7)
+APEX_ARC = True
 #: gain of the pursuit near the axis for a real robot ``ZONE_K / dt`` [1/s], not the lag's limit; the
 #: braking curve stays (without it: +6 % at b = 0.25, Ve/Vp = 0.8, 4 rad/s^2; -11 % at 0.9) (measured, 6 starts: 0.3 / 0.4 / 0.5 / 1.0 -> b = 0.25 at Ve/Vp = 0.9 with a
 #: 50 ms lag 1.35 / 1.24 / 1.21 / lost, at 0.8 1.14 / 1.15 / 1.17 / 2 of 6; pure pursuit 1.24 / 1.15)
@@ -176,6 +185,15 @@ START_SHARE = 0.25
 #: 0 / 0.03 / 0.05 / 0.08 s -> 1.34 / 1.30 / 1.30 / 1.30 at 0.6, 1.38 / 1.35 / 1.34 / 1.32 at 0.7,
 #: 1.40 / 1.37 / 1.35 / 1.33 at 0.8; at 0.9 8 / 8 / 8 / 9 of 11 captured
 START_AGE = 0.08
+#: ... and already once the model turned START_DEAD [rad] (3 periods of a start on the default bound at b = 0.25 m, 6 at 1 m),
+#: a heading that shows under START_DEAD_SHARE [-] of it is as late: a dead time no ideal robot has. (Ideal wheels
+#: beat the default model, so the share test passed 50 ms nobody declared and the exact law overshot the axis
+#: three times before the reversals showed it: measured, B told nothing, minimax evader, 50 ms: 0.925 -> 0.886 x
+#: the value. Measured, best-response, 11 starts: it says so on 7 of 11 B runs with 50 ms, 4 of 11 B runs on a
+#: 4 rad/s^2 drive (no ideal robot either: 0.977 -> 0.974 x the tuned pure pursuit, capture-optimal), 1 of 11 A
+#: runs with 30 ms; on none with the ideal robot, 20 ms, a 50 ms lag or 5 cm of noise)
+START_DEAD = 0.01
+START_DEAD_SHARE = 0.1
 #: the wheel response compared with the model's (module doc, 6): over RESP_WINDOW [s] the largest turn-rate
 #: change per grid step the observed heading shows against the model's; where the model's reached RESP_MIN
 #: of its bound and the robot's stays below RESP_SLOW of the model's, a declared acceleration bound is
@@ -962,10 +980,20 @@ class RobustCapturePolicy(_Policy):
         self._st_m += mo
         self._st_o += o
         m = self._st_m if self._st_m > 0.0 else -self._st_m
+        if m >= START_DEAD and (self._st_m - mo if self._st_m - mo > 0.0 else mo - self._st_m) < START_DEAD:
+            self._dead_start(m)  # the model's turn just passed START_DEAD
         if m < START_TURN:
             return
         self._st_on = False
         if (self._st_o if self._st_o > 0.0 else -self._st_o) < START_SHARE * m and self._ideal_ok:
+            self._not_ideal()
+            if "delay" in self.imp.undeclared and self._delay == 0.0 and not self.delay_seen == self.delay_seen:
+                self._use_delay(START_AGE)
+
+    def _dead_start(self, m: float) -> None:
+        """The first turn's dead time (:data:`START_DEAD`): ``m`` [rad] the model's turn so far; an observed
+        turn under START_DEAD_SHARE of it is an observation that old, as :meth:`_start_lag` judges."""
+        if (self._st_o if self._st_o > 0.0 else -self._st_o) < START_DEAD_SHARE * m and self._ideal_ok:
             self._not_ideal()
             if "delay" in self.imp.undeclared and self._delay == 0.0 and not self.delay_seen == self.delay_seen:
                 self._use_delay(START_AGE)
@@ -1212,6 +1240,15 @@ class RobustCapturePolicy(_Policy):
         else:
             self.code = CW if w < 0.0 else CCW
 
+    def _apex_rotation(self, x: float, y: float) -> bool:
+        """True where the exact law rotates in place inside region I's apex wedge below ``y_c`` (reduced
+        ``(x, y)`` [m]) and :data:`APEX_ARC` gives that correction to the continuous law."""
+        code = self._exact.code
+        if not APEX_ARC or self._exact_everywhere or (code != CW and code != CCW):
+            return False  # (where the exact law plays everywhere its rotations are the ideal robot's optimum)
+        ay = y if y > 0.0 else -y
+        return ay <= self._y_c[self._lev] and (x if x > 0.0 else -x) <= ay * self._apex_k
+
     def _exact_zone(self, x: float, y: float) -> bool:
         """Take the command of the exact law (:class:`controller.policies.CapturePolicy`, stepped this
         tick on the predicted pose and evader with the loop's velocity estimate, smoother than the
@@ -1222,6 +1259,8 @@ class RobustCapturePolicy(_Policy):
         pol = self._exact
         if pol.code == CODE_CAPTURED:
             return False  # (the exact law's stop on the circle: this law's margin decides that)
+        if self._apex_rotation(x, y):
+            return False  # the continuous law aimed at the evader corrects it on an arc (APEX_ARC)
         if not self.in_apex:
             self.in_apex = True
             self.handovers += 1
