@@ -123,6 +123,14 @@ APEX_ZONE = 0.2
 #: braking curve stays (without it: +6 % at b = 0.25, Ve/Vp = 0.8, 4 rad/s^2; -11 % at 0.9) (measured, 6 starts: 0.3 / 0.4 / 0.5 / 1.0 -> b = 0.25 at Ve/Vp = 0.9 with a
 #: 50 ms lag 1.35 / 1.24 / 1.21 / lost, at 0.8 1.14 / 1.15 / 1.17 / 2 of 6; pure pursuit 1.24 / 1.15)
 ZONE_K = 0.4
+#: in the axis zone, where the US barely closes at y_c (below FF_CLOSING Vp [-]), FF_SHARE [-] of the turn rate that holds
+#: the evader's bearing is fed forward (``_bearing_ff``). Without it the law's steady offset (the turn rate it needs over
+#: its gain) held the evader 1.7 deg off the axis at 1.1 l, outside region I's apex, for ever (B at Ve/Vp = 0.9, told
+#: 50 ms + 4 rad/s^2: 0 of 11 captured). Measured on that row: 0.2-0.6 capture 11 of 11 (0.4: 1.35 x the value), 0.7
+#: and more flip the evader across the axis at each correction and capture none; at B0.8 and A0.7 (closing 0.14-0.15 Vp)
+#: it cost 1-3 %
+FF_SHARE = 0.4
+FF_CLOSING = 0.1
 #: ... where the US's closing speed at y_c, ``Vp - Ve sqrt(1 + b^2 / y_c^2)``, is below this share of Vp [-]
 ZONE_CLOSING = 0.2
 #: longest sub-step of the wheel model [s]
@@ -369,7 +377,7 @@ class RobustCapturePolicy(_Policy):
                  "_id_m", "_id_k", "_st_m", "_st_o", "_st_on", "_id_cnt", "_id_oacc", "_id_macc", "_id_mod", "_id_head", "_id_err", "_id_pow",
                  "_id_n", "_th_prev", "_id_min_n", "_alpha_real", "_amax", "_rate_prev",
                  "accel_seen", "_r_over_b", "_accel_told", "pose_t_ns", "ev_t_ns", "_pose_seen",
-                 "_pose_at", "_ev_seen", "_id_span", "_id_t", "_id_be", "_id_best", "_id_tot", "_side_t", "_flip_hold", "_mrate_prev", "_pk", "_tau", "_id_o", "_id_h", "_id_w")
+                 "_pose_at", "_ev_seen", "_id_span", "_id_t", "_id_be", "_id_best", "_id_tot", "_side_t", "_flip_hold", "_mrate_prev", "_pk", "_tau", "_id_o", "_id_h", "_id_w", "_ff_on")
 
     def __init__(self, table, params, time_to_capture=None, imperfections: RobotImperfections | None = None,
                  period: float = 0.01, monitor: bool = True) -> None:
@@ -436,6 +444,8 @@ class RobustCapturePolicy(_Policy):
         self._zone_on = array("b", (1 if params.vp_max - params.ve_max * m * math.sqrt(1.0 + (params.b / y) ** 2)
                                    < ZONE_CLOSING * params.vp_max else 0
                                    for m, y in zip(SPEED_LEVELS, self._y_c)))
+        self._ff_on = array("b", (1 if params.vp_max - params.ve_max * m * math.sqrt(1.0 + (params.b / y) ** 2)
+                                  < FF_CLOSING * params.vp_max else 0 for m, y in zip(SPEED_LEVELS, self._y_c)))
         # the exact law is exact for the ideal robot only (measured: with a 50 ms lag its in-place
         # rotations went back and forth at y_c for ever, A at Ve/Vp = 0.7; with 2 cm noise +13 %
         # over the pursuit below, with 50 ms delay 3 of 6 captured at Ve/Vp = 0.9 against 6 of 6)
@@ -1103,7 +1113,8 @@ class RobustCapturePolicy(_Policy):
         if zone and exact and self._exact_zone(x, y):
             return
         self.in_apex = False
-        self._law(x, y, dt, zone)
+        ff = FF_SHARE * self._bearing_ff(x, y, vx, vy, s, c) if zone and self._ff_on[self._lev] else 0.0 * x
+        self._law(x, y, dt, zone, ff)
         self.ttc = ttc
 
     def _observe(self, xp: float, yp: float, th: float, xe: float, ye: float) -> bool:
@@ -1223,7 +1234,17 @@ class RobustCapturePolicy(_Policy):
         self.ttc = self._ttc(x, y) if self._ttc is not None else _NAN
         return True
 
-    def _law(self, x: float, y: float, dt: float, zone: bool = False) -> None:
+    def _bearing_ff(self, x: float, y: float, vx: float, vy: float, s: float, c: float) -> float:
+        """The turn rate [rad/s] that holds the evader's bearing at the reduced state ``(x, y)`` [m]: its
+        velocity ``(vx, vy)`` [m/s] (world; the frame's ``s, c`` = sin, cos of the predicted heading) and the
+        robot's modelled forward speed move the bearing at ``-omega`` (0 without a velocity)."""
+        if not (vx - vx == 0.0 and vy - vy == 0.0):
+            return 0.0 * x
+        v = 0.5 * self.r * (self._wl + self._wr)
+        r2 = x * x + y * y
+        return -(y * (vx * s - vy * c) - x * (vx * c + vy * s - v)) / r2
+
+    def _law(self, x: float, y: float, dt: float, zone: bool = False, ff: float = 0.0) -> None:
         """The continuous turn / speed law at the reduced state ``(x, y)`` [m] (module doc, 2-3).
 
         Every branch leaves the same number of fresh float objects alive (``abs``, ``* 1.0``
@@ -1272,6 +1293,12 @@ class RobustCapturePolicy(_Policy):
         # turn towards the axis end: right (cw, omega < 0) for an evader right of the front
         # end or left of the back end
         omega = (-side if x >= 0.0 else side) * om
+        if ff != 0.0:  # (FF_SHARE)
+            omega += ff
+            om = omega if omega > 0.0 else -omega
+            if om > wom:
+                om = wom * 1.0
+                omega = wom * 1.0 if omega > 0.0 else -wom
         b = self.b
         v = side * (self.umax - om * b)
         u1 = v - omega * b
