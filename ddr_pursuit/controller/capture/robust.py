@@ -123,14 +123,18 @@ APEX_ZONE = 0.2
 #: braking curve stays (without it: +6 % at b = 0.25, Ve/Vp = 0.8, 4 rad/s^2; -11 % at 0.9) (measured, 6 starts: 0.3 / 0.4 / 0.5 / 1.0 -> b = 0.25 at Ve/Vp = 0.9 with a
 #: 50 ms lag 1.35 / 1.24 / 1.21 / lost, at 0.8 1.14 / 1.15 / 1.17 / 2 of 6; pure pursuit 1.24 / 1.15)
 ZONE_K = 0.4
-#: in the axis zone, where the US barely closes at y_c (below FF_CLOSING Vp [-]), FF_SHARE [-] of the turn rate that holds
-#: the evader's bearing is fed forward (``_bearing_ff``). Without it the law's steady offset (the turn rate it needs over
-#: its gain) held the evader 1.7 deg off the axis at 1.1 l, outside region I's apex, for ever (B at Ve/Vp = 0.9, told
-#: 50 ms + 4 rad/s^2: 0 of 11 captured). Measured on that row: 0.2-0.6 capture 11 of 11 (0.4: 1.35 x the value), 0.7
-#: and more flip the evader across the axis at each correction and capture none; at B0.8 and A0.7 (closing 0.14-0.15 Vp)
-#: it cost 1-3 %
-FF_SHARE = 0.4
+#: in the axis zone, where the US barely closes at y_c (below FF_CLOSING Vp [-] for the declared Ve), FF_SHARE [-] of
+#: the turn rate that holds the evader's bearing is fed forward (``_bearing_ff``) and the evader is held FF_BIAS [rad]
+#: off the axis on the side it keeps (``_biased``). Without it the law's steady offset (the turn rate it needs over its
+#: gain) held the evader 1.7 deg off the axis at 1.1 l, outside region I's apex, for ever (B at Ve/Vp = 0.9, told
+#: 50 ms + 4 rad/s^2: 0 of 11 captured); with the whole rate and no bias the evader crossed the axis at each correction
+#: and its heading on the US flipped with it (none captured). Measured at B0.9, 11 starts, told / told nothing:
+#: 50 ms + 4 rad/s^2 0 / 9 -> 11 / 11 (1.38 / 1.44 x the value); 50 ms lag 1.24 / 1.34 -> 1.22 / 1.31; share 0.8-0.9 with
+#: a bias of 0.009-0.012 all capture both rows; a share of 1 or a bias of 0.006-0.007 lose the lag row. At B0.8 and A0.7
+#: (closing 0.14-0.15 Vp) a share of 0.4 without bias cost 1-3 %: off there
+FF_SHARE = 0.85
 FF_CLOSING = 0.1
+FF_BIAS = 0.01
 #: ... where the US's closing speed at y_c, ``Vp - Ve sqrt(1 + b^2 / y_c^2)``, is below this share of Vp [-]
 ZONE_CLOSING = 0.2
 #: longest sub-step of the wheel model [s]
@@ -377,7 +381,7 @@ class RobustCapturePolicy(_Policy):
                  "_id_m", "_id_k", "_st_m", "_st_o", "_st_on", "_id_cnt", "_id_oacc", "_id_macc", "_id_mod", "_id_head", "_id_err", "_id_pow",
                  "_id_n", "_th_prev", "_id_min_n", "_alpha_real", "_amax", "_rate_prev",
                  "accel_seen", "_r_over_b", "_accel_told", "pose_t_ns", "ev_t_ns", "_pose_seen",
-                 "_pose_at", "_ev_seen", "_id_span", "_id_t", "_id_be", "_id_best", "_id_tot", "_side_t", "_flip_hold", "_mrate_prev", "_pk", "_tau", "_id_o", "_id_h", "_id_w", "_ff_on")
+                 "_pose_at", "_ev_seen", "_id_span", "_id_t", "_id_be", "_id_best", "_id_tot", "_side_t", "_flip_hold", "_mrate_prev", "_pk", "_tau", "_id_o", "_id_h", "_id_w", "_ff_on", "_ff_sx")
 
     def __init__(self, table, params, time_to_capture=None, imperfections: RobotImperfections | None = None,
                  period: float = 0.01, monitor: bool = True) -> None:
@@ -444,8 +448,9 @@ class RobustCapturePolicy(_Policy):
         self._zone_on = array("b", (1 if params.vp_max - params.ve_max * m * math.sqrt(1.0 + (params.b / y) ** 2)
                                    < ZONE_CLOSING * params.vp_max else 0
                                    for m, y in zip(SPEED_LEVELS, self._y_c)))
-        self._ff_on = array("b", (1 if params.vp_max - params.ve_max * m * math.sqrt(1.0 + (params.b / y) ** 2)
-                                  < FF_CLOSING * params.vp_max else 0 for m, y in zip(SPEED_LEVELS, self._y_c)))
+        # (for the declared evader speed: a noisy seen speed at Ve/Vp = 0.5 reached the levels where it is on)
+        self._ff_on = (params.vp_max - params.ve_max * math.sqrt(1.0 + (params.b / self._y_c[0]) ** 2)
+                       < FF_CLOSING * params.vp_max)
         # the exact law is exact for the ideal robot only (measured: with a 50 ms lag its in-place
         # rotations went back and forth at y_c for ever, A at Ve/Vp = 0.7; with 2 cm noise +13 %
         # over the pursuit below, with 50 ms delay 3 of 6 captured at Ve/Vp = 0.9 against 6 of 6)
@@ -526,6 +531,7 @@ class RobustCapturePolicy(_Policy):
         self._fb_hold = FALLBACK_HOLD
         self._fb_left_ns = -(1 << 62)
         self._pp_side = 1.0
+        self._ff_sx = 0.0
         if hasattr(self, "_exact"):
             self._exact.reset()
 
@@ -1113,7 +1119,7 @@ class RobustCapturePolicy(_Policy):
         if zone and exact and self._exact_zone(x, y):
             return
         self.in_apex = False
-        ff = FF_SHARE * self._bearing_ff(x, y, vx, vy, s, c) if zone and self._ff_on[self._lev] else 0.0 * x
+        ff = FF_SHARE * self._bearing_ff(x, y, vx, vy, s, c) if zone and self._ff_on else 0.0 * x
         self._law(x, y, dt, zone, ff)
         self.ttc = ttc
 
@@ -1244,6 +1250,18 @@ class RobustCapturePolicy(_Policy):
         r2 = x * x + y * y
         return -(y * (vx * s - vy * c) - x * (vx * c + vy * s - v)) / r2
 
+    def _biased(self, x: float, e: float) -> tuple[float, float]:
+        """(bearing error [rad] >= 0, turn sense [-]) to hold the evader ``FF_BIAS`` off the axis on the side it
+        held (``_ff_sx``), from its reduced ``x`` [m] and bearing ``e`` [rad] >= 0: a sense of -1 turns away from
+        the axis. The side changes only once the evader is past the mirrored target (no flip at each crossing)."""
+        sg = 1.0 if x >= 0.0 else -1.0
+        sx = self._ff_sx
+        if sx == 0.0 or (sg != sx and e > FF_BIAS):
+            sx = sg
+            self._ff_sx = sx
+        d = sg * e - sx * FF_BIAS
+        return (d if d >= 0.0 else -d), (sg if d >= 0.0 else -sg)
+
     def _law(self, x: float, y: float, dt: float, zone: bool = False, ff: float = 0.0) -> None:
         """The continuous turn / speed law at the reduced state ``(x, y)`` [m] (module doc, 2-3).
 
@@ -1280,6 +1298,9 @@ class RobustCapturePolicy(_Policy):
             if kb < k:
                 k = kb * 1.0
         e -= w
+        away = 1.0
+        if ff != 0.0:
+            e, away = self._biased(x, e)
         if e < 0.0:
             e -= e  # 0.0
         om = k * e if k < math.inf else (wom * 1.0 if e > 0.0 else e * 1.0)
@@ -1292,7 +1313,7 @@ class RobustCapturePolicy(_Policy):
                 om = brake * 1.0
         # turn towards the axis end: right (cw, omega < 0) for an evader right of the front
         # end or left of the back end
-        omega = (-side if x >= 0.0 else side) * om
+        omega = (-side if x >= 0.0 else side) * om * away
         if ff != 0.0:  # (FF_SHARE)
             omega += ff
             om = omega if omega > 0.0 else -omega
