@@ -24,7 +24,7 @@ def test_told_exactly_the_fast_evader_is_captured_next_to_y_c(start):
     l = B09[3]
     r, ratio = br.play(B09, (start[0] * l, start[1] * l), ROW, "robust", seed=7)
     assert r.outcome == "captured", (start, r.time)
-    assert ratio <= 2.0, (start, ratio)  # measured 1.12-1.66 over the bench's 11 starts (mean 1.35)
+    assert ratio <= 2.0, (start, ratio)  # measured 1.14-1.70 over the bench's 11 starts (mean 1.38)
     # never closer than the circle's edge while the evader sat at 1.1 l: the capture is the last sample
     assert r.col("d")[-1] <= l + 1e-9
 
