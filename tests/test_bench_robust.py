@@ -76,3 +76,28 @@ def test_the_table_shows_each_variant_against_the_best_pure_pursuit():
     md = br.table(br.summarize(res), "A", "capture-optimal")
     assert "robust-none / best pp" in md and "robust-x4 / best pp" in md
     assert "| 1.000 | nan |" in md  # 1.1 / 1.1; a variant that lost a run has no ratio
+
+
+def _saved(tmp_path, name, **extra):
+    import json
+    p = tmp_path / name
+    p.write_text(json.dumps({"runs": _runs("pp-rev", 5.0, [("captured", 1.1)]), **extra}))
+    return str(p)
+
+
+@pytest.mark.parametrize("saved_quick, run_quick, rc", [
+    (True, True, 0),      # a --quick run merges the stored --quick runs (the lead's usual split)
+    (None, True, 2),      # a file from before the grid was recorded: which grid its indices are is unknown
+    (False, True, 2),     # the full grid numbers its starts differently
+    (True, False, 2),
+])
+def test_merge_takes_only_runs_of_the_same_start_grid(tmp_path, capsys, monkeypatch, saved_quick, run_quick, rc):
+    """--merge adds an earlier --json's runs only when both are on the same start grid (the start is an index)."""
+    extra = {} if saved_quick is None else {"quick": saved_quick}
+    path = _saved(tmp_path, "old.json", **extra)
+    monkeypatch.setattr(br, "_run_grid", lambda work, jobs: ([], 0.0))  # no simulation: only the merge
+    argv = ["--sets", "A", "--rows", "ideal", "--evaders", "capture-optimal", "--pursuers", "robust-none",
+            "--no-track", "--merge", path] + (["--quick"] if run_quick else [])
+    assert br.main(argv) == rc
+    err = capsys.readouterr().err
+    assert ("numbered differently" in err) == (rc == 2), err

@@ -189,6 +189,16 @@ def run_one(task: tuple) -> dict:
             "rev_per_s": reversals(r.col("wl"), r.col("wr"), vp) / max(r.time, DT)}
 
 
+def _grid_of(path: str) -> bool | None:
+    """The start grid of an earlier ``--json`` [True: --quick, False: full, None: not recorded]."""
+    try:
+        with open(path) as f:
+            q = json.load(f).get("quick")
+    except (OSError, ValueError, AttributeError):
+        return None
+    return q if isinstance(q, bool) else None
+
+
 def tasks(sets, quick: bool, pursuers=("robust", "exact", "pp", "pp-rev"), gains=GAINS,
           evaders=TIME_EVADERS + HARD_EVADERS + OTHER_EVADERS, rows=tuple(ROWS)) -> list:
     """Every run of the study (or the part named by ``pursuers``, ``gains``, ``evaders``, ``rows``)."""
@@ -542,9 +552,14 @@ def main(argv: list[str] | None = None) -> int:
             return 2
     if args.from_json:
         return _print_saved(args.from_json, args.plot)
-    if args.merge and args.quick:
-        print("bench_robust: --merge needs the full grid (--quick numbers its starts differently)", file=sys.stderr)
-        return 2
+    for path in args.merge:  # a run's start is an index into its grid: only runs of the same grid merge
+        grid = _grid_of(path)
+        if grid != bool(args.quick):
+            have = {None: "an unknown grid (written before the grid was recorded)", True: "the --quick grid",
+                    False: "the full grid"}[grid]
+            print(f"bench_robust: --merge {path}: its runs are on {have}, this run is on the "
+                  f"{'--quick' if args.quick else 'full'} one (the starts are numbered differently)", file=sys.stderr)
+            return 2
     gains = tuple(float(g) for g in args.gains.split(",")) if args.gains else GAINS
     evaders = tuple(args.evaders.split(",")) if args.evaders else TIME_EVADERS + HARD_EVADERS + OTHER_EVADERS
     rows = tuple(args.rows.split(",")) if args.rows else tuple(ROWS)
@@ -587,7 +602,8 @@ def main(argv: list[str] | None = None) -> int:
         print(f"\nplot: {args.plot}")
     if args.json:
         with open(args.json, "w") as f:
-            json.dump({"summary": summary, "runs": results, "track": track_rows, "wall_s": wall}, f)
+            json.dump({"summary": summary, "runs": results, "track": track_rows, "wall_s": wall,
+                       "quick": bool(args.quick)}, f)
     return 0
 
 
