@@ -215,6 +215,8 @@ RESP_WINDOW = 0.2
 RESP_MIN = 0.5
 RESP_SLOW = 0.75
 RESP_FAST = 1.5
+#: ... and the first window ends once the robot visibly turned for RESP_FIRST [s] (:meth:`RobustCapturePolicy._first_window`)
+RESP_FIRST = 0.05
 #: ... and an undeclared robot is not the ideal one when the model's change reached RESP_IDEAL of the default's
 RESP_IDEAL = 0.9
 #: the monitor runs up to this Ve/Vp [-] (beyond it a pure pursuit loses where the law wins)
@@ -592,10 +594,11 @@ class RobustCapturePolicy(_Policy):
         # turn-rate change per step this window [rad/s], the same last window, time into it [s], the grid step
         # to judge it with [s] (-1: none due)
         if not hasattr(self, "_pk"):
-            self._pk = array("d", bytes(8 * 6))
+            self._pk = array("d", bytes(8 * 7))
         for k in range(5):
             self._pk[k] = 0.0
         self._pk[5] = -1.0
+        self._pk[6] = 0.0  # [s] the robot visibly turned in the first window (-1: that window is over)
         self.accel_seen = 0.0
         if hasattr(self, "_tau") and self._tau != self.imp.tau:
             self._use_tau(self.imp.tau)
@@ -740,6 +743,15 @@ class RobustCapturePolicy(_Policy):
             if self._r2_n >= NOISE_MIN_N and (now_ns - self._noise_ns) * 1e-9 >= NOISE_EVERY:
                 self._noise_ns = now_ns
                 self._measure_noise()
+        elif last is None and new:
+            self._seed_heading(th)
+
+    def _seed_heading(self, th: float) -> None:
+        """The first step's pose [rad] opens the first grid sample: its increment then spans the first command's
+        step, from rest (without it the first increment spanned the second step, 1.5 steps of a ramp against the
+        rest before: a 4 rad/s^2 drive read as 6, a bound declared 4x too loose was lowered to 6, not 4)."""
+        self._th_prev = th
+        self._id_t = self.pose_t_ns
 
     def _watch(self, dt: float) -> None:
         """Leaky count of wheel-command reversals (past half the wheel rate, either way) over the
@@ -821,9 +833,22 @@ class RobustCapturePolicy(_Policy):
             d = -d
         if d > self._pk[0]:
             self._pk[0] = d
+        if self._pk[6] >= 0.0:
+            self._first_window(o, mo, step)
         self._pk[4] += step
         if self._pk[4] >= RESP_WINDOW:
             self._pk[5] = step  # judged at the next step's start, where few floats are alive (see step)
+
+    def _first_window(self, o: float, mo: float, step: float) -> None:
+        """The first response window ends once the robot visibly turned (``o`` [rad] over a grid step of ``step``
+        [s] beyond a tenth of the model's ``mo`` [rad]) for RESP_FIRST [s]: its answer to the start is in by then, and
+        a bound declared 4x too loose, judged only after RESP_WINDOW, turned the robot at full rate past the
+        evader (module doc, 6)."""
+        if (o if o > 0.0 else -o) > 0.1 * (mo if mo > 0.0 else -mo):
+            self._pk[6] += step
+            if self._pk[6] >= RESP_FIRST:
+                self._pk[6] = -1.0
+                self._pk[4] = RESP_WINDOW  # (judged like any window's end)
 
     def _judge_response(self) -> None:
         """The end of a :meth:`_response` window (``_pk_step`` [s]: its last grid step)."""
