@@ -206,6 +206,9 @@ START_AGE = 0.08
 #: runs with 30 ms; on none with the ideal robot, 20 ms, a 50 ms lag or 5 cm of noise)
 START_DEAD = 0.01
 START_DEAD_SHARE = 0.1
+#: ... and the first move from rest likewise, once the wheel model travelled START_MOVE [m] (a start straight on turns
+#: too little to judge by the turn: :meth:`RobustCapturePolicy._start_move`)
+START_MOVE = 0.01
 #: the wheel response compared with the model's (module doc, 6): over RESP_WINDOW [s] the largest turn-rate
 #: change per grid step the observed heading shows against the model's; where the model's reached RESP_MIN
 #: of its bound and the robot's stays below RESP_SLOW of the model's, a declared acceleration bound is
@@ -398,7 +401,7 @@ class RobustCapturePolicy(_Policy):
                  "monitor", "fallback", "fallbacks", "_mon_ns", "_mon_ttc", "_fb_until", "_fb_hold", "_fb_left_ns",
                  "_pp_side", "_period", "_l", "_ve_delay", "_r2", "_r2_n", "_noise", "_noise_ns", "_rev", "_lsign",
                  "_rsign", "_ideal_ok", "noise_seen", "_mon_near2", "_ox", "_oy", "_delay", "delay_seen",
-                 "_id_m", "_id_k", "_st_m", "_st_o", "_st_on", "_id_cnt", "_id_oacc", "_id_macc", "_id_mod", "_id_head", "_id_err", "_id_pow",
+                 "_id_m", "_id_k", "_st_m", "_st_o", "_st_on", "_st_mv", "_id_cnt", "_id_oacc", "_id_macc", "_id_mod", "_id_head", "_id_err", "_id_pow",
                  "_id_n", "_th_prev", "_id_min_n", "_alpha_real", "_amax", "_rate_prev",
                  "accel_seen", "_r_over_b", "_accel_told", "pose_t_ns", "ev_t_ns", "_pose_seen",
                  "_pose_at", "_ev_seen", "_id_span", "_id_t", "_id_be", "_id_best", "_id_tot", "_side_t", "_flip_hold", "_mrate_prev", "_pk", "_tau", "_id_o", "_id_h", "_id_w", "_ff_on", "_ff_sx")
@@ -582,6 +585,11 @@ class RobustCapturePolicy(_Policy):
         self._st_m = 0.0
         self._st_o = 0.0
         self._st_on = START_TURN > 0.0
+        # the first move from rest (:meth:`_start_move`): the model's travel [m], the first pose's x, y [m], on (1) / off
+        if not hasattr(self, "_st_mv"):
+            self._st_mv = array("d", bytes(8 * 4))
+        for k in range(4):
+            self._st_mv[k] = 0.0
 
     def _reset_response(self) -> None:
         """The wheel response's state back to rest (:meth:`reset`; the lag back to the declared)."""
@@ -744,14 +752,45 @@ class RobustCapturePolicy(_Policy):
                 self._noise_ns = now_ns
                 self._measure_noise()
         elif last is None and new:
-            self._seed_heading(th)
+            self._seed_pose(xp, yp, th)
+        if self._st_mv[3] > 0.0:
+            self._start_move(xp, yp)
 
-    def _seed_heading(self, th: float) -> None:
-        """The first step's pose [rad] opens the first grid sample: its increment then spans the first command's
+    def _seed_pose(self, xp: float, yp: float, th: float) -> None:
+        """The first step's pose [m, m, rad] opens the first grid sample: its increment then spans the first command's
         step, from rest (without it the first increment spanned the second step, 1.5 steps of a ramp against the
-        rest before: a 4 rad/s^2 drive read as 6, a bound declared 4x too loose was lowered to 6, not 4)."""
+        rest before: a 4 rad/s^2 drive read as 6, a bound declared 4x too loose was lowered to 6, not 4); and the
+        first move from rest is measured from it (:meth:`_start_move`)."""
         self._th_prev = th
         self._id_t = self.pose_t_ns
+        self._st_mv[1] = xp
+        self._st_mv[2] = yp
+        self._st_mv[3] = 1.0 if START_MOVE > 0.0 else 0.0
+
+    def _start_move(self, xp: float, yp: float) -> None:
+        """The first move from rest (module doc, 6), the first turn's twin for a start straight on: once the wheel model
+        travelled START_MOVE [m], an observed pose ``(xp, yp)`` [m] that moved under START_SHARE of it is an age
+        or a drive the ideal robot has not (measured, B at Ve/Vp 0.6 with 50 ms and 4 rad/s^2 undeclared, from
+        (0, 2.1) l: the exact law's singular arc played 0.22 s on the late pose, then the late turn was undone)."""
+        mv = self._st_mv
+        ds = self._ring[3 * self._head + 1]
+        mv[0] += ds if ds > 0.0 else -ds
+        if mv[0] < START_MOVE:
+            return
+        mv[3] = 0.0
+        dx = xp - mv[1]
+        dy = yp - mv[2]
+        if dx * dx + dy * dy < (START_SHARE * mv[0]) ** 2:
+            self._late_start()
+
+    def _late_start(self) -> None:
+        """The first turn or move from rest showed an age or a drive the ideal robot has not: no exact law from then
+        on, and an undeclared age not yet measured is START_AGE [s] (:meth:`_start_lag`, :meth:`_start_move`)."""
+        if not self._ideal_ok:
+            return
+        self._not_ideal()
+        if "delay" in self.imp.undeclared and self._delay == 0.0 and not self.delay_seen == self.delay_seen:
+            self._use_delay(START_AGE)
 
     def _watch(self, dt: float) -> None:
         """Leaky count of wheel-command reversals (past half the wheel rate, either way) over the
@@ -1303,6 +1342,8 @@ class RobustCapturePolicy(_Policy):
             return False  # (the exact law's stop on the circle: this law's margin decides that)
         if self._apex_rotation(x, y):
             return False  # the continuous law aimed at the evader corrects it on an arc (APEX_ARC)
+        if y == 0.0 and self.in_apex and (self.code == CW or self.code == CCW):
+            return True  # on the DS still (an unseen age): the first coin holds, not one a tick (module doc, 4)
         if not self.in_apex:
             self.in_apex = True
             self.handovers += 1
