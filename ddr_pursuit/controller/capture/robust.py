@@ -220,6 +220,8 @@ RESP_SLOW = 0.75
 RESP_FAST = 1.5
 #: ... and the first window ends once the robot visibly turned for RESP_FIRST [s] (:meth:`RobustCapturePolicy._first_window`)
 RESP_FIRST = 0.05
+#: the first turn-rate sample after rest spans 1.5 steps of a ramp: its change counts 2/3 of its rate (1 - FIRST_REST)
+FIRST_REST = 1.0 / 3.0
 #: ... and an undeclared robot is not the ideal one when the model's change reached RESP_IDEAL of the default's
 RESP_IDEAL = 0.9
 #: the monitor runs up to this Ve/Vp [-] (beyond it a pure pursuit loses where the law wins)
@@ -602,11 +604,12 @@ class RobustCapturePolicy(_Policy):
         # turn-rate change per step this window [rad/s], the same last window, time into it [s], the grid step
         # to judge it with [s] (-1: none due)
         if not hasattr(self, "_pk"):
-            self._pk = array("d", bytes(8 * 7))
+            self._pk = array("d", bytes(8 * 8))
         for k in range(5):
             self._pk[k] = 0.0
         self._pk[5] = -1.0
         self._pk[6] = 0.0  # [s] the robot visibly turned in the first window (-1: that window is over)
+        self._pk[7] = 1.0  # the next turn-rate sample is the first from rest (see _seen_accel)
         self.accel_seen = 0.0
         if hasattr(self, "_tau") and self._tau != self.imp.tau:
             self._use_tau(self.imp.tau)
@@ -752,17 +755,12 @@ class RobustCapturePolicy(_Policy):
                 self._noise_ns = now_ns
                 self._measure_noise()
         elif last is None and new:
-            self._seed_pose(xp, yp, th)
+            self._seed_pose(xp, yp)
         if self._st_mv[3] > 0.0:
             self._start_move(xp, yp)
 
-    def _seed_pose(self, xp: float, yp: float, th: float) -> None:
-        """The first step's pose [m, m, rad] opens the first grid sample: its increment then spans the first command's
-        step, from rest (without it the first increment spanned the second step, 1.5 steps of a ramp against the
-        rest before: a 4 rad/s^2 drive read as 6, a bound declared 4x too loose was lowered to 6, not 4); and the
-        first move from rest is measured from it (:meth:`_start_move`)."""
-        self._th_prev = th
-        self._id_t = self.pose_t_ns
+    def _seed_pose(self, xp: float, yp: float) -> None:
+        """The first step's position [m]: the first move from rest is measured from it (:meth:`_start_move`)."""
         self._st_mv[1] = xp
         self._st_mv[2] = yp
         self._st_mv[3] = 1.0 if START_MOVE > 0.0 else 0.0
@@ -836,7 +834,9 @@ class RobustCapturePolicy(_Policy):
         quarter at each such step, up to what was seen (a bound declared 4x too low braked far too early:
         1.5 x the tuned pure pursuit at b = 0.25). Never lowered."""
         rate = o / step
-        prev = self._rate_prev
+        # the first sample from rest spans the second step (the first pose opens it): 1.5 steps of a ramp after the
+        # rest, not one (a 4 rad/s^2 drive read as 6, and a bound declared 4x too loose was lowered to 6, not 4)
+        prev = self._rate_prev if self._pk[7] == 0.0 else rate * FIRST_REST
         self._rate_prev = rate
         if not prev - prev == 0.0:
             return
@@ -864,6 +864,9 @@ class RobustCapturePolicy(_Policy):
         b = 0.25); a robot that visibly beats a lag-limited model has a declared lag too long (shortened in
         the ratio of the two, at most 4x: told 4x the lag, 1.42 x). The raise of a bound the robot beats is :meth:`_seen_accel`."""
         rate = mo / step
+        if self._pk[7] != 0.0:
+            self._pk[7] = 0.0
+            self._mrate_prev = rate * FIRST_REST  # (the model's first sample likewise: see _seen_accel)
         d = rate - self._mrate_prev  # (few temporaries: tests/test_robust_alloc.py counts the high-water mark)
         self._mrate_prev = rate
         if not (d - d == 0.0 and self._rate_prev - self._rate_prev == 0.0):
