@@ -464,6 +464,7 @@ def test_a_right_declaration_is_kept_and_no_turning_believes_nothing():
     _closed_loop(pol, 5)
     assert abs(pol.delay_seen - 0.05) <= 0.011 and pol._delay == 0.05
     pol = _dist_policy({"monitor": False, "accel_max": 0.0})
+    pol._st_mv[3] = 0.0  # (a first move the pose does not show is an age: tests/test_robust_start.py's, not this one's)
     _closed_loop(pol, 5, evader=lambda t: (3.0 + 0.9 * t, 0.0))  # dead ahead: the robot never turns
     assert math.isnan(pol.delay_seen) and pol._delay == 0.0
 
@@ -563,6 +564,7 @@ def test_the_front_back_choice_is_held_for_the_wheels_reversal_time():
 
 def test_the_exact_law_waits_for_the_noise_measurement():
     pol = _dist_policy({"monitor": False})  # nothing declared: played as ideal once shown so
+    pol._st_mv[3] = 0.0  # (a pose that never moves is no ideal robot: tests/test_robust_start.py's, not this one's)
     seen = []
     for k in range(2 * _rb.NOISE_MIN_N):  # ahead: on the reduced +y axis, in the exact law's zone, no noise
         pol.step(0.0, 0.0, 0.0, 2.0 + 0.004 * k, 0.002, math.nan, math.nan, k * 10 * _MS)

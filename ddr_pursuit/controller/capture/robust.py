@@ -590,8 +590,9 @@ class RobustCapturePolicy(_Policy):
         # the first move from rest (:meth:`_start_move`): the model's travel [m], the first pose's x, y [m], on (1) / off
         if not hasattr(self, "_st_mv"):
             self._st_mv = array("d", bytes(8 * 4))
-        for k in range(4):
+        for k in range(3):
             self._st_mv[k] = 0.0
+        self._st_mv[3] = 1.0 if START_MOVE > 0.0 else 0.0
 
     def _reset_response(self) -> None:
         """The wheel response's state back to rest (:meth:`reset`; the lag back to the declared)."""
@@ -751,19 +752,18 @@ class RobustCapturePolicy(_Policy):
         if last is not None and now_ns > last:
             self._watch((now_ns - last) * 1e-9)
             self._identify(th, new)
+            if self._st_mv[3] > 0.0:
+                self._start_move(xp, yp)
             if self._r2_n >= NOISE_MIN_N and (now_ns - self._noise_ns) * 1e-9 >= NOISE_EVERY:
                 self._noise_ns = now_ns
                 self._measure_noise()
-        elif last is None and new:
+        elif last is None:
             self._seed_pose(xp, yp)
-        if self._st_mv[3] > 0.0:
-            self._start_move(xp, yp)
 
     def _seed_pose(self, xp: float, yp: float) -> None:
         """The first step's position [m]: the first move from rest is measured from it (:meth:`_start_move`)."""
         self._st_mv[1] = xp
         self._st_mv[2] = yp
-        self._st_mv[3] = 1.0 if START_MOVE > 0.0 else 0.0
 
     def _start_move(self, xp: float, yp: float) -> None:
         """The first move from rest (module doc, 6), the first turn's twin for a start straight on: once the wheel model
