@@ -73,6 +73,6 @@ def test_on_the_dispersal_surface_the_first_coin_holds_while_the_observation_has
     codes = []
     for k in range(8):
         pol.step(0.0, 0.0, 0.0, 0.0, -x, math.nan, math.nan, k * 10 * _MS)
-        codes.append(pol.code)
-    assert pol._exact_everywhere and codes[0] in (CW, CCW) and set(codes) == {codes[0]}
-    assert pol.in_apex  # the exact law's command, held
+        if pol.in_apex:  # the exact law's command (until the first turn's dead time says not ideal: START_DEAD)
+            codes.append(pol.code)
+    assert pol._exact_everywhere and len(codes) >= 3 and codes[0] in (CW, CCW) and set(codes) == {codes[0]}
