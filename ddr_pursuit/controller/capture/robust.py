@@ -917,7 +917,10 @@ class RobustCapturePolicy(_Policy):
             # law overshot the axis 0.5 s on an undeclared 4 rad/s^2, B at Ve/Vp = 0.6; at half the change the
             # exact law's singular arc on ideal wheels read as slow)
             self._not_ideal()
-        if self._accel_told and clipped and 0.1 * pk_m < pk_o < RESP_SLOW * pk_m:  # (no change says nothing)
+        # (nor a bound the robot visibly beat before, ``accel_seen``: a model slower than the robot still ramps where the
+        # robot is there already, and read as one that fails to follow: x0.25 lowered 3.05 to 1.45 on a 4 rad/s^2 drive)
+        if (self._accel_told and clipped and 0.1 * pk_m < pk_o < RESP_SLOW * pk_m  # (no change says nothing)
+                and self.accel_seen < RESP_SLOW * a):
             pk_o = pk_o / step / self._r_over_b  # the bound it showed [rad/s^2]
             self._use_accel(0.25 * a if 0.25 * a > pk_o else pk_o)
             self._restart_age()
