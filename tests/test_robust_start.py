@@ -76,3 +76,13 @@ def test_on_the_dispersal_surface_the_first_coin_holds_while_the_observation_has
         if pol.in_apex:  # the exact law's command (until the first turn's dead time says not ideal: START_DEAD)
             codes.append(pol.code)
     assert pol._exact_everywhere and len(codes) >= 3 and codes[0] in (CW, CCW) and set(codes) == {codes[0]}
+
+
+@pytest.mark.parametrize("evader", [(3.0, 3.0), (-0.8, -0.9), (-2.0, 2.0)])
+def test_a_bound_the_robot_visibly_beat_is_never_lowered(evader):
+    # told 1 rad/s^2, the wheels do 4: raised towards what is seen, and then never lowered, though a model slower than
+    # the robot still ramps where the robot is there already (a window of that read as a robot that fails to follow)
+    pol = _policy(A, {"accel_max": 1.0})
+    amax = _unicycle(pol, 3.0, accel=4.0, evader=evader)
+    assert pol.accel_seen == pytest.approx(4.0, rel=0.05) and amax[-1] > 1.0
+    assert all(b >= a for a, b in zip(amax, amax[1:]))
