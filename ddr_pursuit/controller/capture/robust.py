@@ -42,7 +42,9 @@ wheel. With a late, noisy estimate or wheels that cannot jump from ``+wmax`` to
    evader directly, gain ``ZONE_K / dt`` [1/s] (not lowered for the lag); inside the apex an in-place
    rotation of the exact law is left to that pursuit's arc (``APEX_ARC``: an evader running across the
    heading line reversed a wheel there at each correction). Region I's half-width in the radial bin that
-   holds the capture circle is the circle's (a 0 there turned the robot away 2 mm before capture).
+   holds the capture circle is the circle's (a 0 there turned the robot away 2 mm before capture). On
+   the DS (the x axis) the exact law tosses the table's coin each tick: while the observation has not
+   left it (an age not yet measured), its first toss holds.
 
 5. **A progress monitor for what nobody declared.** Every law above leans on the declared robot;
    an undeclared delay, noise, lag or acceleration bound can hold it on a switching line where it
@@ -67,7 +69,10 @@ wheel. With a late, noisy estimate or wheels that cannot jump from ``+wmax`` to
    measured against the old model starts again. Before any age is measured, the first turn from rest
    judges: a heading that shows under a quarter of the model's first turn is no ideal robot's, and
    its age is taken as ``START_AGE`` [s] until one is measured (so is one that shows no turn at all once
-   the model turned ``START_DEAD`` [rad]: a dead time). Missing keys get :data:`UNDECLARED`'s values, and an
+   the model turned ``START_DEAD`` [rad]: a dead time); a start straight on is judged by its first move
+   likewise (``START_MOVE`` [m] of the model's travel). The first response window ends once the robot
+   visibly turned for ``RESP_FIRST`` [s] (a bound declared 4x too loose is lowered within 0.1 s, not
+   after 0.2 s), and a bound the robot visibly beat is never lowered. Missing keys get :data:`UNDECLARED`'s values, and an
    undeclared robot is played as ideal (the exact law near the axis, once a few samples measured the
    noise) until a stall, a measured noise or a burst of wheel reversals says otherwise.
 
