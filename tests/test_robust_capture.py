@@ -632,3 +632,27 @@ def test_an_undeclared_robot_that_cannot_follow_the_defaults_full_change_is_not_
     pol = _dist_policy({"monitor": False})
     _lagged_unicycle(pol, seconds=2.0)  # ideal wheels: faster than the default, still ideal
     assert pol._ideal_ok
+
+
+def test_an_undeclared_bound_brakes_as_seen_only_while_the_heading_follows_each_command_at_once():
+    default = _rb.UNDECLARED["accel_max"] * A.r / (_rb.BRAKE * A.b)  # the default's braking [rad/s^2]
+    pol = _dist_policy({"monitor": False})  # nothing declared
+    _closed_loop(pol, 0, seconds=0.5)  # ideal wheels, no age: the heading's turn rate jumps with the command
+    assert pol._ideal_ok and pol.accel_seen > 1.5 * _rb.UNDECLARED["accel_max"]
+    assert pol._alpha_rot == pytest.approx(pol.accel_seen * A.r / (_rb.BRAKE * A.b))  # braking as it showed
+    assert pol._amax == _rb.UNDECLARED["accel_max"] and pol._alpha_real == default  # the model and default kept
+    assert pol._delay == 0.0 and not pol.delay_seen > 0.0  # no age, whatever the default's model makes of it
+    pol._not_ideal()
+    assert pol._alpha_rot == default  # shown not ideal: the default's braking again
+    pol = _dist_policy({"monitor": False})
+    _closed_loop(pol, 0, seconds=0.5)
+    pol.reset()
+    assert pol._alpha_rot == default  # a new run proves it again
+    for lag_ticks in (1, 2, 5):  # the same wheels seen late: the turn rate jumps as much, but not at once
+        pol = _dist_policy({"monitor": False})
+        _closed_loop(pol, lag_ticks, seconds=0.5)
+        assert pol.accel_seen > 1.5 * _rb.UNDECLARED["accel_max"] and pol._alpha_rot == default, lag_ticks
+    for accel, tau in ((10.0, 0.0), (math.inf, 0.05)):  # better than the default, but not at once
+        pol = _dist_policy({"monitor": False})
+        _lagged_unicycle(pol, seconds=0.5, accel=accel, tau=tau)
+        assert pol._alpha_rot == default, (accel, tau)

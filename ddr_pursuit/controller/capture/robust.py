@@ -67,7 +67,10 @@ wheel. With a late, noisy estimate or wheels that cannot jump from ``+wmax`` to
    measured against the old model starts again. Before any age is measured, the first turn from rest
    judges: a heading that shows under a quarter of the model's first turn is no ideal robot's, and
    its age is taken as ``START_AGE`` [s] until one is measured (so is one that shows no turn at all once
-   the model turned ``START_DEAD`` [rad]: a dead time). Missing keys get :data:`UNDECLARED`'s values, and an
+   the model turned ``START_DEAD`` [rad]: a dead time). While the heading follows each command at
+   once (ideal wheels, no age: :data:`PROMPT_TOL`), an undeclared bound the robot visibly beats brakes as the
+   robot showed (and no age is believed), until one increment is not the commanded one or the robot shows it
+   is not the ideal one. Missing keys get :data:`UNDECLARED`'s values, and an
    undeclared robot is played as ideal (the exact law near the axis, once a few samples measured the
    noise) until a stall, a measured noise or a burst of wheel reversals says otherwise.
 
@@ -217,6 +220,11 @@ RESP_SLOW = 0.75
 RESP_FAST = 1.5
 #: ... and an undeclared robot is not the ideal one when the model's change reached RESP_IDEAL of the default's
 RESP_IDEAL = 0.9
+#: an undeclared bound the robot beats by half brakes as seen (module doc, 6) only while every observed heading
+#: increment was the commanded one within PROMPT_TOL [-] of the full turn rate over the step (ideal wheels, no
+#: age: measured, told nothing, B on ideal wheels 1.031 (max 1.116) -> 1.003 (max 1.028) of the value, A 1.002 ->
+#: 0.999; raised on any robot that beat it, an unseen 50 ms went from 0.975 to 0.999 of the tuned pure pursuit, B)
+PROMPT_TOL = 0.05
 #: the monitor runs up to this Ve/Vp [-] (beyond it a pure pursuit loses where the law wins)
 MON_MAX_RATIO = 0.8
 #: ... over MON_NEAR_WINDOWS windows [-] within MON_NEAR l [-] of the robot
@@ -399,7 +407,7 @@ class RobustCapturePolicy(_Policy):
                  "_id_m", "_id_k", "_st_m", "_st_o", "_st_on", "_id_cnt", "_id_oacc", "_id_macc", "_id_mod", "_id_head", "_id_err", "_id_pow",
                  "_id_n", "_th_prev", "_id_min_n", "_alpha_real", "_amax", "_rate_prev",
                  "accel_seen", "_r_over_b", "_accel_told", "pose_t_ns", "ev_t_ns", "_pose_seen",
-                 "_pose_at", "_ev_seen", "_id_span", "_id_t", "_id_be", "_id_best", "_id_tot", "_side_t", "_flip_hold", "_mrate_prev", "_pk", "_tau", "_id_o", "_id_h", "_id_w", "_ff_on", "_ff_sx")
+                 "_pose_at", "_ev_seen", "_id_span", "_id_t", "_id_be", "_id_best", "_id_tot", "_side_t", "_flip_hold", "_mrate_prev", "_pk", "_tau", "_id_o", "_id_h", "_id_w", "_ff_on", "_ff_sx", "_pr")
 
     def __init__(self, table, params, time_to_capture=None, imperfections: RobotImperfections | None = None,
                  period: float = 0.01, monitor: bool = True) -> None:
@@ -516,6 +524,7 @@ class RobustCapturePolicy(_Policy):
         self._reset_response()
         if hasattr(self, "_amax") and self._amax != self.imp.accel_max:
             self._use_accel(self.imp.accel_max)
+        self._reset_prompt()
         self._r2_n = 0
         self._noise_ns = -(1 << 62)  # the first measurement as soon as NOISE_MIN_N samples are in
         self.noise_seen = _NAN
@@ -599,6 +608,18 @@ class RobustCapturePolicy(_Policy):
         self.accel_seen = 0.0
         if hasattr(self, "_tau") and self._tau != self.imp.tau:
             self._use_tau(self.imp.tau)
+
+    def _reset_prompt(self) -> None:
+        """Nothing seen yet of how promptly the heading follows the commands (:meth:`_prompt`): the braking
+        back to the assumed bound's."""
+        # [commanded heading increment over the grid sample [rad], 1: every increment was the commanded one,
+        # the commanded turn rate held over the last period [rad/s]] (an array: see _reset_response)
+        if not hasattr(self, "_pr"):
+            self._pr = array("d", bytes(8 * 3))
+        self._pr[0] = 0.0
+        self._pr[1] = 1.0
+        self._pr[2] = 0.0
+        self._alpha_rot = self._alpha_real
 
     def _advance_model(self, dt: float) -> None:
         """Wheel model over the period ``dt`` [s] just ended, the last command held; push its motion.
@@ -733,6 +754,7 @@ class RobustCapturePolicy(_Policy):
             self._pose_at = now_ns
         if self._pk[5] > 0.0:
             self._judge_response()
+        self._pr[2] = 0.5 * (self.right - self.left) * self._r_over_b  # the turn rate held until now [rad/s]
         self._step(xp, yp, th, xe, ye, vx, vy, now_ns)
         if last is not None and now_ns > last:
             self._watch((now_ns - last) * 1e-9)
@@ -803,6 +825,24 @@ class RobustCapturePolicy(_Policy):
         if a > 0.0 and seen > 1.5 * a and self._accel_told:
             up = 1.25 * a
             self._use_accel(up if up < seen else seen)
+        elif a > 0.0 and seen > 1.5 * a and self._ideal_ok and self._pr[1] > 0.0:
+            # the undeclared default on wheels that follow each command at once: brake as they showed, the model
+            # and the default kept (_not_ideal brakes with the default again; module doc, 6)
+            a = seen * self._r_over_b / BRAKE
+            if a > self._alpha_rot:
+                self._alpha_rot = a
+
+    def _prompt(self, o: float, step: float) -> None:
+        """Whether the heading follows each command at once (:data:`PROMPT_TOL`): ``o`` [rad] the observed
+        increment over the last grid sample, ``step`` [s] long, against the commanded one; one that is not
+        says an age, a lag or a bound, for the rest of the run (until :meth:`reset`): the assumed bound's braking
+        again, and ages measured from then on."""
+        d = o - self._pr[0]
+        if d < 0.0:
+            d = -d
+        if d > PROMPT_TOL * self.omega_max * step:
+            self._pr[1] = 0.0
+            self._alpha_rot = self._alpha_real  # (raised only while prompt: :meth:`_seen_accel`)
 
     def _response(self, o: float, mo: float, step: float) -> None:
         """The wheel response the observed heading shows against the model's (module doc, 6): ``o``, ``mo``
@@ -923,6 +963,7 @@ class RobustCapturePolicy(_Policy):
         # the model's increments on every step, the observed heading's on a new pose only (a repeated one
         # is no zero increment): both then span the same steps
         self._id_macc += self._ring[3 * self._head + 2]
+        self._pr[0] += self._pr[2] * self._ring[3 * self._head]
         self._id_cnt += 1
         if not new:
             return
@@ -931,6 +972,7 @@ class RobustCapturePolicy(_Policy):
         d = th - tp
         if not d - d == 0.0:
             self._id_macc = 0.0
+            self._pr[0] = 0.0
             self._id_cnt = 0
             self._id_t = self.pose_t_ns
             return
@@ -951,6 +993,7 @@ class RobustCapturePolicy(_Policy):
         self._id_t = t
         # the observed increment spans the poses' stamps (the steps' count, when unstamped)
         step = (t - tp) * 1e-9 if tp >= 0 and t > tp else cnt * self._period
+        self._prompt(o, step)
         self._seen_accel(o, step)
         self._response(o, self._id_macc, step)
         if self._st_on:
@@ -972,11 +1015,15 @@ class RobustCapturePolicy(_Policy):
         self._id_head = h
         self._id_oacc = 0.0
         self._id_macc = 0.0
+        self._pr[0] = 0.0
         self._id_cnt = 0
         self._id_n += 1
         if not self._compare(o, h, K):
             return
-        best = self._id_best
+        # (wheels that beat the assumed bound and followed each command at once, braking as seen, have no age,
+        # whatever the default bound's model makes of it: measured, they read as 10 ms now and then at 1 kHz,
+        # tests/test_robust_alloc.py; not merely while prompt: a robot late by 20 ms looks prompt on a straight)
+        best = self._id_best if not (self._pr[1] > 0.0 and self._alpha_rot > self._alpha_real) else 0
         seen = best * self._id_span * self._period
         self.delay_seen = seen
         if best > 1 and self._ideal_ok:
