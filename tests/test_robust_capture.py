@@ -639,7 +639,8 @@ def test_an_undeclared_bound_brakes_as_seen_only_while_the_heading_follows_each_
     pol = _dist_policy({"monitor": False})  # nothing declared
     _closed_loop(pol, 0, seconds=0.5)  # ideal wheels, no age: the heading's turn rate jumps with the command
     assert pol._ideal_ok and pol.accel_seen > 1.5 * _rb.UNDECLARED["accel_max"]
-    assert pol._alpha_rot == pytest.approx(pol.accel_seen * A.r / (_rb.BRAKE * A.b))  # braking as it showed
+    shown = pol.accel_seen * A.r / (_rb.BRAKE * A.b)
+    assert pol._alpha_rot == pytest.approx(min(shown, _rb.PROMPT_MAX * default))  # braking as it showed, capped
     assert pol._amax == _rb.UNDECLARED["accel_max"] and pol._alpha_real == default  # the model and default kept
     assert pol._delay == 0.0 and not pol.delay_seen > 0.0  # no age, whatever the default's model makes of it
     pol._not_ideal()

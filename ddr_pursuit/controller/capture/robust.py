@@ -225,6 +225,10 @@ RESP_IDEAL = 0.9
 #: age: measured, told nothing, B on ideal wheels 1.031 (max 1.116) -> 1.003 (max 1.028) of the value, A 1.002 ->
 #: 0.999; raised on any robot that beat it, an unseen 50 ms went from 0.975 to 0.999 of the tuned pure pursuit, B)
 PROMPT_TOL = 0.05
+#: ... up to PROMPT_MAX [-] times the assumed bound's braking (measured, B told nothing, ideal robot: uncapped
+#: (about 17x) / 4x / 3x / 2x -> 1.003 / 1.003 / 1.004 / 1.008 of the value, juke evader 1.83 / 1.58 / 1.47 /
+#: 1.49 reversals/s, 1.16 with the default's braking)
+PROMPT_MAX = 4.0
 #: the monitor runs up to this Ve/Vp [-] (beyond it a pure pursuit loses where the law wins)
 MON_MAX_RATIO = 0.8
 #: ... over MON_NEAR_WINDOWS windows [-] within MON_NEAR l [-] of the robot
@@ -829,6 +833,8 @@ class RobustCapturePolicy(_Policy):
             # the undeclared default on wheels that follow each command at once: brake as they showed, the model
             # and the default kept (_not_ideal brakes with the default again; module doc, 6)
             a = seen * self._r_over_b / BRAKE
+            if a > PROMPT_MAX * self._alpha_real:
+                a = PROMPT_MAX * self._alpha_real
             if a > self._alpha_rot:
                 self._alpha_rot = a
 
