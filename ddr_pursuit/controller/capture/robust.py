@@ -222,7 +222,7 @@ RESP_FAST = 1.5
 RESP_IDEAL = 0.9
 #: an undeclared bound the robot beats by half brakes as seen (module doc, 6) only while every observed heading
 #: increment was the commanded one within PROMPT_TOL [-] of the full turn rate over the step (ideal wheels, no
-#: age: measured, told nothing, B on ideal wheels 1.031 (max 1.116) -> 1.003 (max 1.028) of the value, A 1.002 ->
+#: age: measured, told nothing, B on ideal wheels 1.031 (max 1.116) -> 1.003 (max 1.029) of the value, A 1.002 ->
 #: 0.999; raised on any robot that beat it, an unseen 50 ms went from 0.975 to 0.999 of the tuned pure pursuit, B)
 PROMPT_TOL = 0.05
 #: ... up to PROMPT_MAX [-] times the assumed bound's braking (measured, B told nothing, ideal robot: uncapped
