@@ -962,8 +962,10 @@ class RobustCapturePolicy(_Policy):
         # (a declared bound only: lowering the undeclared default to the 4 rad/s^2 seen lost B at Ve/Vp = 0.9
         # with 50 ms, 0 of 11 against 8, and cost 4 % at 0.6-0.8; judging the ideal robot by it lost 5 of 11
         # ideal runs at 0.9)
+        # (nor one that visibly beat the default before: the model's ramp after a change ideal wheels made at once
+        # falls in a later window than the robot's, and read as slow once the law braked as the robot showed)
         if (not self._accel_told and self._ideal_ok and pk_m >= RESP_IDEAL * a * self._r_over_b * step
-                and 0.1 * pk_m < pk_o < RESP_SLOW * pk_m):
+                and 0.1 * pk_m < pk_o < RESP_SLOW * pk_m and self.accel_seen < RESP_SLOW * a):
             # an undeclared robot that cannot follow the default's full change is not the ideal one (the exact
             # law overshot the axis 0.5 s on an undeclared 4 rad/s^2, B at Ve/Vp = 0.6; at half the change the
             # exact law's singular arc on ideal wheels read as slow)
