@@ -229,6 +229,9 @@ FALLBACK_HOLD_MAX = 8.0
 FALLBACK_FORGET = 4.0
 #: heading gain of the reversing pursuit [1/s] (told nothing, it is the law that always closes in)
 PP_GAIN = 5.0
+#: on the US an evader seen faster than the assumed Ve is aimed at, not at the US layer's edge: one that plays
+#: another game drifts off the axis there, and the law's steady turn after it cost speed
+FASTER_ON_US = True
 #: the pursuit changes ends (front / back) only past a right angle by this much [rad]: no chatter at 90 deg
 PP_END_HYST = 0.35
 
@@ -1309,6 +1312,11 @@ class RobustCapturePolicy(_Policy):
         d = sg * e - sx * FF_BIAS
         return (d if d >= 0.0 else -d), (sg if d >= 0.0 else -sg)
 
+    def _faster_on_us(self, w: float) -> bool:
+        """True where region I's half-width ``w`` [rad] says the US and the evader is seen faster than the assumed
+        Ve (a speed level above 0): the law then aims at it (:data:`FASTER_ON_US`)."""
+        return FASTER_ON_US and self._lev > 0 and 0.0 < w <= self._band
+
     def _law(self, x: float, y: float, dt: float, zone: bool = False, ff: float = 0.0) -> None:
         """The continuous turn / speed law at the reduced state ``(x, y)`` [m] (module doc, 2-3).
 
@@ -1335,6 +1343,8 @@ class RobustCapturePolicy(_Policy):
         if i > HW_BINS:
             i = HW_BINS  # the last bin of each level is 0: beyond the table, no straight set
         w = self._hw[self._lev * (HW_BINS + 1) + i] if not zone else 0.0  # near the axis: at the evader
+        if self._faster_on_us(w):
+            w = 0.0
         wom = self.omega_max
         k = self._k_tau * 1.0 if not zone else math.inf
         sk = SAMPLED_K if not zone else ZONE_K
