@@ -44,10 +44,13 @@ def test_at_the_layer_edge_the_faster_evader_drifts_and_the_robot_turns_after_it
     assert _bearings(r, 1.0, 2.0).min() > 0.01  # held past the US layer (0.01 rad): a steady turn, speed lost
 
 
-def test_the_assumed_speed_keeps_the_us_layer():
-    # level 0 (the evader no faster than assumed): the US layer's half-width stays the law's target
+def test_the_assumed_speed_and_a_noisy_evader_keep_the_us_layer():
+    # level 0 (the evader no faster than assumed), off the US, or a boundary layer wider than the US layer (a
+    # noisy evader: its dead band stays): the US layer's half-width stays the law's target
     pol = _rb.RobustCapturePolicy.__new__(_rb.RobustCapturePolicy)
     pol._band = 0.010001
-    for lev, w, want in ((0, 0.01, False), (2, 0.01, True), (2, 0.0, False), (2, 0.05, False)):
+    for lev, w, eps, want in ((0, 0.01, 0.0, False), (2, 0.01, 0.0, True), (2, 0.0, 0.0, False),
+                              (2, 0.05, 0.0, False), (2, 0.01, 0.05, False), (2, 0.01, 0.005, True)):
         pol._lev = lev
-        assert pol._faster_on_us(w) is want, (lev, w)
+        pol._eps = eps
+        assert pol._faster_on_us(w, 1.0) is want, (lev, w, eps)

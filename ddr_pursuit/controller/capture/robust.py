@@ -1312,10 +1312,11 @@ class RobustCapturePolicy(_Policy):
         d = sg * e - sx * FF_BIAS
         return (d if d >= 0.0 else -d), (sg if d >= 0.0 else -sg)
 
-    def _faster_on_us(self, w: float) -> bool:
-        """True where region I's half-width ``w`` [rad] says the US and the evader is seen faster than the assumed
-        Ve (a speed level above 0): the law then aims at it (:data:`FASTER_ON_US`)."""
-        return FASTER_ON_US and self._lev > 0 and 0.0 < w <= self._band
+    def _faster_on_us(self, w: float, rho: float) -> bool:
+        """True where region I's half-width ``w`` [rad] says the US, the evader at range ``rho`` [m] is seen faster
+        than the assumed Ve (a speed level above 0) and the US boundary layer is narrower than the US layer: the
+        law then aims at it (:data:`FASTER_ON_US`; a noisy evader keeps the layer's dead band)."""
+        return FASTER_ON_US and self._lev > 0 and 0.0 < w <= self._band and self._eps < w * rho
 
     def _law(self, x: float, y: float, dt: float, zone: bool = False, ff: float = 0.0) -> None:
         """The continuous turn / speed law at the reduced state ``(x, y)`` [m] (module doc, 2-3).
@@ -1343,7 +1344,7 @@ class RobustCapturePolicy(_Policy):
         if i > HW_BINS:
             i = HW_BINS  # the last bin of each level is 0: beyond the table, no straight set
         w = self._hw[self._lev * (HW_BINS + 1) + i] if not zone else 0.0  # near the axis: at the evader
-        if self._faster_on_us(w):
+        if self._faster_on_us(w, rho):
             w = 0.0
         wom = self.omega_max
         k = self._k_tau * 1.0 if not zone else math.inf
