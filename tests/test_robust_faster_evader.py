@@ -32,7 +32,7 @@ def test_an_evader_seen_faster_is_held_on_the_axis_on_the_us():
     r, ratio = _play()
     assert r.outcome == "captured" and ratio is not None
     # once the speed is seen (level 1.2) the law aims at it on the US: on the axis, straight (measured 0 rad
-    # after 1 s; at the US layer's edge it held 0.011-0.020 rad with one wheel at 0.71-0.95 of full speed)
+    # after 1 s; on main (the US layer's edge) 0.011-0.030 rad with one wheel at 0.71-0.95 of full speed)
     assert _bearings(r, 1.0, 2.0).max() < 1e-3
     assert _rb.FASTER_ON_US
 
