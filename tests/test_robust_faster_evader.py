@@ -28,20 +28,21 @@ def _play():
     return br.play(A, (0.0, 2.1 * A[3]), br.ROWS["evader +20 %"], "robust-none", seed=9)
 
 
-def test_an_evader_seen_faster_is_held_on_the_axis_on_the_us():
+def test_an_evader_seen_faster_is_held_inside_the_us_layer():
     r, ratio = _play()
     assert r.outcome == "captured" and ratio is not None
-    # once the speed is seen (level 1.2) the law aims at it on the US: on the axis, straight (measured 0 rad
-    # after 1 s; on main (the US layer's edge) 0.011-0.030 rad with one wheel at 0.71-0.95 of full speed)
-    assert _bearings(r, 1.0, 2.0).max() < 1e-3
-    assert _rb.FASTER_ON_US
+    # once the speed is seen (level 1.2) the law aims at the middle of the US layer (0.01 rad) while the robot is
+    # beyond that game's y_c (0.8-1.2 s): measured 0.0054-0.0058 rad, the slow wheel >= 0.95 of full speed
+    assert _bearings(r, 0.8, 1.2).max() < 0.8 * 0.01
+    assert 0.0 < _rb.FASTER_US_SHARE < 1.0
 
 
 def test_at_the_layer_edge_the_faster_evader_drifts_and_the_robot_turns_after_it(monkeypatch):
     monkeypatch.setattr(_rb, "FASTER_ON_US", False)
     r, _ = _play()
     assert r.outcome == "captured"
-    assert _bearings(r, 1.0, 2.0).min() > 0.01  # held past the US layer (0.01 rad): a steady turn, speed lost
+    # (main before FASTER_ON_US: 0.0108-0.0118 rad past the layer's edge, the slow wheel down to 0.89: speed lost)
+    assert _bearings(r, 0.8, 1.2).min() > 0.01
 
 
 def test_the_assumed_speed_and_a_noisy_evader_keep_the_us_layer():

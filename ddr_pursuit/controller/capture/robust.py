@@ -229,9 +229,12 @@ FALLBACK_HOLD_MAX = 8.0
 FALLBACK_FORGET = 4.0
 #: heading gain of the reversing pursuit [1/s] (told nothing, it is the law that always closes in)
 PP_GAIN = 5.0
-#: on the US an evader seen faster than the assumed Ve is aimed at, not at the US layer's edge: one that plays
-#: another game drifts off the axis there, and the law's steady turn after it cost speed
+#: on the US an evader seen faster than the assumed Ve is aimed at the middle of the US layer, not at its edge: one
+#: that plays another game drifts off the axis there, and the law's steady turn after it cost speed
 FASTER_ON_US = True
+#: ... at this share of the layer's half-width (0: on the axis cost the best-response evader +0.2 %, inside
+#: the layer it runs straight; measured A at +20 %: 0 -> 0.992, 0.5 -> 0.997 x the tuned pure pursuit)
+FASTER_US_SHARE = 0.5
 #: the pursuit changes ends (front / back) only past a right angle by this much [rad]: no chatter at 90 deg
 PP_END_HYST = 0.35
 
@@ -1315,7 +1318,8 @@ class RobustCapturePolicy(_Policy):
     def _faster_on_us(self, w: float, rho: float) -> bool:
         """True where region I's half-width ``w`` [rad] says the US, the evader at range ``rho`` [m] is seen faster
         than the assumed Ve (a speed level above 0) and the US boundary layer is narrower than the US layer: the
-        law then aims at it (:data:`FASTER_ON_US`; a noisy evader keeps the layer's dead band)."""
+        law then aims inside it (:data:`FASTER_ON_US`, :data:`FASTER_US_SHARE`; a noisy evader keeps the layer's
+        dead band)."""
         return FASTER_ON_US and self._lev > 0 and 0.0 < w <= self._band and self._eps < w * rho
 
     def _law(self, x: float, y: float, dt: float, zone: bool = False, ff: float = 0.0) -> None:
@@ -1345,7 +1349,7 @@ class RobustCapturePolicy(_Policy):
             i = HW_BINS  # the last bin of each level is 0: beyond the table, no straight set
         w = self._hw[self._lev * (HW_BINS + 1) + i] if not zone else 0.0  # near the axis: at the evader
         if self._faster_on_us(w, rho):
-            w = 0.0
+            w *= FASTER_US_SHARE
         wom = self.omega_max
         k = self._k_tau * 1.0 if not zone else math.inf
         sk = SAMPLED_K if not zone else ZONE_K
