@@ -87,8 +87,9 @@ Files: this one holds the law (1-5: the prediction, the continuous turn, the axi
 its pursuit); :mod:`.robust_ident` what is measured about the robot (6, a mixin of the policy);
 :mod:`.robust_model` the imperfections, the filter's gains, region I's tables and the wheel model;
 :mod:`.robust_tuning` every tuning constant with why it has its value; :mod:`.choice` which capture law
-a game gets and the factory. Every name keeps its place here too (``robust.NAME``); a constant patched
-here changes the methods of this file, one the identification reads is patched on :mod:`.robust_ident`.
+a game gets (the factory, :func:`build_capture_policy`, is here, beside the law it builds). Every name
+keeps its place here too (``robust.NAME``); a constant patched here changes the methods of this file,
+one the identification reads is patched on :mod:`.robust_ident`.
 """
 from __future__ import annotations
 
@@ -99,14 +100,7 @@ from math import atan2, cos, exp, sin, sqrt
 from ..errors import ParameterError
 from ..policies import CODE_CAPTURED, CapturePolicy, _Policy
 from ..wheels import BACKWARD, CCW, CW, FORWARD, STOP
-from .choice import _EXACT_OPTIONS as _EXACT_OPTIONS  # re-exported: the policy choice lived here
-from .choice import _ROBUST_OPTIONS as _ROBUST_OPTIONS
-from .choice import CAPTURE_POLICIES as CAPTURE_POLICIES
-from .choice import (
-    ROBUST_VERIFIED_RATIO,
-    build_capture_policy,
-    default_capture_policy,
-)
+from .choice import _EXACT_OPTIONS, _ROBUST_OPTIONS, CAPTURE_POLICIES, ROBUST_VERIFIED_RATIO, default_capture_policy
 from .layer import us_band_for
 from .robust_ident import _RobotIdentification
 from .robust_model import RobotImperfections, _halfwidth_levels, _wheel, kalata_gains, region1_halfwidths
@@ -837,3 +831,43 @@ class RobustCapturePolicy(_RobotIdentification, _Policy):
             self.code = FORWARD if side > 0.0 else BACKWARD
         else:
             self.code = CW if omega < 0.0 else CCW
+
+
+def build_capture_policy(table, params, time_to_capture=None, options: dict | None = None):
+    """The capture policy named by ``options["policy"]`` (default :func:`default_capture_policy`) with
+    the rest of ``options`` as its parameters (robust: ``delay`` [s], ``accel_max`` [rad/s^2], ``tau``
+    [s], ``noise`` [m], ``period`` [s]; exact: see :class:`controller.policies.CapturePolicy`).
+
+    When the default picks the exact law, the robot's imperfections meant for the robust one are
+    not an error: the sensing ``delay`` becomes the exact law's pose ``latency`` [s] (at most the
+    0.25 rad of rotation that law's hysteresis models) and the rest is dropped. Unknown names or options raise ``ParameterError``."""
+    opts = dict(options or {})
+    kind = opts.pop("policy", None)
+    if kind is None:
+        kind = default_capture_policy(params)
+        if kind == "exact":
+            delay = opts.get("delay", 0.0)
+            opts = {k: v for k, v in opts.items() if k in _EXACT_OPTIONS}
+            if delay and "latency" not in opts:
+                # the exact law's hysteresis models at most 0.25 rad of rotation in the delay
+                opts["latency"] = min(float(delay), 0.25 * params.b / params.vp_max)
+    if kind not in CAPTURE_POLICIES:
+        raise ParameterError(f"capture policy={kind!r}: unknown (one of: {', '.join(CAPTURE_POLICIES)})")
+    allowed = _ROBUST_OPTIONS if kind == "robust" else _EXACT_OPTIONS
+    unknown = set(opts) - allowed
+    if unknown:
+        raise ParameterError(f"capture_options for policy {kind!r}: unknown {sorted(unknown)} "
+                             f"(allowed: {sorted(allowed)})")
+    if kind == "exact":
+        from ..policies import CapturePolicy
+        return CapturePolicy(table, params, time_to_capture, **opts)
+    period = opts.pop("period", 0.01)
+    monitor = opts.pop("monitor", True)
+    if not isinstance(monitor, bool):
+        raise ParameterError(f"monitor={monitor!r}: must be true or false")
+    if not (isinstance(period, (int, float)) and math.isfinite(period) and 0.0 < period <= 0.1):
+        raise ParameterError(f"period={period!r}: must be in (0, 0.1] [s]")
+    told = {k: opts.get(k, UNDECLARED[k]) for k in UNDECLARED}
+    imp = RobotImperfections(**told, undeclared=[k for k in UNDECLARED if k not in opts])
+    return RobustCapturePolicy(table, params, time_to_capture, imp, period=period,
+                               monitor=monitor)
