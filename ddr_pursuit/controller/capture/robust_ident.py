@@ -455,10 +455,7 @@ class _RobotIdentification(_PolicyState):
         # spans (40 Hz poses on a 100 Hz loop, 2.5 steps a sample: Rover's turn-rate slew read as 0.36 s
         # of age, not 0.12 s, believed after 0.5 s, not 0.2 s; capture 5.43 s against 4.50 s at 40 Hz)
         sample = self._id_span * self._period
-        K = self._id_k
-        kmax = int(DELAY_ID_MAX / sample + 0.5)
-        if kmax < K:
-            K = kmax if kmax > 1 else 1
+        K = min(self._id_k, max(1, int(DELAY_ID_MAX / sample + 0.5)))
         self._id_min_n = K + int(DELAY_ID_MIN_S / sample + 0.5)
         h = self._id_head + 1
         if h >= len(self._id_mod):
