@@ -231,7 +231,8 @@ class _RobotIdentification(_PolicyState):
 
     def _late_start(self) -> None:
         """The first turn or move from rest showed an age or a drive the ideal robot has not: no exact law from then
-        on, and an undeclared age not yet measured is START_AGE [s] (:meth:`_start_lag`, :meth:`_start_move`)."""
+        on, and an undeclared age not yet measured is START_AGE [s] (:meth:`_start_lag`, :meth:`_dead_start`,
+        :meth:`_start_move`)."""
         if not self._ideal_ok:
             return
         self._not_ideal()
@@ -498,18 +499,14 @@ class _RobotIdentification(_PolicyState):
         if m < START_TURN:
             return
         self._st_on = False
-        if (self._st_o if self._st_o > 0.0 else -self._st_o) < START_SHARE * m and self._ideal_ok:
-            self._not_ideal()
-            if "delay" in self.imp.undeclared and self._delay == 0.0 and not self.delay_seen == self.delay_seen:
-                self._use_delay(START_AGE)
+        if (self._st_o if self._st_o > 0.0 else -self._st_o) < START_SHARE * m:
+            self._late_start()
 
     def _dead_start(self, m: float) -> None:
         """The first turn's dead time (:data:`START_DEAD`): ``m`` [rad] the model's turn so far; an observed
         turn under START_DEAD_SHARE of it is an observation that old, as :meth:`_start_lag` judges."""
-        if (self._st_o if self._st_o > 0.0 else -self._st_o) < START_DEAD_SHARE * m and self._ideal_ok:
-            self._not_ideal()
-            if "delay" in self.imp.undeclared and self._delay == 0.0 and not self.delay_seen == self.delay_seen:
-                self._use_delay(START_AGE)
+        if (self._st_o if self._st_o > 0.0 else -self._st_o) < START_DEAD_SHARE * m:
+            self._late_start()
 
     def _compare(self, o: float, h: int, K: int) -> bool:
         """One share of the age comparison (:meth:`_identify`): the observed increment ``o`` [rad] of a
