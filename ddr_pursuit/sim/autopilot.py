@@ -190,18 +190,7 @@ class SimAutopilot:
         self.scenario = scenario
         prm = scenario.params
         self.prm = prm
-        self.conn = mavutil.mavlink_connection(url, source_system=sysid, source_component=1)
-        self.mav = self.conn.mav
-        self.mav.robust_parsing = True
-        # the evader is a second system on the same wire
-        self.evmav = mavlink.MAVLink(self.conn, srcSystem=evader_sysid, srcComponent=1)
-        self.policy = None
-        if key is not None:
-            self.policy = _ArduSigning(secure_channel)
-            self.conn.setup_signing(key, sign_outgoing=True, allow_unsigned_callback=self.policy, link_id=0)
-            s = self.evmav.signing
-            s.secret_key, s.sign_outgoing, s.link_id = key, True, 0
-            s.timestamp = self.mav.signing.timestamp
+        self._open_link(url, sysid, evader_sysid, key, secure_channel)
         self.sysid = sysid
         self.evader_sysid = evader_sysid
         self.mode = int(mode)
@@ -210,17 +199,7 @@ class SimAutopilot:
         self.dt = 1.0 / float(rate_hz)
         self.stream_hz = float(stream_hz)
         # ArduPilot streams at most at 0.8 x its loop rate; by default the loop is fast enough for the physics rate
-        self.loop_hz = float(loop_hz) if loop_hz else 1.25 * float(rate_hz)
-        #: what PARAM_REQUEST_READ answers (0 on an ATC_* limit: none, as in ArduPilot)
-        self.params = {"SCHED_LOOP_RATE": self.loop_hz, "WP_SPEED": float(wp_speed), "CRUISE_SPEED": float(wp_speed),
-                       "ATC_STR_RAT_MAX": 0.0, "ATC_STR_ACC_MAX": 0.0, "ATC_ACCEL_MAX": 0.0, "ATC_DECEL_MAX": 0.0}
-        if limits:
-            self.params.update({k: float(v) for k, v in limits.items()})
-            self.loop_hz = self.params["SCHED_LOOP_RATE"]
-        self.wp_speed = self.params["WP_SPEED"]
-        p = self.params
-        self._acc, self._dec = p["ATC_ACCEL_MAX"], p["ATC_DECEL_MAX"] or p["ATC_ACCEL_MAX"]
-        self._rate_max, self._rate_acc = math.radians(p["ATC_STR_RAT_MAX"]), math.radians(p["ATC_STR_ACC_MAX"])
+        self._set_params(float(loop_hz) if loop_hz else 1.25 * float(rate_hz), wp_speed, limits)
         self._v_out = self._w_out = 0.0   # the speed / turn rate the attitude control puts out [m/s, rad/s]
         every = self._every(stream_hz)
         # ticks between two sends of each (system, message); 0: not sent
@@ -263,7 +242,37 @@ class SimAutopilot:
         from collections import deque
         self._seen: deque = deque(maxlen=int(round(delay_s / self.dt)) + 1)
 
+    def _open_link(self, url: str, sysid: int, evader_sysid: int, key: bytes | None, secure_channel: bool) -> None:
+        """The autopilot's end of the link ``url``, the evader as a second system on it, and signing with ``key``."""
+        self.conn = mavutil.mavlink_connection(url, source_system=sysid, source_component=1)
+        self.mav = self.conn.mav
+        self.mav.robust_parsing = True
+        # the evader is a second system on the same wire
+        self.evmav = mavlink.MAVLink(self.conn, srcSystem=evader_sysid, srcComponent=1)
+        self.policy = None
+        if key is not None:
+            self.policy = _ArduSigning(secure_channel)
+            self.conn.setup_signing(key, sign_outgoing=True, allow_unsigned_callback=self.policy, link_id=0)
+            s = self.evmav.signing
+            s.secret_key, s.sign_outgoing, s.link_id = key, True, 0
+            s.timestamp = self.mav.signing.timestamp
+
+    def _set_params(self, loop_hz: float, wp_speed: float, limits: dict | None) -> None:
+        """The parameters PARAM_REQUEST_READ answers (``loop_hz`` [Hz] as SCHED_LOOP_RATE, ``wp_speed`` [m/s], the
+        ATC_* ``limits``: 0 on a limit is none, as in ArduPilot) and the attitude control's limits from them."""
+        self.loop_hz = loop_hz
+        self.params = {"SCHED_LOOP_RATE": self.loop_hz, "WP_SPEED": float(wp_speed), "CRUISE_SPEED": float(wp_speed),
+                       "ATC_STR_RAT_MAX": 0.0, "ATC_STR_ACC_MAX": 0.0, "ATC_ACCEL_MAX": 0.0, "ATC_DECEL_MAX": 0.0}
+        if limits:
+            self.params.update({k: float(v) for k, v in limits.items()})
+            self.loop_hz = self.params["SCHED_LOOP_RATE"]
+        self.wp_speed = self.params["WP_SPEED"]
+        p = self.params
+        self._acc, self._dec = p["ATC_ACCEL_MAX"], p["ATC_DECEL_MAX"] or p["ATC_ACCEL_MAX"]
+        self._rate_max, self._rate_acc = math.radians(p["ATC_STR_RAT_MAX"]), math.radians(p["ATC_STR_ACC_MAX"])
+
     # -- link in --------------------------------------------------------------------------
+
     def poll(self) -> int:
         """Drain the socket and apply every message; returns setpoints received (any verdict)."""
         before = self.accepted + self.ignored
