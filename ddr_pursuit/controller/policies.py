@@ -166,7 +166,7 @@ class CapturePolicy(_Policy):
     """
 
     __slots__ = ("_control", "_ttc", "l2", "omega_max", "_last_ns", "_rot", "pos_res", "head_res", "lat_angle",
-                 "steer_band", "singular_layer", "_params", "_b", "_y_c", "_table_band", "_latency")
+                 "steer_band", "singular_layer", "_params", "_b", "_y_c", "_table_band", "_latency", "_lk_dt", "_lk")
 
     def __init__(self, table, params, time_to_capture=None, position_resolution: float = 0.0,
                  heading_resolution: float = 0.0, latency: float = 0.0, steer_band: float = 0.0,
@@ -203,6 +203,8 @@ class CapturePolicy(_Policy):
         super().reset()
         self._last_ns = None
         self._rot = CODE_NONE
+        self._lk_dt = -1.0  # the period [s] the layer's width ``_lk`` [-] was last worked out for
+        self._lk = 0.0
 
     def step(self, xp, yp, th, xe, ye, vx, vy, now_ns) -> None:
         last = self._last_ns
@@ -268,9 +270,13 @@ class CapturePolicy(_Policy):
             return False
         dt = dt_ns * 1e-9
         dt = dt if dt < 0.1 else 0.1
-        k = tan(us_band_for(self._params, dt))
-        if k < self._table_band:  # the table's own FORWARD wedge is wider: take it into the layer
-            k = self._table_band
+        if dt != self._lk_dt:  # (a steady loop: once)
+            k = tan(us_band_for(self._params, dt))
+            if k < self._table_band:  # the table's own FORWARD wedge is wider: take it into the layer
+                k = self._table_band
+            self._lk = k
+            self._lk_dt = dt
+        k = self._lk
         if (-x if x < 0.0 else x) > ay * k:
             return False
         w = singular_turn(self.omega_max, x, y, vx * s - vy * c, dt, self._latency)

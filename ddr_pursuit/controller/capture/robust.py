@@ -94,7 +94,6 @@ one the identification reads is patched on :mod:`.robust_ident`.
 from __future__ import annotations
 
 import math
-from array import array
 from math import atan2, cos, exp, sin, sqrt
 
 from ..errors import ParameterError
@@ -147,6 +146,7 @@ from .robust_tuning import (
     SPEED_RISE,
     SPEED_TC,
     UNDECLARED,
+    WINDOW_TOL,
     ZONE_CLOSING,
     ZONE_K,
 )
@@ -190,7 +190,7 @@ class RobustCapturePolicy(_RobotIdentification, _Policy):
                  "_id_m", "_id_k", "_st_m", "_st_o", "_st_on", "_st_mv", "_id_cnt", "_id_oacc", "_id_macc", "_id_mod", "_id_head", "_id_err", "_id_pow",
                  "_id_n", "_th_prev", "_id_min_n", "_alpha_real", "_amax", "_rate_prev",
                  "accel_seen", "_r_over_b", "_accel_told", "pose_t_ns", "ev_t_ns", "_pose_seen",
-                 "_pose_at", "_ev_seen", "_id_span", "_id_t", "_id_be", "_id_best", "_id_tot", "_side_t", "_flip_hold", "_mrate_prev", "_pk", "_tau", "_id_o", "_id_h", "_id_w", "_ff_on", "_ff_sx", "_pr")
+                 "_pose_at", "_ev_seen", "_id_span", "_id_t", "_id_be", "_id_best", "_id_tot", "_side_t", "_flip_hold", "_mrate_prev", "_pk", "_tau", "_id_o", "_id_h", "_id_w", "_ff_on", "_ff_sx", "_pr", "_cum", "_pn", "_fsg", "_id_kspan", "_id_kmax", "_lev_up")
 
     def __init__(self, table, params, time_to_capture=None, imperfections: RobotImperfections | None = None,
                  period: float = 0.01, monitor: bool = True) -> None:
@@ -216,23 +216,27 @@ class RobustCapturePolicy(_RobotIdentification, _Policy):
         self._id_k = max(1, int(DELAY_ID_MAX / (m * self._period)))
         self._id_min_n = self._id_k + int(DELAY_ID_MIN_S / (m * self._period))
         # (DELAY_ID_EVERY more than the ages: a cycle's comparison ends on its first sample, see _compare)
-        self._id_mod = array("d", bytes(8 * (self._id_k + 1 + DELAY_ID_EVERY)))
-        self._id_err = array("d", bytes(8 * (self._id_k + 1)))
+        self._id_mod = [0.0] * (self._id_k + 1 + DELAY_ID_EVERY)  # (lists, not arrays, on the hot path: see _reset_response)
+        self._id_err = [0.0] * (self._id_k + 1)
         rho_max = float(getattr(table, "half_width", 0.0)) or 3.0 * (params.l + params.b)
         band = float(getattr(table, "us_band", 0.0))
         # region I for the assumed evader and for faster ones (the straight set shrinks with Ve):
         # the policy uses the one for the speed it sees, so a faster evader than assumed cannot
         # sit at the edge of a region I that is not one (measured: it circles at 1.23 l for ever)
         hw = _halfwidth_levels(params, rho_max, band, APEX_PERIODS * params.vp_max * float(period) / params.b)
-        self._hw = array("d", hw)
+        self._hw = tuple(hw)
         self._nlev = len(hw) // (HW_BINS + 1)
+        self._lev_up = tuple(SPEED_LEVELS[i] * 1.02 for i in range(self._nlev))  # a level's seen speed ratio [-] to go above it
         self._nhw = HW_BINS
         self._inv_hw = HW_BINS / rho_max
         self._ve = params.ve_max
         self._band = band * 1.0001
         # history of (dt [s], ds [m], dth [rad]) per period, newest at _head, enough for the delay at 1 kHz
         self._cap = max(8, int(math.ceil(max(imp.delay, DELAY_ID_MAX) / 0.001)) + 4)
-        self._ring = array("d", bytes(8 * 3 * self._cap))
+        self._ring = [0.0] * (3 * self._cap)
+        # and the modelled motion summed since reset, at each slot's end: (time [s], heading [rad], x, y [m]) in
+        # the model's own frame; a window of it is one difference, not a walk of its periods (the step's cost)
+        self._cum = [0.0] * (4 * self._cap)
         self._amax = imp.accel_max
         self._flip_hold = 2.0 * params.vp_max / params.r / imp.accel_max if imp.accel_max > 0.0 else 0.0
         self._accel_told = "accel_max" not in imp.undeclared
@@ -247,14 +251,14 @@ class RobustCapturePolicy(_RobotIdentification, _Policy):
         self._k_tau = max(1.0 / (LAG_K * imp.tau), PP_GAIN) if imp.tau > 0.0 else math.inf
         self._set_noise(imp.noise)
         # the axis zone (module doc, 4): y_c per speed level, the exact law's US layer beyond it
-        self._y_c = array("d", (params.l * params.vp_max * (1.0 + APEX_MARGIN) / (params.ve_max * SPEED_LEVELS[i]) for i in range(self._nlev)))
+        self._y_c = tuple(params.l * params.vp_max * (1.0 + APEX_MARGIN) / (params.ve_max * SPEED_LEVELS[i]) for i in range(self._nlev))
         self._us_k = math.tan(max(us_band_for(params, float(period)), band))
         self._exact = CapturePolicy(table, params, None)
         self._apex_k = math.tan(APEX_ZONE)
         # a real robot's axis zone only where the US closes slowly at y_c (below ZONE_CLOSING Vp):
         # elsewhere the continuous law is faster (measured: b = 0.25 with a 50 ms lag at Ve/Vp = 0.6,
         # 1.10 without the zone against 1.22 with it)
-        self._zone_on = array("b", (1 if params.vp_max - params.ve_max * m * math.sqrt(1.0 + (params.b / y) ** 2)
+        self._zone_on = tuple((1 if params.vp_max - params.ve_max * m * math.sqrt(1.0 + (params.b / y) ** 2)
                                    < ZONE_CLOSING * params.vp_max else 0
                                    for m, y in zip(SPEED_LEVELS, self._y_c)))
         # (for the declared evader speed: a noisy seen speed at Ve/Vp = 0.5 reached the levels where it is on)
@@ -299,12 +303,17 @@ class RobustCapturePolicy(_RobotIdentification, _Policy):
         self._ideal_ok = True
         self._fn = 0
         self._fss = False
+        self._fsg = False  # the steady gains in use (:meth:`_filter`; cleared when they change)
         self._fx = self._fy = self._fvx = self._fvy = _NAN
         self._ft = 0
         self._wl = 0.0
         self._wr = 0.0
         self._head = 0
         self._count = 0
+        self._pn = 1  # the last prediction's periods (the next one's first guess)
+        if hasattr(self, "_cum"):
+            cum = self._cum
+            cum[0] = cum[1] = cum[2] = cum[3] = 0.0  # slot 0 starts the sums
         self._last_ns = None
         self._side = 0.0
         self._side_t = 0.0  # [s] left of the hold after a front / back flip
@@ -346,11 +355,22 @@ class RobustCapturePolicy(_RobotIdentification, _Policy):
         r = self.r
         il *= r  # rim travel [m]
         ir *= r
+        j = 4 * self._head
         k = (self._head + 1) % self._cap
         ring = self._ring
+        ds = 0.5 * (il + ir)
+        dth = (ir - il) / (2.0 * self.b)
         ring[3 * k] = dt
-        ring[3 * k + 1] = 0.5 * (il + ir)
-        ring[3 * k + 2] = (ir - il) / (2.0 * self.b)
+        ring[3 * k + 1] = ds
+        ring[3 * k + 2] = dth
+        cum = self._cum
+        h0 = cum[j + 1]
+        a = h0 + 0.5 * dth
+        i = 4 * k
+        cum[i] = cum[j] + dt
+        cum[i + 1] = h0 + dth
+        cum[i + 2] = cum[j + 2] + ds * cos(a)
+        cum[i + 3] = cum[j + 3] + ds * sin(a)
         self._head = k
         if self._count < self._cap:
             self._count += 1
@@ -392,16 +412,22 @@ class RobustCapturePolicy(_RobotIdentification, _Policy):
             self._ft = t_ns
             self._fn = 1
             self._fss = False
+            self._fsg = False
             if n > 0 and r2 > (g + NOISE_JUMP) ** 2:
                 self._mon_ns = -1  # a new target: the progress monitor starts again
             return
         n += 1
-        a = 2.0 * (2 * n - 1) / (n * (n + 1))
-        b = 6.0 / (n * (n + 1))
-        if a <= self._fa:
-            a = self._fa * 1.0  # fresh floats on both branches (see _law)
+        if self._fsg:  # (the least-squares gain only falls with n: below alpha once, below it from then on)
+            a = self._fa * 1.0
             b = self._fb * 1.0
-            self._fss = True
+        else:
+            a = 2.0 * (2 * n - 1) / (n * (n + 1))
+            b = 6.0 / (n * (n + 1))
+            if a <= self._fa:
+                a = self._fa * 1.0  # fresh floats on both branches (see _law)
+                b = self._fb * 1.0
+                self._fss = True
+                self._fsg = True
         self._fx = px + a * rx
         self._fy = py + a * ry
         self._fvx += b / dt * rx
@@ -417,39 +443,84 @@ class RobustCapturePolicy(_RobotIdentification, _Policy):
         self._ve_seen = v
         ratio = v / self._ve
         lev = 0
-        n = self._nlev
-        while lev < n - 1 and SPEED_LEVELS[lev] * 1.02 < ratio:
+        up = self._lev_up
+        n = self._nlev - 1
+        while lev < n and up[lev] < ratio:
             lev += 1
         self._lev = lev
 
     def _predict_pose(self, xp: float, yp: float, th: float, age: float = 0.0) -> None:
         """Pose ``delay`` plus ``age`` [s] (since the step that first saw it: a loop faster than its poses
         repeats one) after the observed one [m, m, rad] into ``_px, _py, _pth``, from the modelled motion
-        since then (slots, not a tuple: nothing built per tick)."""
+        since then (slots, not a tuple: nothing built per tick). The window's oldest period counts in
+        part; the others are one difference of the running sums (``_cum``), turned onto the pose."""
         left = self._delay + age
-        if left > 0.0 and self._count > 0:
+        count = self._count
+        if left > 0.0 and count > 0:
             ring = self._ring
+            cum = self._cum
             cap = self._cap
-            # walk back to the oldest period inside the window, then forward from the observed pose
-            n = 0
-            h = self._head
-            while n < self._count and left > 1e-12:
-                left -= ring[3 * h]
-                n += 1
-                h = (h - 1) % cap
-            frac = 1.0 if left >= -1e-12 else 1.0 + left / ring[3 * ((h + 1) % cap)]  # part of the oldest one
-            for _ in range(n):
-                h = (h + 1) % cap
-                ds = ring[3 * h + 1] * frac
-                dth = ring[3 * h + 2] * frac
-                frac = 1.0
-                a = th + 0.5 * dth
-                xp += ds * cos(a)
-                yp += ds * sin(a)
-                th += dth
+            head = self._head
+            t = cum[4 * head]
+            n = self._pn if self._pn <= count else count
+            o = head - n + 1
+            if o < 0:
+                o += cap
+            dt = ring[3 * o]
+            rest = left - (t - cum[4 * o] + dt)  # the window's time beyond n periods [s]
+            if rest > WINDOW_TOL or (n > 1 and left - (t - cum[4 * o]) <= WINDOW_TOL):  # (n - 1 would span it)
+                n = self._window(left, count)  # (not the last step's periods)
+                o = head - n + 1
+                if o < 0:
+                    o += cap
+                dt = ring[3 * o]
+                rest = left - (t - cum[4 * o] + dt)
+            self._pn = n
+            frac = 1.0 if rest >= -WINDOW_TOL else 1.0 + rest / dt  # the part of the oldest one inside it
+            ds = ring[3 * o + 1] * frac
+            dth = ring[3 * o + 2] * frac
+            a = th + 0.5 * dth
+            xp += ds * cos(a)
+            yp += ds * sin(a)
+            th += dth
+            if n > 1:
+                o *= 4
+                h0 = cum[o + 1]
+                dx = cum[4 * head + 2] - cum[o + 2]
+                dy = cum[4 * head + 3] - cum[o + 3]
+                a = th - h0
+                c = cos(a)
+                s = sin(a)
+                xp += c * dx - s * dy
+                yp += s * dx + c * dy
+                th += cum[4 * head + 1] - h0
         self._px = xp
         self._py = yp
         self._pth = th
+
+    def _window(self, left: float, count: int) -> int:
+        """The fewest periods back from the newest that span ``left`` [s] (all ``count`` of them if they
+        do not), searched from the last prediction's (``_pn``): the same, or one more or less, per step."""
+        cum = self._cum
+        ring = self._ring
+        cap = self._cap
+        head = self._head
+        t = cum[4 * head]
+        n = self._pn if self._pn <= count else count
+        o = head - n + 1
+        if o < 0:
+            o += cap
+        if left - (t - cum[4 * o] + ring[3 * o]) > WINDOW_TOL:
+            while n < count:
+                n += 1
+                o = o - 1 if o > 0 else cap - 1
+                if left - (t - cum[4 * o] + ring[3 * o]) <= WINDOW_TOL:
+                    break
+            return n
+        while n > 1 and left - (t - cum[4 * o]) <= WINDOW_TOL:  # (n - 1 periods span it)
+            o = o + 1 if o < cap - 1 else 0
+            n -= 1
+        return n
 
     def step(self, xp, yp, th, xe, ye, vx, vy, now_ns) -> None:
         last = self._last_ns

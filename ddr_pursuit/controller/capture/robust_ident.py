@@ -12,7 +12,6 @@ Its constants are this module's globals (from :mod:`.robust_tuning`): patch them
 from __future__ import annotations
 
 import math
-from array import array
 from math import sqrt
 from typing import TYPE_CHECKING
 
@@ -84,22 +83,22 @@ if TYPE_CHECKING:
         _hyst: float
         _eps: float
         _r2: float
-        _ring: array[float]
+        _ring: list[float]
         _head: int
         _rate_prev: float
         _mrate_prev: float
-        _pk: array[float]
-        _pr: array[float]
+        _pk: list[float]
+        _pr: list[float]
         _st_m: float
         _st_o: float
         _st_on: bool
-        _st_mv: array[float]
+        _st_mv: list[float]
         _th_prev: float
         _id_m: int
         _id_k: int
         _id_min_n: int
-        _id_mod: array[float]
-        _id_err: array[float]
+        _id_mod: list[float]
+        _id_err: list[float]
         _id_cnt: int
         _id_oacc: float
         _id_macc: float
@@ -113,6 +112,9 @@ if TYPE_CHECKING:
         _id_h: int
         _id_w: float
         _id_span: float
+        _id_kspan: float
+        _id_kmax: int
+        _fsg: bool
         _id_t: int
 else:
     _PolicyState = object
@@ -131,6 +133,7 @@ class _RobotIdentification(_PolicyState):
         alpha, beta = kalata_gains(noise, self._period)
         self._fa = alpha
         self._fb = beta if alpha < 1.0 else 1.0
+        self._fsg = False  # the filter compares its least-squares gains with the new ones again
         self._gate = 6.0 * noise  # [m]: a residual beyond it (and two periods of motion) restarts the track
         self._hyst = 3.0 * noise
         # what the prediction cannot know [m]: the evader's turn inside the delay, the noise
@@ -164,13 +167,15 @@ class _RobotIdentification(_PolicyState):
         self._id_w = 0.0
         self._th_prev = _NAN
         self._id_span = 0.0
+        self._id_kspan = -1.0  # the span the ages compared (``_id_kmax``) were counted for
+        self._id_kmax = 1
         self._id_t = -1  # the stamp [ns] of the pose that closed the last grid sample
         self._st_m = 0.0
         self._st_o = 0.0
         self._st_on = START_TURN > 0.0
         # the first move from rest (:meth:`_start_move`): the model's travel [m], the first pose's x, y [m], on (1) / off
         if not hasattr(self, "_st_mv"):
-            self._st_mv = array("d", bytes(8 * 4))
+            self._st_mv = [0.0] * 4
         for k in range(3):
             self._st_mv[k] = 0.0
         self._st_mv[3] = 1.0 if START_MOVE > 0.0 else 0.0
@@ -181,12 +186,12 @@ class _RobotIdentification(_PolicyState):
         # full rate inside the first step shows that jump; from NaN it showed none while the model ramped)
         self._rate_prev = 0.0
         self._mrate_prev = 0.0
-        # the response windows (module doc, 6) in an array, not float slots: a slot's float object would change
-        # the live-float count at the window's end (tests/test_robust_alloc.py): largest model / observed
+        # the response windows (module doc, 6) in a list (an array's item is a generic look-up and a new float, 7 %
+        # of the step measured; tests/test_robust_alloc.py holds either way): largest model / observed
         # turn-rate change per step this window [rad/s], the same last window, time into it [s], the grid step
         # to judge it with [s] (-1: none due)
         if not hasattr(self, "_pk"):
-            self._pk = array("d", bytes(8 * 8))
+            self._pk = [0.0] * 8
         for k in range(5):
             self._pk[k] = 0.0
         self._pk[5] = -1.0
@@ -200,9 +205,9 @@ class _RobotIdentification(_PolicyState):
         """Nothing seen yet of how promptly the heading follows the commands (:meth:`_prompt`): the braking
         back to the assumed bound's."""
         # [commanded heading increment over the grid sample [rad], 1: every increment was the commanded one,
-        # the commanded turn rate held over the last period [rad/s]] (an array: see _reset_response)
+        # the commanded turn rate held over the last period [rad/s]] (a list: see _reset_response)
         if not hasattr(self, "_pr"):
-            self._pr = array("d", bytes(8 * 3))
+            self._pr = [0.0] * 3
         self._pr[0] = 0.0
         self._pr[1] = 1.0
         self._pr[2] = 0.0
@@ -455,9 +460,12 @@ class _RobotIdentification(_PolicyState):
         # the ages compared end at DELAY_ID_MAX, and are believed after DELAY_ID_MIN_S, whatever a sample
         # spans (40 Hz poses on a 100 Hz loop, 2.5 steps a sample: Rover's turn-rate slew read as 0.36 s
         # of age, not 0.12 s, believed after 0.5 s, not 0.2 s; capture 5.43 s against 4.50 s at 40 Hz)
-        sample = self._id_span * self._period
-        K = min(self._id_k, max(1, int(DELAY_ID_MAX / sample + 0.5)))
-        self._id_min_n = K + int(DELAY_ID_MIN_S / sample + 0.5)
+        if self._id_span != self._id_kspan:  # (poses on the loop's grid: once)
+            self._id_kspan = self._id_span
+            sample = self._id_span * self._period
+            self._id_kmax = min(self._id_k, max(1, int(DELAY_ID_MAX / sample + 0.5)))
+            self._id_min_n = self._id_kmax + int(DELAY_ID_MIN_S / sample + 0.5)
+        K = self._id_kmax
         h = self._id_head + 1
         if h >= len(self._id_mod):
             h = 0

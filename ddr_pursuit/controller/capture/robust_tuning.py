@@ -57,6 +57,8 @@ FF_BIAS = 0.01
 ZONE_CLOSING = 0.2
 #: longest sub-step of the wheel model [s]
 MODEL_SUBSTEP = 0.002
+#: a prediction window's edge within this of a period's [s] is that period's (the running sums' rounding)
+WINDOW_TOL = 1e-9
 #: what the law assumes for a key the robot file leaves out: an acceleration bound [rad/s^2] that keeps
 #: braking in time on a 4 rad/s^2 drive (it costs +0.3 % (A) and +3 % (B) in the ideal model, measured,
 #: docs/benchmarks.md); no delay, lag or noise (measured instead; the progress monitor carries the rest)

@@ -301,17 +301,15 @@ class CapturePolicyTable:
     def time_to_capture(self, x: float, y: float) -> float:
         """Bilinear value of the game at ``(x, y)`` [m]: time to capture [s] under optimal play;
         0.0 inside the capture circle; NaN where unknown (no grid, escape, beyond the grid, NaN input)."""
-        if x - x != 0.0 or y - y != 0.0:
-            return _NAN
         ax = x if x >= 0.0 else -x
         ay = y if y >= 0.0 else -y
         if ax * ax + ay * ay <= self._l2:
             return 0.0
         inv = self._inv_hv
-        if not (ax * inv < self._nv - 1 and ay * inv < self._nv - 1):  # also: no grid (nv = 0)
-            return _NAN
         u = ax * inv
         w = ay * inv
+        if not (u < self._nv - 1 and w < self._nv - 1):  # also: no grid (nv = 0), NaN, inf
+            return _NAN
         i = int(u)
         j = int(w)
         u -= i
