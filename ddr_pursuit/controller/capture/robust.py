@@ -75,7 +75,8 @@ wheel. With a late, noisy estimate or wheels that cannot jump from ``+wmax`` to
    after 0.2 s), and a bound the robot visibly beat is never lowered. While the heading follows each command at
    once (ideal wheels, no age: :data:`PROMPT_TOL`), an undeclared bound the robot visibly beats brakes as the
    robot showed (and no age is believed), until one increment is not the commanded one or the robot shows it
-   is not the ideal one. Missing keys get :data:`UNDECLARED`'s values, and an
+   is not the ideal one; a first command the assumed bound braked that the next pose shows followed at once is
+   not braked at all until that first turn is over (:data:`FIRST_ANSWER`, :data:`PROMPT_K`). Missing keys get :data:`UNDECLARED`'s values, and an
    undeclared robot is played as ideal (the exact law near the axis, once a few samples measured the
    noise) until a stall, a measured noise or a burst of wheel reversals says otherwise.
 
@@ -135,11 +136,14 @@ from .robust_tuning import (
     MON_PROGRESS,
     MON_WINDOW,
     NOISE_EVERY,
+    NOISE_IDEAL,
     NOISE_JUMP,
     NOISE_MIN_N,
     NOISE_TC,
     PP_END_HYST,
     PP_GAIN,
+    PROMPT_MAX,
+    PROMPT_K,
     REV_LATCH,
     REV_TC,
     SAMPLED_K,
@@ -461,6 +465,8 @@ class RobustCapturePolicy(_RobotIdentification, _Policy):
         if self._pk[5] > 0.0:
             self._judge_response()
         self._pr[2] = 0.5 * (self.right - self.left) * self._r_over_b  # the turn rate held until now [rad/s]
+        if self._st_mv[4] == self._st_mv[4] and last is not None and now_ns > last:
+            self._first_answer(th, (now_ns - last) * 1e-9, new)
         self._step(xp, yp, th, xe, ye, vx, vy, now_ns)
         if last is not None and now_ns > last:
             self._watch((now_ns - last) * 1e-9)
@@ -471,7 +477,7 @@ class RobustCapturePolicy(_RobotIdentification, _Policy):
                 self._noise_ns = now_ns
                 self._measure_noise()
         elif last is None:
-            self._seed_pose(xp, yp)
+            self._seed_pose(xp, yp, th)
 
     def _watch(self, dt: float) -> None:
         """Leaky count of wheel-command reversals (past half the wheel rate, either way) over the
@@ -725,6 +731,8 @@ class RobustCapturePolicy(_RobotIdentification, _Policy):
         if not self.in_apex:
             self.in_apex = True
             self.handovers += 1
+            if self._alpha_rot == math.inf and self._alpha_real < math.inf:
+                self._alpha_rot = PROMPT_MAX * self._alpha_real  # the first turn is over (_first_answer)
         self.left = pol.left * 1.0
         self.right = pol.right * 1.0
         self.code = pol.code
@@ -791,6 +799,8 @@ class RobustCapturePolicy(_RobotIdentification, _Policy):
         wom = self.omega_max
         k = self._k_tau * 1.0 if not zone else math.inf
         sk = SAMPLED_K if not zone else ZONE_K
+        if self._alpha_rot == math.inf and self._alpha_real < math.inf and not zone and self.noise_seen <= NOISE_IDEAL:
+            sk = PROMPT_K  # the first turn of a robot shown ideal (_first_answer): no age to damp
         if dt > 0.0 and sk / dt < k:
             k = sk / dt
         if self._eps > 0.0 and w <= self._band:  # on the US (or beyond the table)
@@ -811,6 +821,8 @@ class RobustCapturePolicy(_RobotIdentification, _Policy):
             brake = sqrt(alpha * e)
             if brake < om:
                 om = brake * 1.0
+        elif e <= 0.0 and self._alpha_real < math.inf:
+            self._alpha_rot = PROMPT_MAX * self._alpha_real  # the first turn is over: brake as seen, capped (_first_answer)
         # turn towards the axis end: right (cw, omega < 0) for an evader right of the front
         # end or left of the back end
         omega = (-side if x >= 0.0 else side) * om * away

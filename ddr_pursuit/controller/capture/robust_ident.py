@@ -25,6 +25,7 @@ from .robust_tuning import (
     DELAY_ID_MIN_S,
     DELAY_ID_POWER,
     DELAY_ID_TC,
+    FIRST_ANSWER,
     FIRST_REST,
     LAG_K,
     LAYER,
@@ -170,10 +171,11 @@ class _RobotIdentification(_PolicyState):
         self._st_on = START_TURN > 0.0
         # the first move from rest (:meth:`_start_move`): the model's travel [m], the first pose's x, y [m], on (1) / off
         if not hasattr(self, "_st_mv"):
-            self._st_mv = array("d", bytes(8 * 4))
+            self._st_mv = array("d", bytes(8 * 5))
         for k in range(3):
             self._st_mv[k] = 0.0
         self._st_mv[3] = 1.0 if START_MOVE > 0.0 else 0.0
+        self._st_mv[4] = _NAN  # the first pose's heading [rad] until the next pose judged it (:meth:`_first_answer`)
 
     def _reset_response(self) -> None:
         """The wheel response's state back to rest (:meth:`reset`; the lag back to the declared)."""
@@ -208,10 +210,34 @@ class _RobotIdentification(_PolicyState):
         self._pr[2] = 0.0
         self._alpha_rot = self._alpha_real
 
-    def _seed_pose(self, xp: float, yp: float) -> None:
-        """The first step's position [m]: the first move from rest is measured from it (:meth:`_start_move`)."""
+    def _seed_pose(self, xp: float, yp: float, th: float = _NAN) -> None:
+        """The first step's position [m]: the first move from rest is measured from it (:meth:`_start_move`); its
+        heading ``th`` [rad], the first command's answer (:meth:`_first_answer`)."""
         self._st_mv[1] = xp
         self._st_mv[2] = yp
+        self._st_mv[4] = th
+
+    def _first_answer(self, th: float, dt: float, new: bool) -> None:
+        """The next pose after the first, the robot's answer to the first command (held ``dt`` [s]; ``th`` [rad] its
+        heading; ``new``: a pose not seen before). A command the assumed bound's braking held under the full rate (at least
+        FIRST_ANSWER of it) that the heading followed within PROMPT_TOL of the full rate is the ideal robot's (no age, wheels
+        at their command at once): its first turn is not braked, as a robot told ideal (the prompt judgement,
+        :meth:`_seen_accel`, comes a sample later: the heading's first increment, from the first pose, is not one it sees;
+        measured, B told nothing, ideal robot, from (-0.8, -0.9) l: three ticks braked cost 2 % of the value). A robot with
+        an age, a lag or a bound shows less at once and keeps the braking (its first ticks as before)."""
+        th0 = self._st_mv[4]
+        self._st_mv[4] = _NAN
+        want = self._pr[2] * dt  # [rad] the first command's turn
+        d = th - th0
+        if d > math.pi:
+            d -= 2.0 * math.pi
+        elif d < -math.pi:
+            d += 2.0 * math.pi
+        full = self.omega_max * dt
+        if (new and not self._accel_told and self._ideal_ok and self._amax > 0.0
+                and FIRST_ANSWER * full <= (want if want > 0.0 else -want) < (1.0 - PROMPT_TOL) * full
+                and (d - want if d > want else want - d) <= PROMPT_TOL * full):
+            self._alpha_rot = math.inf  # until the first turn is over (robust.py, _law): then PROMPT_MAX's braking
 
     def _start_move(self, xp: float, yp: float) -> None:
         """The first move from rest (module doc, 6), the first turn's twin for a start straight on: once the wheel model

@@ -142,6 +142,15 @@ PROMPT_TOL = 0.05
 #: (about 17x) / 4x / 3x / 2x -> 1.003 / 1.003 / 1.004 / 1.008 of the value, juke evader 1.83 / 1.58 / 1.47 /
 #: 1.49 reversals/s, 1.16 with the default's braking)
 PROMPT_MAX = 4.0
+#: a first command from rest that the assumed bound's braking held under the full rate, at least FIRST_ANSWER [-] of it,
+#: and that the next pose shows followed within PROMPT_TOL (``_first_answer``, a sample before the prompt judgement) is
+#: the ideal robot's: no braking until that first turn is over (measured, B told nothing, ideal, capture-optimal, from
+#: (-0.8, -0.9) l: three ticks braked by the default bound cost 2 %, 1.029 x the value, against 1.009 told)
+FIRST_ANSWER = 0.5
+#: ... and in that first turn, once the noise is measured under NOISE_IDEAL, the sampled loop's gain is PROMPT_K / dt [1/s],
+#: not SAMPLED_K / dt: no age to damp (measured there, 0.3 / 0.5 / 1.0: 1.015 / 1.009 / 1.007 x the value; 1.0 cost the
+#: juke evader +4.6 % at that start, 0.5 +2.1 %; B juke cell unchanged at 0.5)
+PROMPT_K = 0.5
 #: the monitor runs up to this Ve/Vp [-] (beyond it a pure pursuit loses where the law wins)
 MON_MAX_RATIO = 0.8
 #: ... over MON_NEAR_WINDOWS windows [-] within MON_NEAR l [-] of the robot
