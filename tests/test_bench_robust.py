@@ -101,3 +101,14 @@ def test_merge_takes_only_runs_of_the_same_start_grid(tmp_path, capsys, monkeypa
     assert br.main(argv) == rc
     err = capsys.readouterr().err
     assert ("numbered differently" in err) == (rc == 2), err
+
+
+def test_perf_rounds_print_each_round_and_the_median_of_each_figure(monkeypatch, capsys):
+    # one round's p99 moves with the machine's jitter: the benchmark reports the median over rounds
+    rounds = iter([[{"policy": "robust", "n": 10, "p50_ns": 20_000, "p99_ns": p99}] for p99 in (90_000, 40_000, 45_000)])
+    monkeypatch.setattr(br, "perf", lambda: next(rounds))
+    br._print_perf(3)
+    out = capsys.readouterr().out
+    assert out.count("round ") == 3
+    last = out.split("median of 3 rounds")[1]
+    assert "p50   20.0 us" in last and "p99   45.0 us" in last and "40.0-90.0 us" in last

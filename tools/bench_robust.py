@@ -483,6 +483,8 @@ def _parser() -> argparse.ArgumentParser:
     ap.add_argument("--json", help="write every run and the summary here")
     ap.add_argument("--plot", help="write the heatmap PNG here (e.g. docs/img/robust-capture.png)")
     ap.add_argument("--perf", action="store_true", help="only time one policy step (p50 / p99) and exit")
+    ap.add_argument("--rounds", type=int, default=1,
+                    help="with --perf: this many rounds, each printed, then the median of each figure over them")
     ap.add_argument("--pursuers", default="robust,exact,pp,pp-rev", help="part of the study: pursuers to run")
     ap.add_argument("--gains", help="part of the study: pure-pursuit gains (default: all of GAINS)")
     ap.add_argument("--evaders", help="part of the study: evaders (default: all)")
@@ -496,6 +498,27 @@ def _parser() -> argparse.ArgumentParser:
     ap.add_argument("--scenarios", action="store_true",
                     help="only the thesis's capture scenarios against pure pursuit at its best gain")
     return ap
+
+
+def _print_perf(rounds: int) -> None:
+    """:func:`perf` ``rounds`` times, each round printed with the machine's load, then (more than one round) the
+    median p50 and p99 [us] of each policy over the rounds: one round's p99 moves with the machine's jitter."""
+    import statistics
+    every: dict[str, list[dict]] = {}
+    for k in range(rounds):
+        load = os.getloadavg()[0] if hasattr(os, "getloadavg") else math.nan
+        if rounds > 1:
+            print(f"round {k + 1} of {rounds} (load {load:.2f})")
+        for r in perf():
+            every.setdefault(r["policy"], []).append(r)
+            print(f"{r['policy']:<38} p50 {r['p50_ns'] / 1000:6.1f} us   p99 {r['p99_ns'] / 1000:6.1f} us   (n={r['n']})")
+    if rounds > 1:
+        print(f"median of {rounds} rounds")
+        for name, rs in every.items():
+            p50 = statistics.median(r["p50_ns"] for r in rs) / 1000
+            p99 = statistics.median(r["p99_ns"] for r in rs) / 1000
+            print(f"{name:<38} p50 {p50:6.1f} us   p99 {p99:6.1f} us   (p99 of the rounds "
+                  f"{min(r['p99_ns'] for r in rs) / 1000:.1f}-{max(r['p99_ns'] for r in rs) / 1000:.1f} us)")
 
 
 def _print_saved(path: str, plot_path: str | None) -> int:
@@ -534,8 +557,7 @@ def _run_grid(work: list, jobs: int) -> tuple[list, float]:
 def main(argv: list[str] | None = None) -> int:
     args = _parser().parse_args(argv)
     if args.perf:
-        for r in perf():
-            print(f"{r['policy']:<38} p50 {r['p50_ns'] / 1000:6.1f} us   p99 {r['p99_ns'] / 1000:6.1f} us   (n={r['n']})")
+        _print_perf(max(1, args.rounds))
         return 0
     # (no "evader +20 %" row: the chapter-3 optimal evader runs at its game's speed whatever its body can do)
     track_work = [(n, row) for n in TRACK_SCENARIOS + ("fig4.2",) for row in ROWS if row != "evader +20 %"]
