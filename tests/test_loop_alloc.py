@@ -35,6 +35,24 @@ def table(params):
     return CapturePolicyTable.build(CaptureGame(params["capture"]), resolution=0.01)
 
 
+def _warm_up(h: SilHarness, out, codes) -> None:
+    """5 000 ticks, then on until a robust capture law told nothing has judged whether the robot is the ideal one
+    (at most 40 000 more): its one-time "not ideal" stops stepping the exact law, and the live floats change once
+    by a block or two there (measured: at about 17 500 ticks in this harness). A change of state, not growth."""
+    _run(h, 5000, out, codes)
+    for _ in range(16):
+        if _judged(h):
+            break
+        _run(h, 2500, out, codes)
+    _run(h, 2500, out, codes)
+
+
+def _judged(h: SilHarness) -> bool:
+    """True unless the capture law is a robust one told nothing that still takes the robot for the ideal one."""
+    pol = h.controller.policies[2]
+    return not (getattr(pol, "_handover", False) and getattr(pol, "_ideal_ok", False))
+
+
 def _run(h: SilHarness, n: int, out, codes) -> None:
     read = h.read_inputs
     compute = h.compute
@@ -74,7 +92,7 @@ def test_steady_state_allocates_nothing_over_100k_ticks(mode, params, table):
     # Warm-up: fills the free lists to the run's peak, specialises the bytecode and
     # takes every counter past 256 (the small-int cache). No gc.collect() after it:
     # a collection empties the free lists and a branch first met later would refill one.
-    _run(h, 5000, out, codes)
+    _warm_up(h, out, codes)
     stats0 = [s["collections"] for s in gc.get_stats()]
     for i in range(len(codes)):
         codes[i] = 0
@@ -107,7 +125,7 @@ def test_rate_runner_cycle_allocates_nothing(params, table):
     """The runner's own loop (fake clock, so it never sleeps for real) adds no growth either."""
     clock = StepClock(step=50_000)  # each read costs 50 us: sleep, spin and overrun paths all taken
     h = SilHarness("capture", PERIOD, params=params, clock=clock, capture_table=table)
-    _run(h, 5000, array("q", [0] * 6), array("q", [0] * 102))  # warm-up, as above
+    _warm_up(h, array("q", [0] * 6), array("q", [0] * 102))  # as above
     out = array("q", [0, 0, 0])
     blocks = sys.getallocatedblocks
     inner = h.write_outputs
@@ -128,6 +146,11 @@ def test_rate_runner_cycle_allocates_nothing(params, table):
     # (rings larger than the measured run: a ring index wrapping to 0 re-crosses the small-int
     # cache, a bounded +-6 block step that would land in the measurement)
     r.run(max_ticks=5000)  # warm-up of the runner's own paths (sleep, spin, stages)
+    for _ in range(16):  # ... and past the capture law's judgement of the robot (see _warm_up)
+        if _judged(h):
+            break
+        r.run(max_ticks=2500)
+    r.run(max_ticks=2500)
     out[2] = 0
     assert r.run(max_ticks=20_000) == 20_000
     if out[1] - out[0] == 1:  # a branch met for the first time (see above): the next window is exact

@@ -8,7 +8,7 @@ from array import array
 
 import pytest
 from rigs import SilHarness, StepClock, default_params
-from test_loop_alloc import PERIOD, _run
+from test_loop_alloc import PERIOD, _run, _warm_up
 
 from ddr_pursuit.controller.capture import CaptureGame, CapturePolicyTable, robust
 from ddr_pursuit.controller.capture.robust import RobustCapturePolicy
@@ -42,7 +42,7 @@ def test_robust_capture_steady_state_allocates_nothing(opts):
     assert isinstance(h.controller.policies[2], RobustCapturePolicy)
     out = array("q", [0] * 6)
     codes = array("q", [0] * 102)
-    _run(h, 5000, out, codes)
+    _warm_up(h, out, codes)  # (past the law's one-time judgement of the robot: see there)
     stats0 = [s["collections"] for s in gc.get_stats()]
     # Three consecutive windows. With the wheel model (lag, acceleration bound) in use, the
     # float free list's level at the two sampling instants differs by one block now and then

@@ -664,7 +664,8 @@ class RobustCapturePolicy(_RobotIdentification, _Policy):
         zone = (exact and self._exact_everywhere) or (
             ax <= ay * (self._apex_k if ay <= self._y_c[self._lev] else self._us_k)
             and (exact or (self._zone_on[self._lev] == 1 and not (self._handover and self._ideal_ok))))
-        if self._handover:  # every tick: the exact law's layer and hysteresis state stay current
+        if self._handover and self._ideal_ok:  # every tick: the exact law's layer and hysteresis state stay current
+            # (not once the robot showed it is not the ideal one: nothing reads the exact law again until reset)
             self._exact.step(self._px, self._py, self._pth, ex, ey, vx0, vy0, now_ns)
         ttc = self._ttc(x, y) if self._ttc is not None else sqrt(x * x + y * y) / self.umax
         if seen and self._observed_stall(now_ns, ttc):
