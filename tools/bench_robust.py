@@ -472,7 +472,33 @@ def perf(n: int = 20000) -> list[dict]:
                 samples[i - 200] = dt
         samples.sort()
         out.append({"policy": name, "n": n, "p50_ns": samples[n // 2], "p99_ns": samples[int(n * 0.99)]})
+    out.append(_fixed_work_tail(n))
     return out
+
+
+def _fixed_work(k: int = 400) -> float:
+    """The same few hundred float additions every call: Python work that does not vary."""
+    s = 0.0
+    for i in range(k):
+        s += i * 0.5
+    return s
+
+
+def _fixed_work_tail(n: int) -> dict:
+    """p50 / p99 [ns] of :func:`_fixed_work`, timed as a policy step is: the machine's own tail beside the law's (on
+    this 2-vCPU VM work that never varies shows p99 of 1.5-2.4 x its p50; the law's work varies 1.1 x)."""
+    import time as _t
+    clock = _t.perf_counter_ns
+    samples = [0] * n
+    for i in range(n + 200):
+        t0 = clock()
+        _fixed_work()
+        dt = clock() - t0
+        if i >= 200:
+            samples[i - 200] = dt
+    samples.sort()
+    return {"policy": "fixed work (the machine's own tail)", "n": n, "p50_ns": samples[n // 2],
+            "p99_ns": samples[int(n * 0.99)]}
 
 
 def _parser() -> argparse.ArgumentParser:
