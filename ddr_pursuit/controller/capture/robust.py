@@ -473,7 +473,7 @@ class RobustCapturePolicy(_RobotIdentification, _Policy):
             dt = ring[3 * o]
             rest = left - (t - cum[4 * o] + dt)  # the window's time beyond n periods [s]
             if rest > WINDOW_TOL or (n > 1 and left - (t - cum[4 * o]) <= WINDOW_TOL):  # (n - 1 would span it)
-                n = self._window(left, count)  # (not the last step's periods)
+                n = self._window(left, count, n, o, t)  # (not the last step's periods)
                 o = head - n + 1
                 if o < 0:
                     o += cap
@@ -502,18 +502,13 @@ class RobustCapturePolicy(_RobotIdentification, _Policy):
         self._py = yp
         self._pth = th
 
-    def _window(self, left: float, count: int) -> int:
-        """The fewest periods back from the newest that span ``left`` [s] (all ``count`` of them if they
-        do not), searched from the last prediction's (``_pn``): the same, or one more or less, per step."""
+    def _window(self, left: float, count: int, n: int, o: int, t: float) -> int:
+        """The fewest periods back from the newest that span ``left`` [s] (all ``count`` of them if they do not),
+        searched from ``n`` periods (the last prediction's: the same, or one more or less, per step), whose oldest
+        is slot ``o``, the newest ending at ``t`` [s] of the running sums."""
         cum = self._cum
         ring = self._ring
         cap = self._cap
-        head = self._head
-        t = cum[4 * head]
-        n = self._pn if self._pn <= count else count
-        o = head - n + 1
-        if o < 0:
-            o += cap
         if left - (t - cum[4 * o] + ring[3 * o]) > WINDOW_TOL:
             while n < count:
                 n += 1
