@@ -235,12 +235,7 @@ class RobustCapturePolicy(_RobotIdentification, _Policy):
         self._inv_hw = HW_BINS / rho_max
         self._ve = params.ve_max
         self._band = band * 1.0001
-        # history of (dt [s], ds [m], dth [rad]) per period, newest at _head, enough for the delay at 1 kHz
-        self._cap = max(8, int(math.ceil(max(imp.delay, DELAY_ID_MAX) / 0.001)) + 4)
-        self._ring = [0.0] * (3 * self._cap)
-        # and the modelled motion summed since reset, at each slot's end: (time [s], heading [rad], x, y [m]) in
-        # the model's own frame; a window of it is one difference, not a walk of its periods (the step's cost)
-        self._cum = [0.0] * (4 * self._cap)
+        self._size_history(imp.delay)
         self._amax = imp.accel_max
         self._flip_hold = 2.0 * params.vp_max / params.r / imp.accel_max if imp.accel_max > 0.0 else 0.0
         self._accel_told = "accel_max" not in imp.undeclared
@@ -280,6 +275,15 @@ class RobustCapturePolicy(_RobotIdentification, _Policy):
         self._exact_everywhere = self._handover and (params.ve_max > EXACT_EVERYWHERE_RATIO * params.vp_max + 1e-12
                                                      or float(period) >= 0.02 - 1e-12)
         super().__init__(params.vp_max, params.r)  # last: it calls reset()
+
+    def _size_history(self, delay: float) -> None:
+        """The motion history for a delay up to ``delay`` [s] (and the ages measured) at 1 kHz (configure time)."""
+        # (dt [s], ds [m], dth [rad]) per period, newest at _head
+        self._cap = max(8, int(math.ceil(max(delay, DELAY_ID_MAX) / 0.001)) + 4)
+        self._ring = [0.0] * (3 * self._cap)
+        # and the modelled motion summed since reset, at each slot's end: (time [s], heading [rad], x, y [m]) in
+        # the model's own frame; a window of it is one difference, not a walk of its periods (the step's cost)
+        self._cum = [0.0] * (4 * self._cap)
 
     def reset(self) -> None:
         super().reset()

@@ -445,8 +445,7 @@ class _RobotIdentification(_PolicyState):
         ``DELAY_ID_MAX``; the ``k`` with the least mean squared mismatch is the age, believed once it
         is clearly the best while the robot turns. It replaces an undeclared delay, and a declared
         one that is off by more than half (the prediction then runs too short or too far)."""
-        # the model's increments on every step, the observed heading's on a new pose only (a repeated one
-        # is no zero increment): both then span the same steps
+        # the model's increments every step, the observed heading's on a new pose only (a repeated one is no zero increment)
         self._id_macc += self._ring[3 * self._head + 2]
         self._pr[0] += self._pr[2] * self._ring[3 * self._head]
         self._id_cnt += 1
