@@ -112,3 +112,20 @@ def test_perf_rounds_print_each_round_and_the_median_of_each_figure(monkeypatch,
     assert out.count("round ") == 3
     last = out.split("median of 3 rounds")[1]
     assert "p50   20.0 us" in last and "p99   45.0 us" in last and "40.0-90.0 us" in last
+
+
+def test_perf_prints_the_command_the_work_after_the_send_and_the_tick_with_their_rounds_median(monkeypatch, capsys):
+    def row(p99):
+        return [{"policy": "robust", "n": 10, "p50_ns": 20_000, "p99_ns": p99, "after_p50_ns": 9_000,
+                 "after_p99_ns": 15_000, "tick_p50_ns": 29_000, "tick_p99_ns": p99 + 15_000}]
+    rounds = iter([row(p) for p in (90_000, 40_000, 45_000)])
+    monkeypatch.setattr(br, "perf", lambda: next(rounds))
+    br._print_perf(3)
+    last = capsys.readouterr().out.split("median of 3 rounds")[1]
+    assert "p99   45.0 us" in last and "after the send p50   9.0 p99  15.0" in last and "tick p50  29.0 p99  60.0" in last
+
+
+def test_tails_pair_each_ticks_command_with_its_work_after_the_send():
+    r = br._tails("robust", [10, 30, 20], [5, 1, 0])
+    assert (r["p50_ns"], r["after_p50_ns"], r["tick_p50_ns"]) == (20, 1, 20)  # ticks 15, 31, 20: median 20
+    assert r["tick_p99_ns"] == 31 and "after_p99_ns" in br._tails("exact", [1], [0]) and "tick_p50_ns" not in br._tails("exact", [1], None)

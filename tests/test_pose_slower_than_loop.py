@@ -47,6 +47,7 @@ def run(loop_hz: float, pose_hz: float, seconds: float = 20.0, start=(-2.0, -3.0
             next_loop += physics_hz / loop_hz
             c.read_inputs()
             c.update(t_ns)
+            c.after_update()  # the command is out (the session's order: update, send, after_update)
             if c.captured:
                 return k * dt, c.policies[c.mode]
             wl, wr = c.wheel_cmd

@@ -440,7 +440,10 @@ def scenario_table(gains=(2.0, 3.0, 5.0, 8.0, 12.0, 20.0, 30.0)) -> str:
 def perf(n: int = 20000) -> list[dict]:
     """p50 / p99 [ns] of one capture-policy step (CPython, this machine): the exact law, the robust
     law for the ideal robot and for the "realistic" row (50 ms of delay at 100 Hz: a 5-period
-    prediction), on a moving evader at 100 Hz time stamps."""
+    prediction), on a moving evader at 100 Hz time stamps (open loop: the pose ignores the commands),
+    then the robust law inside whole closed-loop runs (:func:`_closed_loop_tails`). For the robust law
+    ``p50_ns`` / ``p99_ns`` time its command (observation in, command out), ``after_*`` its measurements
+    once the command is out (``housekeep``), ``tick_*`` the two together: the whole work of a tick."""
     import time as _t
 
     from ddr_pursuit.controller.capture.robust import build_capture_policy
@@ -459,20 +462,89 @@ def perf(n: int = 20000) -> list[dict]:
         pol = build_capture_policy(table, prm, table.time_to_capture, opts)
         pol.reset()
         clock = _t.perf_counter_ns
+        cmd = getattr(pol, "command", pol.step)
+        after = getattr(pol, "housekeep", None)
         samples = [0] * n
+        later = [0] * n
         xe, ye = 3.0, 1.0
         for i in range(n + 200):
             t_ns = i * 10_000_000
             xe += 0.004
             ye = side * (1.0 + 0.5 * math.sin(i * 0.01))  # side 0.02: next to the axis (the zone)
             t0 = clock()
-            pol.step(0.001 * i, 0.0, 0.0, xe, ye, math.nan, math.nan, t_ns)
-            dt = clock() - t0
+            cmd(0.001 * i, 0.0, 0.0, xe, ye, math.nan, math.nan, t_ns)
+            t1 = clock()
+            if after is not None:
+                after()
+            t2 = clock()
             if i >= 200:
-                samples[i - 200] = dt
-        samples.sort()
-        out.append({"policy": name, "n": n, "p50_ns": samples[n // 2], "p99_ns": samples[int(n * 0.99)]})
+                samples[i - 200] = t1 - t0
+                later[i - 200] = t2 - t1
+        out.append(_tails(name, samples, later if after is not None else None))
+    out.extend(_closed_loop_tails())
     out.append(_fixed_work_tail(n))
+    return out
+
+
+def _tails(name: str, command: list, after: list | None) -> dict:
+    """p50 / p99 [ns] of the command times, and (``after`` given, tick by tick) of the work after the send and of
+    the two together."""
+    n = len(command)
+    r = {"policy": name, "n": n}
+
+    def put(key: str, v: list) -> None:
+        v = sorted(v)
+        r[key + "p50_ns"] = v[n // 2] if n else 0
+        r[key + "p99_ns"] = v[int(n * 0.99)] if n else 0
+
+    put("", command)
+    if after is not None:
+        put("after_", after)
+        put("tick_", [c + a for c, a in zip(command, after)])
+    return r
+
+
+#: closed-loop timing: (case name, set, imperfection row, starts): the policy steps of whole runs through the
+#: plant, the loop and a capture-optimal evader, so the law spends its steps where a real pursuit does
+CLOSED_LOOP = (("robust (realistic robot, closed loop, A)", "A", "realistic", STARTS[:12]),
+               ("robust (realistic robot, closed loop, B)", "B", "realistic", STARTS[:12]),
+               ("robust (ideal robot, closed loop, B)", "B", "ideal", STARTS[:12]))
+
+
+def _closed_loop_tails() -> list[dict]:
+    """p50 / p99 [ns] of the robust law inside whole lockstep runs (:func:`play`, told nothing): its ``command``
+    (the loop's update) and its ``housekeep`` (after the send) timed by wrappers put on the class for the runs
+    and taken off after; a tick's two are paired."""
+    import time as _t
+
+    from ddr_pursuit.controller.capture.robust import RobustCapturePolicy as C
+    clock = _t.perf_counter_ns
+    out = []
+    for name, sname, row, starts in CLOSED_LOOP:
+        command: list[int] = []
+        after: list[int] = []
+        cmd, hk = C.command, C.housekeep
+
+        def timed_cmd(self, *args, _f=cmd, _s=command, _a=after):
+            t0 = clock()
+            _f(self, *args)
+            _s.append(clock() - t0)
+            _a.append(0)
+
+        def timed_hk(self, _f=hk, _a=after):
+            t0 = clock()
+            _f(self)
+            if _a:
+                _a[-1] += clock() - t0
+
+        C.command, C.housekeep = timed_cmd, timed_hk  # type: ignore[method-assign]
+        try:
+            vp, ve, b, l = set_params(sname)
+            for x, y in starts:
+                play((vp, ve, b, l), (x * l, y * l), ROWS[row], "robust-none")
+        finally:
+            C.command, C.housekeep = cmd, hk  # type: ignore[method-assign]
+        out.append(_tails(name, command, after))
     return out
 
 
@@ -537,14 +609,22 @@ def _print_perf(rounds: int) -> None:
             print(f"round {k + 1} of {rounds} (load {load:.2f})")
         for r in perf():
             every.setdefault(r["policy"], []).append(r)
-            print(f"{r['policy']:<38} p50 {r['p50_ns'] / 1000:6.1f} us   p99 {r['p99_ns'] / 1000:6.1f} us   (n={r['n']})")
+            print(f"{r['policy']:<42} {_figures(r)}   (n={r['n']})")
     if rounds > 1:
         print(f"median of {rounds} rounds")
         for name, rs in every.items():
-            p50 = statistics.median(r["p50_ns"] for r in rs) / 1000
-            p99 = statistics.median(r["p99_ns"] for r in rs) / 1000
-            print(f"{name:<38} p50 {p50:6.1f} us   p99 {p99:6.1f} us   (p99 of the rounds "
+            med = {k: statistics.median(r[k] for r in rs) for k in rs[0] if k.endswith("_ns")}
+            print(f"{name:<42} {_figures(med)}   (command p99 of the rounds "
                   f"{min(r['p99_ns'] for r in rs) / 1000:.1f}-{max(r['p99_ns'] for r in rs) / 1000:.1f} us)")
+
+
+def _figures(r: dict) -> str:
+    """``p50 / p99`` [us] of a :func:`perf` row: the command, and where timed the work after the send and the tick."""
+    s = f"p50 {r['p50_ns'] / 1000:6.1f} us   p99 {r['p99_ns'] / 1000:6.1f} us"
+    if "tick_p99_ns" in r:
+        s += (f"   after the send p50 {r['after_p50_ns'] / 1000:5.1f} p99 {r['after_p99_ns'] / 1000:5.1f}"
+              f"   tick p50 {r['tick_p50_ns'] / 1000:5.1f} p99 {r['tick_p99_ns'] / 1000:5.1f} us")
+    return s
 
 
 def _print_saved(path: str, plot_path: str | None) -> int:

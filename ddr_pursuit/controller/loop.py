@@ -164,6 +164,9 @@ class PursuitController:
         self._in_t = array("q", (0,))
         self._sink = None
         self._steps: tuple = ()   # per mode: its policy's bound step, None where the mode has no policy
+        self._posts: tuple = ()   # per mode: its policy's bound work after the command (housekeep), or None
+        self._post = None         # that of this tick's policy, until after_update runs it
+        self._post_fault = False  # it raised: the next tick commands zero (as a fault in the step would)
         self._stamped: tuple = ()
         self.mode = mode
         self._pending = mode
@@ -198,7 +201,12 @@ class PursuitController:
             raise ParameterError(f"sink={sink!r}: must be callable sink(left [rad/s], right [rad/s])")
         self._sink = sink
         # Pre-bind the step of every configured mode: no bound-method objects per tick.
-        self._steps = tuple(p.step if p is not None else None for p in self.policies)
+        # (a policy that splits its step runs its measurements after the send: ``command`` + ``housekeep``)
+        self._steps = tuple(None if p is None else (p.command if hasattr(p, "housekeep") else p.step)
+                            for p in self.policies)
+        self._posts = tuple(getattr(p, "housekeep", None) for p in self.policies)
+        self._post = None
+        self._post_fault = False
         # the policies that take the observations' stamps [ns] (the robust capture law's pose_t_ns, ev_t_ns)
         self._stamped = tuple(p is not None and hasattr(p, "ev_t_ns") for p in self.policies)
         self.pose_box.clear()
@@ -226,6 +234,8 @@ class PursuitController:
         sink = self._sink
         self._sink = None
         self._steps = ()
+        self._posts = ()
+        self._post = None
         self._reset_inputs()
         if sink is not None:
             sink(0.0, 0.0)
@@ -327,14 +337,32 @@ class PursuitController:
 
     compute = update  # the RateRunner's stage name
 
+    def after_update(self) -> None:
+        """The policy's work that only shapes the next tick (its measurements: reversals, the observation's
+        age, the wheel response, the noise), run once this tick's command is out: the session calls it right
+        after the send, so it adds nothing between an observation and its command. Optional: a policy whose
+        work is still due runs it at its next step. Never raises while active: a fault is counted, and the
+        next tick commands zero with the reason, as a fault in :meth:`update` does."""
+        post = self._post
+        if post is None:
+            return
+        self._post = None
+        try:
+            post()
+        except Exception as e:
+            self.faults += 1
+            self.fault_type = type(e).__name__
+            self._post_fault = True
+
     def write_outputs(self) -> None:
-        """Hand ``wheel_cmd`` to the bound sink (if any)."""
+        """Hand ``wheel_cmd`` to the bound sink (if any), then :meth:`after_update`."""
         if self.state != ACTIVE:
             raise LifecycleError("write_outputs: not active")
         sink = self._sink
         if sink is not None:
             w = self.wheel_cmd
             sink(w[0], w[1])
+        self.after_update()
 
     # -- internals ----------------------------------------------------------------------
     def _tick(self, now_ns: int) -> None:
@@ -343,6 +371,10 @@ class PursuitController:
         One function on purpose (about 90 lines): it is the hot path, and every split adds a
         Python call and attribute traffic to each of the 1 000 cycles a second.
         """
+        if self._post_fault:
+            self._post_fault = False
+            self._zero(REASON_EXCEPTION)
+            return
         mode = self._pending
         if mode != self.mode:
             # A mode change takes effect here, at the top of the cycle: stop once, fresh policy.
@@ -413,6 +445,7 @@ class PursuitController:
             p.ev_t_ns = self.ev_t_ns
             p.pose_t_ns = self.pose_t_ns if need_pose else self.ev_t_ns
         self._steps[mode](xp, yp, th, xe, ye, est.vx, est.vy, now_ns)
+        self._post = self._posts[mode]
         left = p.left
         right = p.right
         if not (_finite(left) and _finite(right)):

@@ -5,6 +5,7 @@ One tick at ``now_ns`` [ns] (the three :class:`controller.rate.RateRunner` stage
     transport.receive(now); controller.read_inputs()   inputs in: pose, evader -> boxes -> controller
     controller.update(now)                             the policy -> controller.wheel_cmd [rad/s]
     transport.send(now, left, right)                   outputs out: frames, setpoints, plant command
+    controller.after_update()                          the policy's measurements (they shape the next command)
 
 Until ``transport.ready(now)`` (drives armed) only zeros go out and the game
 clock has not started. ``observe(t, now)`` (the recorder) may end the run;
@@ -37,6 +38,11 @@ from .errors import DDRPursuitError
 from .rate import RateRunner
 from .signals import Terminated, deferred, exit_status, session_handlers, signals_raise
 from .status import ACTIVE
+
+
+def _nothing() -> None:
+    """A controller without work after the send."""
+
 
 __all__ = ["Transport", "TransportError", "Terminated", "Session", "SessionResult", "EXIT_OK", "EXIT_FAILED",
            "exit_status", "signals_raise"]
@@ -193,6 +199,7 @@ class Session:
         self.runner: RateRunner | None = None
         self._read = controller.read_inputs   # pre-bound: no bound-method objects per tick
         self._update = controller.update
+        self._after = getattr(controller, "after_update", _nothing)  # the policy's measurements, after the send
         self._now = 0
         self._waited = 0
         self._game_ticks = 0
@@ -229,6 +236,7 @@ class Session:
             return
         w = self.controller.wheel_cmd
         tr.send(now, w[0], w[1])
+        self._after()
         r.last_ns = now
         self._game_ticks += 1
         obs = self.observe

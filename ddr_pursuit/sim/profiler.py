@@ -323,6 +323,7 @@ def _lockstep_world(mode: str, params: dict | None):
         controller.update(now)
         w = controller.wheel_cmd
         transport.send(now, w[0], w[1])
+        controller.after_update()
         return now
     return controller, transport, evader, clock, cycle
 

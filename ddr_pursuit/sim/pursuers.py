@@ -169,7 +169,9 @@ class LoopPursuer(Pursuer):
         self.mode = self.labels[code] if 0 <= code < len(self.labels) else c.reason_name
         self.ttc = c.ttc
         w = c.wheel_cmd
-        return w[0], w[1]
+        left, right = w[0], w[1]
+        c.after_update()  # (the command is out: the law's measurements of this tick)
+        return left, right
 
 
 class PurePursuit(Pursuer):

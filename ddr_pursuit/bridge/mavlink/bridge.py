@@ -279,6 +279,9 @@ class MavlinkBridge:
         self.receive(now_ns)
         self.compute(now_ns)
         self.write_outputs(now_ns)
+        after = getattr(self.controller, "after_update", None)  # the law's measurements, once the setpoint is out
+        if after is not None:
+            after()
 
     def stop(self, now_ns: int) -> None:
         """The deactivate edge: one stop setpoint and a STATUSTEXT."""

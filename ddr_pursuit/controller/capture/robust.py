@@ -194,7 +194,8 @@ class RobustCapturePolicy(_RobotIdentification, _Policy):
                  "_id_m", "_id_k", "_st_m", "_st_o", "_st_on", "_st_mv", "_id_cnt", "_id_oacc", "_id_macc", "_id_mod", "_id_head", "_id_err", "_id_pow",
                  "_id_n", "_th_prev", "_id_min_n", "_alpha_real", "_amax", "_rate_prev",
                  "accel_seen", "_r_over_b", "_accel_told", "pose_t_ns", "ev_t_ns", "_pose_seen",
-                 "_pose_at", "_ev_seen", "_id_span", "_id_t", "_id_be", "_id_best", "_id_tot", "_side_t", "_flip_hold", "_mrate_prev", "_pk", "_tau", "_id_o", "_id_h", "_id_w", "_ff_on", "_ff_sx", "_pr", "_cum", "_pn", "_fsg", "_id_kspan", "_id_kmax", "_lev_up")
+                 "_pose_at", "_ev_seen", "_id_span", "_id_t", "_id_be", "_id_best", "_id_tot", "_side_t", "_flip_hold", "_mrate_prev", "_pk", "_tau", "_id_o", "_id_h", "_id_w", "_ff_on", "_ff_sx", "_pr", "_cum", "_pn", "_fsg", "_id_kspan", "_id_kmax", "_lev_up",
+                 "_hk", "_hk_new", "_hk_t", "_hk_now", "_hk_last", "_hk_due")
 
     def __init__(self, table, params, time_to_capture=None, imperfections: RobotImperfections | None = None,
                  period: float = 0.01, monitor: bool = True) -> None:
@@ -274,6 +275,13 @@ class RobustCapturePolicy(_RobotIdentification, _Policy):
         # 1 % and keeps its margin against a pose latency nobody declared)
         self._exact_everywhere = self._handover and (params.ve_max > EXACT_EVERYWHERE_RATIO * params.vp_max + 1e-12
                                                      or float(period) >= 0.02 - 1e-12)
+        # the inputs of the last command's measurements (:meth:`housekeep`): pose (x, y [m], heading [rad])
+        self._hk = [0.0, 0.0, 0.0]
+        self._hk_due = False
+        self._hk_new = False
+        self._hk_t = -1
+        self._hk_now = 0
+        self._hk_last: int | None = None
         super().__init__(params.vp_max, params.r)  # last: it calls reset()
 
     def _size_history(self, delay: float) -> None:
@@ -286,6 +294,8 @@ class RobustCapturePolicy(_RobotIdentification, _Policy):
         self._cum = [0.0] * (4 * self._cap)
 
     def reset(self) -> None:
+        if self._hk_due:
+            self.housekeep()  # the last tick's measurements first, as an unsplit step made them
         super().reset()
         if hasattr(self, "_fa") and self._noise != self.imp.noise:
             self._set_noise(self.imp.noise)
@@ -526,6 +536,20 @@ class RobustCapturePolicy(_RobotIdentification, _Policy):
         return n
 
     def step(self, xp, yp, th, xe, ye, vx, vy, now_ns) -> None:
+        """One tick: :meth:`command`, then :meth:`housekeep` (for callers that do not split the two)."""
+        self.command(xp, yp, th, xe, ye, vx, vy, now_ns)
+        self.housekeep()
+
+    def command(self, xp, yp, th, xe, ye, vx, vy, now_ns) -> None:
+        """The wheel command for the observation ``(xp, yp, th)`` [m, m, rad], evader ``(xe, ye)`` [m] (velocity
+        ``(vx, vy)`` [m/s], NaN: none) at ``now_ns`` [ns] into ``left``, ``right`` [rad/s], ``code``, ``ttc`` [s].
+
+        What the law measures from this tick (the wheel reversals, the observation's age, the wheel response,
+        the noise) is :meth:`housekeep`'s, run once the command is out (the loop's ``after_update``): it only
+        shapes the next tick's command, so it need not stand between an observation and its command. A caller
+        that does not call it gets it here, before this tick's work, in the same order."""
+        if self._hk_due:
+            self.housekeep()
         last = self._last_ns
         t = self.pose_t_ns
         new = t < 0 or t != self._pose_seen  # a loop faster than its poses repeats one: no new observation
@@ -538,16 +562,34 @@ class RobustCapturePolicy(_RobotIdentification, _Policy):
         if self._st_mv[4] == self._st_mv[4] and last is not None and now_ns > last:
             self._first_answer(th, (now_ns - last) * 1e-9, new)
         self._step(xp, yp, th, xe, ye, vx, vy, now_ns)
+        hk = self._hk
+        hk[0] = xp
+        hk[1] = yp
+        hk[2] = th
+        self._hk_new = new
+        self._hk_t = t  # (the loop writes the next tick's stamp before the next command)
+        self._hk_now = now_ns
+        self._hk_last = last
+        self._hk_due = True
+
+    def housekeep(self) -> None:
+        """The measurements of the last :meth:`command`'s tick (see there); nothing when none is due."""
+        if not self._hk_due:
+            return
+        self._hk_due = False
+        last = self._hk_last
+        now_ns = self._hk_now
+        hk = self._hk
         if last is not None and now_ns > last:
             self._watch((now_ns - last) * 1e-9)
-            self._identify(th, new)
+            self._identify(hk[2], self._hk_new, self._hk_t)
             if self._st_mv[3] > 0.0:
-                self._start_move(xp, yp)
+                self._start_move(hk[0], hk[1])
             if self._r2_n >= NOISE_MIN_N and (now_ns - self._noise_ns) * 1e-9 >= NOISE_EVERY:
                 self._noise_ns = now_ns
                 self._measure_noise()
         elif last is None:
-            self._seed_pose(xp, yp, th)
+            self._seed_pose(hk[0], hk[1], hk[2])
 
     def _watch(self, dt: float) -> None:
         """Leaky count of wheel-command reversals (past half the wheel rate, either way) over the
@@ -576,6 +618,8 @@ class RobustCapturePolicy(_RobotIdentification, _Policy):
         observation's age ``delay`` [s] (e.g. measured from honest stamps). None leaves a value as it
         is. The values count as declared from now on and survive :meth:`reset`. Configure time only
         (at connect, never per tick): it allocates. Raises ``ParameterError`` on a value out of range."""
+        if self._hk_due:
+            self.housekeep()  # (the last tick's measurements come first, as in an unsplit step)
         imp = self.imp
         undeclared = set(imp.undeclared)
         new = {"delay": imp.delay, "accel_max": imp.accel_max, "tau": imp.tau, "noise": imp.noise}

@@ -436,9 +436,9 @@ class _RobotIdentification(_PolicyState):
         self._ve_delay = self._ve * delay
         self._set_noise(self._noise)
 
-    def _identify(self, th: float, new: bool) -> None:
+    def _identify(self, th: float, new: bool, t: int) -> None:
         """Measure the observation's age (module doc, 6) from the observed heading ``th`` [rad]
-        (``new``: a pose this step has not seen before).
+        (``new``: a pose this step has not seen before; ``t`` [ns]: its stamp, -1 unknown).
 
         The observed heading's increment over a grid step is compared with the model's increment
         (the wheel model run on the commands) ``k`` grid steps earlier, for every ``k`` up to
@@ -458,7 +458,7 @@ class _RobotIdentification(_PolicyState):
             self._id_macc = 0.0
             self._pr[0] = 0.0
             self._id_cnt = 0
-            self._id_t = self.pose_t_ns
+            self._id_t = t
             return
         if d > math.pi:
             d -= 2.0 * math.pi
@@ -472,7 +472,6 @@ class _RobotIdentification(_PolicyState):
         span = self._id_span
         self._id_span = span + (cnt - span) * 0.05 if span > 0.0 else cnt * 1.0
         o = self._id_oacc
-        t = self.pose_t_ns
         tp = self._id_t
         self._id_t = t
         # the observed increment spans the poses' stamps (the steps' count, when unstamped)
