@@ -129,3 +129,18 @@ def test_tails_pair_each_ticks_command_with_its_work_after_the_send():
     r = br._tails("robust", [10, 30, 20], [5, 1, 0])
     assert (r["p50_ns"], r["after_p50_ns"], r["tick_p50_ns"]) == (20, 1, 20)  # ticks 15, 31, 20: median 20
     assert r["tick_p99_ns"] == 31 and "after_p99_ns" in br._tails("exact", [1], [0]) and "tick_p50_ns" not in br._tails("exact", [1], None)
+
+
+def test_the_opcode_count_is_the_work_the_same_on_every_run_and_growing_with_it():
+    a, b, c = br._opcodes(br._fixed_work, 10), br._opcodes(br._fixed_work, 10), br._opcodes(br._fixed_work, 100)
+    assert a == b > 0 and c > 5 * a  # deterministic: no clock, no machine
+
+
+def test_perf_ops_prints_bytecodes_in_one_round(monkeypatch, capsys):
+    seen = []
+    monkeypatch.setattr(br, "perf", lambda n=20000, ops=False: seen.append((n, ops)) or [
+        {"policy": "robust", "n": 5, "p50_ns": 1750, "p99_ns": 2097, "after_p50_ns": 866, "after_p99_ns": 1045,
+         "tick_p50_ns": 2669, "tick_p99_ns": 2997}])
+    assert br.main(["--perf", "--ops", "--rounds", "5"]) == 0
+    out = capsys.readouterr().out
+    assert seen == [(2000, True)] and "p99   2097 ops" in out and "tick p50  2669 p99  2997 ops" in out

@@ -437,13 +437,33 @@ def scenario_table(gains=(2.0, 3.0, 5.0, 8.0, 12.0, 20.0, 30.0)) -> str:
     return "\n".join(lines)
 
 
-def perf(n: int = 20000) -> list[dict]:
+def _opcodes(f, *args) -> int:
+    """The bytecodes CPython executes for ``f(*args)`` (and what it calls): the work itself, the same on every
+    machine and every run, without the machine's jitter."""
+    n = [0]
+
+    def trace(frame, event, arg):
+        frame.f_trace_opcodes = True
+        if event == "opcode":
+            n[0] += 1
+        return trace
+
+    sys.settrace(trace)
+    try:
+        f(*args)
+    finally:
+        sys.settrace(None)
+    return n[0]
+
+
+def perf(n: int = 20000, ops: bool = False) -> list[dict]:
     """p50 / p99 [ns] of one capture-policy step (CPython, this machine): the exact law, the robust
     law for the ideal robot and for the "realistic" row (50 ms of delay at 100 Hz: a 5-period
     prediction), on a moving evader at 100 Hz time stamps (open loop: the pose ignores the commands),
     then the robust law inside whole closed-loop runs (:func:`_closed_loop_tails`). For the robust law
     ``p50_ns`` / ``p99_ns`` time its command (observation in, command out), ``after_*`` its measurements
-    once the command is out (``housekeep``), ``tick_*`` the two together: the whole work of a tick."""
+    once the command is out (``housekeep``), ``tick_*`` the two together: the whole work of a tick.
+    ``ops``: bytecodes (:func:`_opcodes`) instead of nanoseconds, and no fixed-work row."""
     import time as _t
 
     from ddr_pursuit.controller.capture.robust import build_capture_policy
@@ -471,6 +491,10 @@ def perf(n: int = 20000) -> list[dict]:
             t_ns = i * 10_000_000
             xe += 0.004
             ye = side * (1.0 + 0.5 * math.sin(i * 0.01))  # side 0.02: next to the axis (the zone)
+            if ops and i >= 200:
+                samples[i - 200] = _opcodes(cmd, 0.001 * i, 0.0, 0.0, xe, ye, math.nan, math.nan, t_ns)
+                later[i - 200] = _opcodes(after) if after is not None else 0
+                continue
             t0 = clock()
             cmd(0.001 * i, 0.0, 0.0, xe, ye, math.nan, math.nan, t_ns)
             t1 = clock()
@@ -481,8 +505,9 @@ def perf(n: int = 20000) -> list[dict]:
                 samples[i - 200] = t1 - t0
                 later[i - 200] = t2 - t1
         out.append(_tails(name, samples, later if after is not None else None))
-    out.extend(_closed_loop_tails())
-    out.append(_fixed_work_tail(n))
+    out.extend(_closed_loop_tails(ops))
+    if not ops:
+        out.append(_fixed_work_tail(n))
     return out
 
 
@@ -511,10 +536,10 @@ CLOSED_LOOP = (("robust (realistic robot, closed loop, A)", "A", "realistic", ST
                ("robust (ideal robot, closed loop, B)", "B", "ideal", STARTS[:12]))
 
 
-def _closed_loop_tails() -> list[dict]:
+def _closed_loop_tails(ops: bool = False) -> list[dict]:
     """p50 / p99 [ns] of the robust law inside whole lockstep runs (:func:`play`, told nothing): its ``command``
     (the loop's update) and its ``housekeep`` (after the send) timed by wrappers put on the class for the runs
-    and taken off after; a tick's two are paired."""
+    and taken off after; a tick's two are paired (``ops``: bytecodes, :func:`_opcodes`)."""
     import time as _t
 
     from ddr_pursuit.controller.capture.robust import RobustCapturePolicy as C
@@ -526,16 +551,23 @@ def _closed_loop_tails() -> list[dict]:
         cmd, hk = C.command, C.housekeep
 
         def timed_cmd(self, *args, _f=cmd, _s=command, _a=after):
-            t0 = clock()
-            _f(self, *args)
-            _s.append(clock() - t0)
+            if ops:
+                _s.append(_opcodes(_f, self, *args))
+            else:
+                t0 = clock()
+                _f(self, *args)
+                _s.append(clock() - t0)
             _a.append(0)
 
         def timed_hk(self, _f=hk, _a=after):
-            t0 = clock()
-            _f(self)
+            if ops:
+                k = _opcodes(_f, self)
+            else:
+                t0 = clock()
+                _f(self)
+                k = clock() - t0
             if _a:
-                _a[-1] += clock() - t0
+                _a[-1] += k
 
         C.command, C.housekeep = timed_cmd, timed_hk  # type: ignore[method-assign]
         try:
@@ -581,6 +613,8 @@ def _parser() -> argparse.ArgumentParser:
     ap.add_argument("--json", help="write every run and the summary here")
     ap.add_argument("--plot", help="write the heatmap PNG here (e.g. docs/img/robust-capture.png)")
     ap.add_argument("--perf", action="store_true", help="only time one policy step (p50 / p99) and exit")
+    ap.add_argument("--ops", action="store_true",
+                    help="with --perf: bytecodes per tick instead of time (deterministic: the work, not the machine)")
     ap.add_argument("--rounds", type=int, default=1,
                     help="with --perf: this many rounds, each printed, then the median of each figure over them")
     ap.add_argument("--pursuers", default="robust,exact,pp,pp-rev", help="part of the study: pursuers to run")
@@ -598,7 +632,7 @@ def _parser() -> argparse.ArgumentParser:
     return ap
 
 
-def _print_perf(rounds: int) -> None:
+def _print_perf(rounds: int, ops: bool = False) -> None:
     """:func:`perf` ``rounds`` times, each round printed with the machine's load, then (more than one round) the
     median p50 and p99 [us] of each policy over the rounds: one round's p99 moves with the machine's jitter."""
     import statistics
@@ -607,9 +641,9 @@ def _print_perf(rounds: int) -> None:
         load = os.getloadavg()[0] if hasattr(os, "getloadavg") else math.nan
         if rounds > 1:
             print(f"round {k + 1} of {rounds} (load {load:.2f})")
-        for r in perf():
+        for r in (perf(2000, ops=True) if ops else perf()):
             every.setdefault(r["policy"], []).append(r)
-            print(f"{r['policy']:<42} {_figures(r)}   (n={r['n']})")
+            print(f"{r['policy']:<42} {_figures(r, ops)}   (n={r['n']})")
     if rounds > 1:
         print(f"median of {rounds} rounds")
         for name, rs in every.items():
@@ -618,12 +652,14 @@ def _print_perf(rounds: int) -> None:
                   f"{min(r['p99_ns'] for r in rs) / 1000:.1f}-{max(r['p99_ns'] for r in rs) / 1000:.1f} us)")
 
 
-def _figures(r: dict) -> str:
-    """``p50 / p99`` [us] of a :func:`perf` row: the command, and where timed the work after the send and the tick."""
-    s = f"p50 {r['p50_ns'] / 1000:6.1f} us   p99 {r['p99_ns'] / 1000:6.1f} us"
+def _figures(r: dict, ops: bool = False) -> str:
+    """``p50 / p99`` [us] of a :func:`perf` row: the command, and where timed the work after the send and the tick
+    (``ops``: the row counts bytecodes, printed as they are)."""
+    f, u, d = (1, "ops", 0) if ops else (1000, "us", 1)
+    s = f"p50 {r['p50_ns'] / f:6.{d}f} {u}   p99 {r['p99_ns'] / f:6.{d}f} {u}"
     if "tick_p99_ns" in r:
-        s += (f"   after the send p50 {r['after_p50_ns'] / 1000:5.1f} p99 {r['after_p99_ns'] / 1000:5.1f}"
-              f"   tick p50 {r['tick_p50_ns'] / 1000:5.1f} p99 {r['tick_p99_ns'] / 1000:5.1f} us")
+        s += (f"   after the send p50 {r['after_p50_ns'] / f:5.{d}f} p99 {r['after_p99_ns'] / f:5.{d}f}"
+              f"   tick p50 {r['tick_p50_ns'] / f:5.{d}f} p99 {r['tick_p99_ns'] / f:5.{d}f} {u}")
     return s
 
 
@@ -663,7 +699,7 @@ def _run_grid(work: list, jobs: int) -> tuple[list, float]:
 def main(argv: list[str] | None = None) -> int:
     args = _parser().parse_args(argv)
     if args.perf:
-        _print_perf(max(1, args.rounds))
+        _print_perf(1 if args.ops else max(1, args.rounds), args.ops)
         return 0
     # (no "evader +20 %" row: the chapter-3 optimal evader runs at its game's speed whatever its body can do)
     track_work = [(n, row) for n in TRACK_SCENARIOS + ("fig4.2",) for row in ROWS if row != "evader +20 %"]
