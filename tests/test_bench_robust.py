@@ -123,6 +123,7 @@ def test_perf_prints_the_command_the_work_after_the_send_and_the_tick_with_their
     br._print_perf(3)
     last = capsys.readouterr().out.split("median of 3 rounds")[1]
     assert "p99   45.0 us" in last and "after the send p50   9.0 p99  15.0" in last and "tick p50  29.0 p99  60.0" in last
+    assert "command p99 of the rounds 40.0-90.0, tick 55.0-105.0 us" in last
 
 
 def test_tails_pair_each_ticks_command_with_its_work_after_the_send():

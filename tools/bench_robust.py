@@ -648,8 +648,10 @@ def _print_perf(rounds: int, ops: bool = False) -> None:
         print(f"median of {rounds} rounds")
         for name, rs in every.items():
             med = {k: statistics.median(r[k] for r in rs) for k in rs[0] if k.endswith("_ns")}
+            tick = (f", tick {min(r['tick_p99_ns'] for r in rs) / 1000:.1f}-{max(r['tick_p99_ns'] for r in rs) / 1000:.1f}"
+                    if "tick_p99_ns" in med else "")
             print(f"{name:<42} {_figures(med)}   (command p99 of the rounds "
-                  f"{min(r['p99_ns'] for r in rs) / 1000:.1f}-{max(r['p99_ns'] for r in rs) / 1000:.1f} us)")
+                  f"{min(r['p99_ns'] for r in rs) / 1000:.1f}-{max(r['p99_ns'] for r in rs) / 1000:.1f}{tick} us)")
 
 
 def _figures(r: dict, ops: bool = False) -> str:
