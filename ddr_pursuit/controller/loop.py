@@ -15,7 +15,9 @@ Lifecycle (ros2_control style)::
   stages of a cycle (:class:`controller.rate.RateRunner` calls them). They
   allocate nothing that survives the call. ``update`` never raises once
   active: any exception becomes a zero command, ``faults += 1`` and
-  ``reason = REASON_EXCEPTION``.
+  ``reason = REASON_EXCEPTION``. ``write_outputs`` ends with ``after_update()``:
+  the policy's measurements of the tick (the robust capture law's ``housekeep``),
+  once the command is out; a caller with its own send calls it after the send.
 * ``deactivate()`` commands zero exactly once through the sink and resets.
 
 Calling a method in the wrong state raises :class:`~controller.errors.LifecycleError`
