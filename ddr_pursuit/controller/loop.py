@@ -370,7 +370,7 @@ class PursuitController:
     def _tick(self, now_ns: int) -> None:
         """The gates and the policy of one cycle at ``now_ns`` [ns] (see the class doc for their order).
 
-        One function on purpose (about 90 lines): it is the hot path, and every split adds a
+        One function on purpose (about 100 lines): it is the hot path, and every split adds a
         Python call and attribute traffic to each of the 1 000 cycles a second.
         """
         if self._post_fault:

@@ -275,14 +275,17 @@ class RobustCapturePolicy(_RobotIdentification, _Policy):
         # 1 % and keeps its margin against a pose latency nobody declared)
         self._exact_everywhere = self._handover and (params.ve_max > EXACT_EVERYWHERE_RATIO * params.vp_max + 1e-12
                                                      or float(period) >= 0.02 - 1e-12)
-        # the inputs of the last command's measurements (:meth:`housekeep`): pose (x, y [m], heading [rad])
-        self._hk = [0.0, 0.0, 0.0]
-        self._hk_due = False
-        self._hk_new = False
-        self._hk_t = -1
-        self._hk_now = 0
-        self._hk_last: int | None = None
+        self._init_housekeep()
         super().__init__(params.vp_max, params.r)  # last: it calls reset()
+
+    def _init_housekeep(self) -> None:
+        """The inputs of the last command's measurements (:meth:`housekeep`), none due (configure time)."""
+        self._hk = [0.0, 0.0, 0.0]  # the pose: x, y [m], heading [rad]
+        self._hk_due = False
+        self._hk_new = False        # a pose not seen before
+        self._hk_t = -1             # its stamp [ns]
+        self._hk_now = 0            # the command's now [ns]
+        self._hk_last: int | None = None  # the tick before it [ns]
 
     def _size_history(self, delay: float) -> None:
         """The motion history for a delay up to ``delay`` [s] (and the ages measured) at 1 kHz (configure time)."""
