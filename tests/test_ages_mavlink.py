@@ -215,3 +215,19 @@ def test_a_link_without_a_target_system_has_no_target_surface():
     tr = _Transport()
     tr.opts.evader_sysid = 0
     assert [s.name for s in surfaces(tr)] == ["mavlink link"]
+
+
+def test_a_lockstep_tick_waits_for_the_answer_to_its_request_only_from_an_autopilot_that_answers():
+    # (an answer read a tick late widened the offset's bound to two periods, and the age told the law moved with
+    # the machine's load: CI, tests/test_ages_told.py, width 0.02 s)
+    ap = _Autopilot(boot_ns=5 * 10**9)
+    s = InputState(1, 2)
+    t = 10**12
+    first = s.timesync.due(t)
+    assert not s.timesync.awaiting(t)  # nothing answered yet: a peer without TIMESYNC is never waited for
+    s.feed(ap.answer(first, t + MS), t + 10 * MS)
+    t2 = t + s.timesync.fast_ns
+    req = s.timesync.due(t2)
+    assert s.timesync.awaiting(t2) and not s.timesync.awaiting(t2 - 10 * MS)  # only the request of that tick
+    s.feed(ap.answer(req, t2 + MS), t2 + 10 * MS)
+    assert not s.timesync.awaiting(t2) and s.timesync.answers == 2

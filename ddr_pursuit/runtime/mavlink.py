@@ -252,15 +252,18 @@ class MavlinkTransport(Transport):
         self.bridge.write_outputs(now_ns, left, right)
 
     def sync(self, now_ns: int) -> None:
-        """Wait (``lockstep_wait_s`` of wall time at most) for pose and evader the peer sent after our setpoint."""
+        """Wait (``lockstep_wait_s`` of wall time at most) for pose and evader the peer sent after our setpoint, and
+        the answer to a TIMESYNC request sent with it (:meth:`TimeSync.awaiting`)."""
         bridge, inp = self.bridge, self.bridge.inputs
         need_ev = inp.evader_system != 0
+        sent = bridge.last_now_ns
         sock = getattr(self.link.conn, "port", None)
         limit = time.monotonic() + self.opts.lockstep_wait_s
         while True:
             bridge.receive(now_ns)
             # arrival times: once TIMESYNC has synced the clocks the pose's stamps are its capture times
-            if inp.pos_rx_ns == now_ns and inp.att_rx_ns == now_ns and (inp.ev_ns == now_ns or not need_ev):
+            if (inp.pos_rx_ns == now_ns and inp.att_rx_ns == now_ns and (inp.ev_ns == now_ns or not need_ev)
+                    and not inp.timesync.awaiting(sent)):
                 return
             if time.monotonic() > limit:
                 self.lock_timeouts += 1

@@ -116,6 +116,13 @@ class TimeSync:
         self.offset_ns, self.width_ns = (a + b) // 2, b - a
         return True
 
+    def awaiting(self, sent_ns: int) -> bool:
+        """True while the request we sent at ``sent_ns`` [ns] is unanswered, from an autopilot that has answered
+        one before (one that never answers is not waited for). A lockstep tick waits for it: otherwise an answer
+        that comes in just after the tick's read is taken a period late, and the offset's bound and the ages
+        measured through it depend on the machine's load."""
+        return self._ts1 != 0 and self._ts1 == (sent_ns if sent_ns != 0 else 1) and self.answers > 0
+
     def forget(self) -> None:
         """Drop the kept answers (the autopilot's clock restarted); the next answer starts afresh."""
         self._i = 0
